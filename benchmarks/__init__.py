@@ -1,0 +1,1 @@
+"""Benchmarks of explauto-bimanual; run them all with ``python -m benchmarks``."""

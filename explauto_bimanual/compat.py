@@ -1,0 +1,561 @@
+"""Make explauto 1.4.0 work on CPython 3.10/3.11 with numpy 1.26 and 2.x.
+
+Explauto's only release predates Python 3.10 and numpy 1.24. This module
+repairs it *in the running process*, without editing or copying its files:
+
+* **Import time** (:func:`apply` runs these just around ``import explauto``
+  and removes them again): a ``collections.MutableMapping`` alias (removed in
+  Python 3.10) and a ``numpy.product`` alias (removed in numpy 2.0).
+* **Module-local aliases**: the ``np`` global of the explauto modules that use
+  ``np.float``, ``np.int``, ``np.NaN``, ``np.linalg.linalg``... is replaced by a
+  :class:`NumpyProxy` that adds those names and delegates everything else to
+  numpy. ``cma.time`` gets ``clock``; ``cma.array`` maps numpy-1 ``copy=False``
+  onto numpy-2 ``copy=None``. numpy itself, ``time`` and ``collections`` are left
+  untouched for every other library in the process.
+* **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
+  (ndarray truth value), ``GmmInterest.sample`` (scikit-learn's tuple),
+  ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
+  ``from_file`` (a safe npz format instead of pickle), ``ExperimentPool.settings``
+  (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug, now
+  vectorised), and explauto's ``pool._f`` worker (default testcases, see E2).
+* **Integer halving**: seven methods of explauto's ``mdmsds`` context mode use
+  Python-2 ``len(x)/2`` as slice indices. :func:`_floor_halving` recompiles each
+  from explauto's own installed source with every ``len(...)/2`` and
+  ``*.m_ndims/2`` / ``*.s_ndims/2`` turned into ``//`` (nothing else changes),
+  after checking that the expected number of such expressions was found.
+
+:func:`apply` is idempotent and thread-safe; ``import explauto_bimanual`` calls
+it before anything else, so it also runs first in spawn/forkserver children
+that unpickle anything of this package. Importing this package after a failed
+``import explauto`` works too (the half-imported ``explauto.*`` modules are
+purged first).
+"""
+
+from __future__ import annotations
+
+import ast
+import collections
+import collections.abc
+import importlib
+import importlib.metadata
+import inspect
+import sys
+import textwrap
+import threading
+import time
+import types
+
+import numpy
+
+__all__ = [
+    "EXPLAUTO_VERSION",
+    "SUPPORTED_PYTHON",
+    "ExplautoCompatError",
+    "NumpyProxy",
+    "apply",
+    "check_explauto_version",
+    "check_python",
+    "is_applied",
+]
+
+#: The only explauto release this layer knows how to repair.
+EXPLAUTO_VERSION = "1.4.0"
+#: (major, minor) versions of CPython on which explauto 1.4.0 can be built.
+SUPPORTED_PYTHON = ((3, 10), (3, 11))
+
+_INSTALL_HINT = (
+    "Install it with the repository's `make install`, or by hand:\n"
+    "    printf 'setuptools<58\\n' > build-constraints.txt\n"
+    "    PIP_CONSTRAINT=build-constraints.txt PIP_BUILD_CONSTRAINT=build-constraints.txt "
+    "python -m pip install explauto==1.4.0"
+)
+
+_LOCK = threading.RLock()
+_APPLIED = False
+_MARK = "_explauto_bimanual_compat"
+
+
+class ExplautoCompatError(ImportError):
+    """Explauto cannot be made to work here (wrong Python or explauto version)."""
+
+
+# --------------------------------------------------------------------------
+# Environment checks
+# --------------------------------------------------------------------------
+def check_python(version_info=None):
+    """Raise :class:`ExplautoCompatError` unless running on a supported CPython.
+
+    Parameters
+    ----------
+    version_info : tuple, optional
+        A ``sys.version_info``-like tuple; defaults to the running interpreter.
+    """
+    vi = tuple(sys.version_info if version_info is None else version_info)[:2]
+    if vi not in SUPPORTED_PYTHON:
+        supported = " and ".join("%d.%d" % v for v in SUPPORTED_PYTHON)
+        raise ExplautoCompatError(
+            "explauto-bimanual supports CPython %s only (explauto 1.4.0 can only be "
+            "built there: its sdist needs setuptools<58 and lib2to3); this is Python %d.%d. "
+            "Create the environment with e.g. `python3.11 -m venv .venv`, then run "
+            "`make install`." % (supported, vi[0], vi[1])
+        )
+
+
+def check_explauto_version(version=None):
+    """Raise :class:`ExplautoCompatError` unless explauto 1.4.0 is installed.
+
+    Parameters
+    ----------
+    version : str, optional
+        The version to check; defaults to the installed distribution's version.
+    """
+    if version is None:
+        try:
+            version = importlib.metadata.version("explauto")
+        except importlib.metadata.PackageNotFoundError:
+            raise ExplautoCompatError(
+                "explauto is not installed; explauto-bimanual needs explauto==%s.\n%s"
+                % (EXPLAUTO_VERSION, _INSTALL_HINT)
+            ) from None
+    if version != EXPLAUTO_VERSION:
+        raise ExplautoCompatError(
+            "explauto-bimanual needs explauto==%s, found explauto %s. Its compatibility "
+            "layer repairs exactly that release.\n%s" % (EXPLAUTO_VERSION, version, _INSTALL_HINT)
+        )
+
+
+def is_applied():
+    """Whether :func:`apply` has completed in this process."""
+    return _APPLIED
+
+
+# --------------------------------------------------------------------------
+# Module-local proxies
+# --------------------------------------------------------------------------
+_NUMPY2 = int(numpy.__version__.split(".")[0]) >= 2
+
+
+def _array_copy_compat(obj, *args, copy=True, **kwargs):
+    """``numpy.array`` accepting numpy-1 ``copy=False`` ("copy only if needed")."""
+    if copy is False and _NUMPY2:
+        copy = None
+    return numpy.array(obj, *args, copy=copy, **kwargs)
+
+
+class _LinalgProxy(types.ModuleType):
+    """``numpy.linalg`` plus the ``linalg.linalg`` sub-namespace numpy 2 removed."""
+
+    def __init__(self):
+        super().__init__("numpy.linalg", "explauto-bimanual proxy of numpy.linalg")
+        self.linalg = numpy.linalg
+
+    def __getattr__(self, name):
+        return getattr(numpy.linalg, name)
+
+
+class NumpyProxy(types.ModuleType):
+    """Stand-in for ``numpy`` inside one explauto module.
+
+    It adds the aliases numpy 1.24 and 2.0 removed (``float``, ``int``,
+    ``object``, ``bool``, ``NaN``, ``Inf``, ``linalg.linalg``), optionally a
+    different ``array`` function, and delegates every other attribute to the
+    real numpy module.
+
+    Parameters
+    ----------
+    array : callable, optional
+        Replacement for ``numpy.array`` (used for cma's ``copy=False`` calls).
+    """
+
+    def __init__(self, array=None):
+        super().__init__("numpy", "explauto-bimanual proxy of numpy")
+        self.float = float
+        self.int = int
+        self.object = object
+        self.bool = bool
+        self.NaN = numpy.nan
+        self.Inf = numpy.inf
+        self.linalg = _LinalgProxy()
+        if array is not None:
+            self.array = array
+
+    def __getattr__(self, name):
+        return getattr(numpy, name)
+
+
+class _TimeProxy(types.ModuleType):
+    """``time`` plus ``time.clock`` (removed in Python 3.8) for cma.py."""
+
+    def __init__(self):
+        super().__init__("time", "explauto-bimanual proxy of time")
+        self.clock = time.process_time
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
+#: explauto modules whose ``np`` global is replaced by a :class:`NumpyProxy`.
+_NP_PROXY_MODULES = (
+    "explauto.sensorimotor_model.forward.lwr",
+    "explauto.sensorimotor_model.forward.nn",
+    "explauto.sensorimotor_model.forward.wnn",
+    "explauto.sensorimotor_model.inverse.nn",
+    "explauto.sensorimotor_model.inverse.wnn",
+    "explauto.sensorimotor_model.inverse.inverse",
+    "explauto.sensorimotor_model.inverse.cma",
+    "explauto.interest_model.tree",
+)
+
+
+# --------------------------------------------------------------------------
+# Integer halving (Python-2 `/` in the mdmsds code paths)
+# --------------------------------------------------------------------------
+class _HalvingToFloorDiv(ast.NodeTransformer):
+    """Turn ``len(...) / 2`` and ``<expr>.m_ndims / 2`` (``s_ndims``) into ``//``."""
+
+    def __init__(self):
+        self.count = 0
+
+    @staticmethod
+    def _is_halved_size(node):
+        if not (isinstance(node.op, ast.Div) and isinstance(node.right, ast.Constant)):
+            return False
+        if node.right.value != 2:
+            return False
+        left = node.left
+        if isinstance(left, ast.Call) and isinstance(left.func, ast.Name) and left.func.id == "len":
+            return True
+        return isinstance(left, ast.Attribute) and left.attr in ("m_ndims", "s_ndims")
+
+    def visit_BinOp(self, node):
+        self.generic_visit(node)
+        if self._is_halved_size(node):
+            self.count += 1
+            return ast.copy_location(ast.BinOp(left=node.left, op=ast.FloorDiv(), right=node.right), node)
+        return node
+
+
+def _floor_halving(cls, name, expected):
+    """Recompile ``cls.name`` from explauto's source with integer halving.
+
+    ``expected`` is the number of ``x/2`` size expressions explauto 1.4.0 has in
+    that method; any other count means an unknown source and is an error.
+    """
+    func = cls.__dict__[name]
+    if getattr(func, _MARK, False):
+        return
+    if func.__code__.co_freevars:
+        raise ExplautoCompatError("cannot rewrite %s.%s: it has closure variables" % (cls.__name__, name))
+    lines, first_line = inspect.getsourcelines(func)
+    tree = ast.parse(textwrap.dedent("".join(lines)))
+    transformer = _HalvingToFloorDiv()
+    tree = ast.fix_missing_locations(transformer.visit(tree))
+    if transformer.count != expected:
+        raise ExplautoCompatError(
+            "explauto's %s.%s does not look like the 1.4.0 release: expected %d integer "
+            "halvings, found %d" % (cls.__name__, name, expected, transformer.count)
+        )
+    ast.increment_lineno(tree, first_line - 1)
+    namespace = {}
+    exec(compile(tree, inspect.getsourcefile(func), "exec"), func.__globals__, namespace)
+    new = namespace[name]
+    new.__doc__ = func.__doc__
+    new.__qualname__ = func.__qualname__
+    new.__wrapped__ = func
+    setattr(new, _MARK, True)
+    setattr(cls, name, new)
+
+
+# --------------------------------------------------------------------------
+# Replacement methods
+# --------------------------------------------------------------------------
+def _density_image(data_x, data_y, res_x, res_y, width_x, width_y, bounds, plot):
+    """Smoothed 2-D histogram density (``normed=`` became ``density=``)."""
+    import scipy.ndimage
+
+    def edges(lo, hi, res):
+        step = float(hi - lo) / res
+        e = numpy.arange(lo, hi, step)
+        if e[-1] < hi - 1e-5:
+            e = numpy.append(e, hi)
+        return e
+
+    bins_x = edges(bounds[0], bounds[1], res_x)
+    bins_y = edges(bounds[2], bounds[3], res_y)
+    hist, x_grid, y_grid = numpy.histogram2d(data_x, data_y, (bins_x, bins_y), density=True)
+    kde = scipy.ndimage.gaussian_filter(hist, [width_x, width_y], order=0)
+    if not plot:
+        return kde
+    import matplotlib.pyplot as plt
+
+    extent = [x_grid[0], x_grid[-1], y_grid[0], y_grid[-1]]
+    plt.imshow(kde.T[::-1, :], extent=extent)
+    plt.axis(extent)
+    return None
+
+
+def _gmm_interest_sample(self):
+    """``GmmInterest.sample`` for scikit-learn's ``(X, labels)`` return value."""
+    x = self.gmm_choice.sample()
+    if isinstance(x, tuple):
+        x = x[0]
+    row = numpy.hstack(([0.0], numpy.asarray(x).flatten(), [0.0])).reshape(1, -1)
+    x = self.scaler.inverse_transform(row)[0, 1:-1]
+    x = numpy.maximum(x, self.bounds[0, :])
+    x = numpy.minimum(x, self.bounds[1, :])
+    return x.T
+
+
+def _discrete_progress_sample_given_context(self, c, c_dims, space):
+    """Draw a cell whose context bins equal those of ``c``, by |progress|.
+
+    Same distribution as explauto's loop over every cell (uniform when no
+    matching cell has progress), but vectorised and correct for any number of
+    free dimensions. Uses explauto's own (global-numpy) random draw.
+    """
+    from explauto.utils import discrete_random_draw
+
+    n_dims = len(space.cardinalities)
+    c_dims = [int(d) for d in c_dims]
+    free_dims = sorted(set(range(n_dims)) - set(c_dims))
+    value = numpy.zeros(n_dims)
+    value[c_dims] = c
+    multi_context = numpy.asarray(space.discretize(value, c_dims), dtype=numpy.int64)
+    cards = tuple(int(k) for k in space.cardinalities)
+    # Every cell matching the context, in C order over the free dims (the order
+    # in which explauto's loop would fill its progress array).
+    grids = numpy.indices(tuple(cards[d] for d in free_dims)).reshape(len(free_dims), -1)
+    multi = numpy.zeros((n_dims, grids.shape[1]), dtype=numpy.int64)
+    multi[c_dims, :] = multi_context[:, None]
+    multi[free_dims, :] = grids
+    cells = numpy.ravel_multi_index(tuple(multi), cards)
+    self.w = numpy.abs(numpy.asarray(self.current_progress)[cells])
+    if numpy.sum(self.w) > 0:
+        self.w = self.w / numpy.sum(self.w)
+    choice = int(numpy.asarray(discrete_random_draw(self.w)).ravel()[0])
+    return int(cells[choice])
+
+
+def _pool_settings(self):
+    """``ExperimentPool.settings`` without building a ragged array."""
+    return [config[0] for config in self._config]
+
+
+def _pool_worker(args):
+    """explauto's ``pool._f`` run in a pool worker, with two repairs.
+
+    * It is a function of this package, so a spawn/forkserver child imports
+      ``explauto_bimanual`` (and so this compatibility layer) before explauto.
+    * With ``testcases=None`` (``same_testcases=False``) each experiment now
+      generates its own default testcases, as explauto's docstring promises,
+      instead of failing with ``TypeError`` (explauto bug E2).
+    """
+    from explauto.experiment import Experiment
+
+    settings, evaluate_indices, testcases = args
+    numpy.random.seed()  # as explauto: stock models draw from numpy's global state
+    if testcases is None:
+        testcases = settings.default_testcases
+    xp = Experiment.from_settings(settings)
+    xp.evaluate_at(evaluate_indices, testcases)
+    xp.run()
+    return xp.log
+
+
+_LOG_FORMAT = "explauto-bimanual/experiment-log"
+_LOG_VERSION = 1
+
+
+def _log_save(self, filename, mode="npz"):
+    """Save this ExperimentLog to ``filename`` (npz arrays + JSON metadata).
+
+    Replaces explauto's text-mode pickle (broken on Python 3, and unsafe to
+    load). The write is atomic. ``mode`` must be ``'npz'``.
+    """
+    from explauto_bimanual._io import save_npz
+
+    if mode != "npz":
+        raise ValueError(
+            "The 'mode' parameter of ExperimentLog.save must be 'npz' (pickle is not "
+            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
+        )
+    arrays, ragged = {}, {}
+    for topic, messages in self._logs.items():
+        try:
+            arr = numpy.asarray(messages, dtype=float)
+            if arr.dtype == object:
+                raise ValueError
+            arrays["topic:" + topic] = arr
+        except (ValueError, TypeError):
+            ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
+    conf = self.conf
+    meta = {
+        "conf": None
+        if conf is None
+        else {k: numpy.asarray(getattr(conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins", "s_maxs")},
+        "expl_dims": [int(d) for d in self.expl_dims],
+        "inf_dims": [int(d) for d in self.inf_dims],
+        "counts": {k: int(v) for k, v in self.counts.items()},
+        "eval_errors": [numpy.asarray(e, dtype=float).tolist() for e in self.eval_errors],
+        "eval_at": [int(t) for t in getattr(self, "eval_at", [])] if hasattr(self, "eval_at") else None,
+        "n_purge": int(self.n_purge),
+        "ragged_topics": ragged,
+        "topics": sorted(self._logs),
+    }
+    save_npz(filename, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
+
+
+def _log_from_file(cls, filename, mode="npz"):
+    """Load an ExperimentLog written by :meth:`ExperimentLog.save`."""
+    from explauto.utils.config import make_configuration
+
+    from explauto_bimanual._io import load_npz
+
+    if mode != "npz":
+        raise ValueError(
+            "The 'mode' parameter of ExperimentLog.from_file must be 'npz' (pickle is not "
+            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
+        )
+    arrays, meta = load_npz(filename, fmt=_LOG_FORMAT, version=_LOG_VERSION)
+    c = meta["conf"]
+    conf = None if c is None else make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
+    log = cls(conf, meta["expl_dims"], meta["inf_dims"])
+    for topic in meta["topics"]:
+        if topic in meta["ragged_topics"]:
+            messages = [numpy.asarray(m) for m in meta["ragged_topics"][topic]]
+        else:
+            messages = list(arrays["topic:" + topic])
+        log._logs[topic] = messages
+    log.counts.update(meta["counts"])
+    log.eval_errors = meta["eval_errors"]
+    if meta["eval_at"] is not None:
+        log.eval_at = meta["eval_at"]
+    log.n_purge = meta["n_purge"]
+    return log
+
+
+def _wrap_set_x0(original):
+    def _set_x0(self, x0):
+        # cma compares `x0 == str(x0)`, ambiguous for an ndarray on numpy >= 1.25.
+        if not isinstance(x0, str):
+            x0 = numpy.asarray(x0).tolist()
+        return original(self, x0)
+
+    _set_x0.__wrapped__ = original
+    setattr(_set_x0, _MARK, True)
+    return _set_x0
+
+
+# --------------------------------------------------------------------------
+# apply()
+# --------------------------------------------------------------------------
+def _purge_half_imported():
+    if "explauto" in sys.modules:
+        return
+    for name in [m for m in sys.modules if m.startswith("explauto.")]:
+        del sys.modules[name]
+
+
+def _import_explauto():
+    """Import explauto with the two import-time aliases, then remove them."""
+    if "explauto" in sys.modules:
+        return importlib.import_module("explauto")
+    _purge_half_imported()
+    added = []
+    if not hasattr(collections, "MutableMapping"):
+        collections.MutableMapping = collections.abc.MutableMapping
+        added.append((collections, "MutableMapping"))
+    if "product" not in numpy.__dict__:
+        numpy.product = numpy.prod
+        added.append((numpy, "product"))
+    try:
+        explauto = importlib.import_module("explauto")
+    except Exception:
+        _purge_half_imported()
+        raise
+    finally:
+        for module, name in added:
+            try:
+                delattr(module, name)
+            except AttributeError:  # pragma: no cover - somebody removed it already
+                pass
+    return explauto
+
+
+def _patch_modules():
+    for name in _NP_PROXY_MODULES:
+        module = importlib.import_module(name)
+        if not isinstance(module.__dict__.get("np"), NumpyProxy):
+            array = _array_copy_compat if name.endswith(".cma") else None
+            module.np = NumpyProxy(array=array)
+
+    cma = importlib.import_module("explauto.sensorimotor_model.inverse.cma")
+    if not isinstance(cma.time, _TimeProxy):
+        cma.time = _TimeProxy()
+    cma.array = _array_copy_compat
+    strategy = cma.CMAEvolutionStrategy
+    if not getattr(strategy.__dict__["_set_x0"], _MARK, False):
+        strategy._set_x0 = _wrap_set_x0(strategy.__dict__["_set_x0"])
+
+    # np.product is deprecated on numpy 1.25-1.26 (and gone in 2.x); config.py
+    # bound the name at import.
+    config = importlib.import_module("explauto.utils.config")
+    config.product = numpy.prod
+
+
+def _patch_methods():
+    from explauto.agent.agent import Agent
+    from explauto.environment.context_environment import ContextEnvironment
+    from explauto.evaluation.evaluation import Evaluation
+    from explauto.experiment import log as log_module
+    from explauto.experiment import pool as pool_module
+    from explauto.experiment.log import ExperimentLog
+    from explauto.experiment.pool import ExperimentPool
+    from explauto.interest_model.discrete_progress import DiscreteProgress
+    from explauto.interest_model.gmm_progress import GmmInterest
+    from explauto.sensorimotor_model.non_parametric import NonParametric
+
+    _floor_halving(ContextEnvironment, "random_dm", 1)
+    _floor_halving(ContextEnvironment, "compute_sensori_effect", 2)
+    _floor_halving(Agent, "choose", 6)
+    _floor_halving(Agent, "produce", 3)
+    _floor_halving(Agent, "perceive", 5)
+    _floor_halving(Evaluation, "evaluate", 5)
+    _floor_halving(NonParametric, "infer", 8)
+
+    GmmInterest.sample = _gmm_interest_sample
+    DiscreteProgress.sample_given_context = _discrete_progress_sample_given_context
+    log_module.density_image = _density_image
+    ExperimentLog.save = _log_save
+    ExperimentLog.from_file = classmethod(_log_from_file)
+    ExperimentPool.settings = property(_pool_settings, doc=_pool_settings.__doc__)
+    pool_module._f = _pool_worker
+
+
+def apply():
+    """Repair explauto 1.4.0 in this process (idempotent, thread-safe).
+
+    Returns
+    -------
+    module
+        The imported ``explauto`` package.
+
+    Raises
+    ------
+    ExplautoCompatError
+        On an unsupported Python, or when explauto is missing or is not 1.4.0.
+    """
+    global _APPLIED
+    with _LOCK:
+        if _APPLIED:
+            return sys.modules["explauto"]
+        check_python()
+        check_explauto_version()
+        explauto = _import_explauto()
+        if not getattr(explauto, _MARK, False):
+            _patch_modules()
+            _patch_methods()
+            setattr(explauto, _MARK, True)
+        _APPLIED = True
+        return explauto
+

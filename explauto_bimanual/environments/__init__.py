@@ -1,0 +1,1 @@
+"""environments of explauto-bimanual."""

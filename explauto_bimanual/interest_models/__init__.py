@@ -1,0 +1,1 @@
+"""interest_models of explauto-bimanual."""

@@ -1,0 +1,165 @@
+"""The one place where this package's classes enter explauto's registries.
+
+Explauto has no entry points: its factories (``Environment.from_configuration``,
+``SensorimotorModel.from_configuration``, ``InterestModel.from_configuration``,
+``Experiment.from_settings``, ``ExperimentPool``) look names up in three
+module-level dicts. ``import explauto_bimanual`` calls :func:`register_all`,
+which adds the entries listed in :data:`ENVIRONMENTS`,
+:data:`SENSORIMOTOR_MODELS` and :data:`INTEREST_MODELS`. Every class,
+configuration and testcase function in them is module-level and picklable, so
+registrations also exist in spawn/forkserver children (which import this
+package when they unpickle anything from it).
+
+Third-party code can register its own entries with :func:`register_environment`,
+:func:`register_sensorimotor_model` and :func:`register_interest_model`; a name
+already registered by *another* class raises :class:`RegistryConflictError`
+instead of silently replacing it.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = [
+    "ENVIRONMENTS",
+    "INTEREST_MODELS",
+    "SENSORIMOTOR_MODELS",
+    "RegistryConflictError",
+    "register_all",
+    "register_environment",
+    "register_interest_model",
+    "register_sensorimotor_model",
+]
+
+#: name -> (module path, class name, configurations attribute, testcases function name)
+ENVIRONMENTS: dict[str, tuple[str, str, str, str]] = {}
+#: name -> (module path, class name, configurations attribute)
+SENSORIMOTOR_MODELS: dict[str, tuple[str, str, str]] = {}
+#: name -> (module path, class name, configurations attribute)
+INTEREST_MODELS: dict[str, tuple[str, str, str]] = {}
+
+
+class RegistryConflictError(ValueError):
+    """A name is already registered in explauto by a different class."""
+
+
+def _same_class(a, b):
+    if a is b:
+        return True
+    # A reloaded module produces a new class object of the same name.
+    return (
+        getattr(a, "__module__", None) == getattr(b, "__module__", None)
+        and getattr(a, "__qualname__", None) == getattr(b, "__qualname__", None)
+    )
+
+
+def _check_type(value, kind, name, expected):
+    if not isinstance(value, expected):
+        raise TypeError(
+            "The %r parameter of register_%s must be %s. Got %r instead."
+            % (name, kind, expected.__name__ if isinstance(expected, type) else expected, value)
+        )
+
+
+def _register(registry, registry_name, kind, name, cls, entry):
+    _check_type(name, kind, "name", str)
+    if not isinstance(cls, type):
+        raise TypeError("The 'cls' parameter of register_%s must be a class. Got %r instead." % (kind, cls))
+    existing = registry.get(name)
+    if existing is not None and not _same_class(existing[0], cls):
+        raise RegistryConflictError(
+            "cannot register %s %r as %s.%s: explauto's %s already maps %r to %s.%s. "
+            "Choose another name or remove the existing entry first."
+            % (
+                kind.replace("_", " "),
+                name,
+                cls.__module__,
+                cls.__qualname__,
+                registry_name,
+                name,
+                existing[0].__module__,
+                existing[0].__qualname__,
+            )
+        )
+    registry[name] = entry
+
+
+def register_environment(name, cls, configurations, testcases):
+    """Register an environment in ``explauto.environment.environments``.
+
+    Parameters
+    ----------
+    name : str
+        Registry name, as used by ``make_settings``.
+    cls : type
+        A subclass of ``explauto.Environment``.
+    configurations : dict of str to dict
+        Configuration name -> constructor keyword arguments (``'default'`` required).
+    testcases : callable
+        ``testcases(config_name, n_samples=...)`` -> array of sensory goals.
+    """
+    import explauto.environment
+    from explauto import Environment
+
+    if not (isinstance(cls, type) and issubclass(cls, Environment)):
+        raise TypeError("The 'cls' parameter of register_environment must be an explauto Environment "
+                        "subclass. Got %r instead." % (cls,))
+    _check_configurations("environment", configurations)
+    if not callable(testcases):
+        raise TypeError("The 'testcases' parameter of register_environment must be callable. "
+                        "Got %r instead." % (testcases,))
+    _register(explauto.environment.environments, "explauto.environment.environments", "environment", name, cls,
+              (cls, configurations, testcases))
+
+
+def register_sensorimotor_model(name, cls, configurations):
+    """Register a model in ``explauto.sensorimotor_model.sensorimotor_models``."""
+    import explauto.sensorimotor_model
+    from explauto import SensorimotorModel
+
+    if not (isinstance(cls, type) and issubclass(cls, SensorimotorModel)):
+        raise TypeError("The 'cls' parameter of register_sensorimotor_model must be an explauto "
+                        "SensorimotorModel subclass. Got %r instead." % (cls,))
+    _check_configurations("sensorimotor_model", configurations)
+    _register(explauto.sensorimotor_model.sensorimotor_models, "explauto.sensorimotor_model.sensorimotor_models",
+              "sensorimotor_model", name, cls, (cls, configurations))
+
+
+def register_interest_model(name, cls, configurations):
+    """Register a model in ``explauto.interest_model.interest_models``."""
+    import explauto.interest_model
+    from explauto import InterestModel
+
+    if not (isinstance(cls, type) and issubclass(cls, InterestModel)):
+        raise TypeError("The 'cls' parameter of register_interest_model must be an explauto "
+                        "InterestModel subclass. Got %r instead." % (cls,))
+    _check_configurations("interest_model", configurations)
+    _register(explauto.interest_model.interest_models, "explauto.interest_model.interest_models",
+              "interest_model", name, cls, (cls, configurations))
+
+
+def _check_configurations(kind, configurations):
+    if not isinstance(configurations, dict) or not configurations:
+        raise TypeError("The 'configurations' parameter of register_%s must be a non-empty dict of "
+                        "configuration name -> keyword arguments. Got %r instead." % (kind, configurations))
+    if "default" not in configurations:
+        raise ValueError("The 'configurations' parameter of register_%s must contain a 'default' "
+                         "configuration. Got keys %r instead." % (kind, sorted(configurations)))
+    for key, value in configurations.items():
+        if not isinstance(key, str) or not isinstance(value, dict):
+            raise TypeError("The 'configurations' parameter of register_%s must map str to dict. "
+                            "Got %r: %r." % (kind, key, value))
+
+
+def _load(module_path, attr):
+    return getattr(importlib.import_module(module_path), attr)
+
+
+def register_all():
+    """Register every entry of this package (idempotent)."""
+    for name, (module, cls, confs, tests) in ENVIRONMENTS.items():
+        register_environment(name, _load(module, cls), _load(module, confs), _load(module, tests))
+    for name, (module, cls, confs) in SENSORIMOTOR_MODELS.items():
+        register_sensorimotor_model(name, _load(module, cls), _load(module, confs))
+    for name, (module, cls, confs) in INTEREST_MODELS.items():
+        register_interest_model(name, _load(module, cls), _load(module, confs))

@@ -1,0 +1,1 @@
+"""sensorimotor_models of explauto-bimanual."""
