@@ -32,7 +32,12 @@ __all__ = [
 ]
 
 #: name -> (module path, class name, configurations attribute, testcases function name)
-ENVIRONMENTS: dict[str, tuple[str, str, str, str]] = {}
+ENVIRONMENTS: dict[str, tuple[str, str, str, str]] = {
+    "bimanual_torso": ("explauto_bimanual.environments.torso_env", "BimanualTorsoEnvironment", "CONFIGURATIONS",
+                       "testcases"),
+    "mobile_pusher": ("explauto_bimanual.environments.torso_env", "MobilePusherEnvironment",
+                      "PUSHER_CONFIGURATIONS", "pusher_testcases"),
+}
 #: name -> (module path, class name, configurations attribute)
 SENSORIMOTOR_MODELS: dict[str, tuple[str, str, str]] = {}
 #: name -> (module path, class name, configurations attribute)

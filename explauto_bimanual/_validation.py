@@ -1,0 +1,116 @@
+"""Parameter validation and random-state helpers (scikit-learn style messages).
+
+Every public entry point of this package validates user input with these
+helpers, so errors read the same everywhere::
+
+    The 'dm' parameter of BimanualTorso.delta must be a finite array of shape (6,). Got array([nan, ...]) instead.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+__all__ = [
+    "check_array",
+    "check_choice",
+    "check_int",
+    "check_random_state",
+    "check_real",
+]
+
+
+def _fmt(value, limit=120):
+    text = repr(value)
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    return text
+
+
+def check_random_state(random_state, name="random_state", owner=None):
+    """Turn ``None``, an int or a ``numpy.random.Generator`` into a Generator.
+
+    ``None`` gives a fresh generator seeded from the OS; an int (>= 0) a
+    ``PCG64`` generator seeded with ``SeedSequence(int)``; a Generator is
+    returned as is (shared, not copied).
+    """
+    if random_state is None:
+        return np.random.default_rng()
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
+        if random_state < 0:
+            raise ValueError(_msg(name, owner, "a non-negative int, None or a numpy.random.Generator", random_state))
+        return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(random_state))))
+    raise TypeError(_msg(name, owner, "None, a non-negative int or a numpy.random.Generator", random_state))
+
+
+def _msg(name, owner, expected, value):
+    where = " of %s" % owner if owner else ""
+    return "The %r parameter%s must be %s. Got %s instead." % (name, where, expected, _fmt(value))
+
+
+def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float):
+    """Validate a numeric array and return a fresh float copy.
+
+    Parameters
+    ----------
+    shape : tuple of int or None
+        Expected shape; ``None`` entries match any length.
+    finite : bool
+        Reject NaN and infinities.
+    """
+    expected = "a%s array%s" % (" finite" if finite else "", "" if shape is None else " of shape %s" % (shape,))
+    if isinstance(value, (str, bytes)):
+        raise TypeError(_msg(name, owner, "a numeric array", value))
+    try:
+        arr = np.array(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise TypeError(_msg(name, owner, "a numeric array" + ("" if shape is None else " of shape %s" % (shape,)),
+                             value)) from None
+    if shape is not None:
+        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+            raise ValueError(_msg(name, owner, expected, value))
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(_msg(name, owner, expected, value))
+    return arr
+
+
+def check_real(value, name, *, low=None, high=None, low_inclusive=True, high_inclusive=True, owner=None):
+    """Validate a finite real number within optional bounds; return a float."""
+    interval = "%s%s, %s%s" % ("[" if low_inclusive else "(", "-inf" if low is None else low,
+                               "inf" if high is None else high, "]" if high_inclusive else ")")
+    expected = "a finite real number in %s" % interval
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(_msg(name, owner, expected, value))
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(_msg(name, owner, expected, value))
+    if low is not None and (v < low or (v == low and not low_inclusive)):
+        raise ValueError(_msg(name, owner, expected, value))
+    if high is not None and (v > high or (v == high and not high_inclusive)):
+        raise ValueError(_msg(name, owner, expected, value))
+    return v
+
+
+def check_int(value, name, *, low=None, high=None, owner=None):
+    """Validate an integer within optional inclusive bounds; return an int."""
+    expected = "an int in [%s, %s]" % ("-inf" if low is None else low, "inf" if high is None else high)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(_msg(name, owner, expected, value))
+    v = int(value)
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise ValueError(_msg(name, owner, expected, value))
+    return v
+
+
+def check_choice(value, name, choices, *, owner=None):
+    """Validate that ``value`` is one of ``choices``; return it."""
+    try:
+        ok = value in choices
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ValueError(_msg(name, owner, "one of %s" % (sorted(choices, key=str),), value))
+    return value

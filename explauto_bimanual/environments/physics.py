@@ -1,0 +1,1222 @@
+"""Pure physics: the pymunk worlds (torso with two arms, mobile pusher), no sensing, no drawing.
+
+Everything is top-down on a table: gravity is (almost) zero and every dynamic
+body is heavily damped, as in the authors' pyBox2D world. Defaults are the
+original code's constants (see ``docs/fidelity.md`` and
+``shared/reference/original-implementation-facts.md`` §1-§2):
+
+========================  ==============================================
+time step                 1/500 s, ``n_substeps`` pymunk steps per step
+solver iterations         40
+gravity                   (0, -0.001)
+friction, elasticity      0.3, 0
+linear damping            70 (objects, first links), 500 (other links)
+angular damping           50 (every body)
+motor torque              1000
+arena                     x in [-3, 3], y in [-0.8, 4.8] (four walls)
+========================  ==============================================
+
+Damping follows Box2D 2.3, ``v <- v / (1 + h c)`` per step, per body, for the
+linear and angular velocity separately. pymunk only has a global damping, so
+before every step each body gets the force ``m v (d - 1) / h`` and torque
+``I w (d_a - 1) / h`` (d = 1 / (1 + h c)), written for all bodies at once
+through pymunk's batch API (a plain loop when unavailable). pymunk integrates
+them with the velocities, before solving the joints and contacts, so the
+solved velocities stay consistent with the constraints, exactly as with
+Box2D's damping. (Scaling velocities after the step instead would integrate
+positions with velocities that violate the joints: the arms come apart.)
+
+Each world owns its own ``pymunk.Space`` (no globals). :meth:`PhysicsWorld.snapshot`
+returns a :class:`WorldState` (plain arrays, savable to npz) and
+:meth:`PhysicsWorld.restore` rebuilds the space from one. ``snapshot()``
+rebuilds the live space from the state it returns, too, so the world after a
+snapshot and the world after any later ``restore`` of it are bit-identical:
+pymunk's solver caches (contact persistence, warm starting) are not part of
+the state and are cleared in both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+
+try:  # pymunk >= 7.4: fast batched get/set of body state
+    import pymunk.batch as _batch
+
+    _HAVE_BATCH = hasattr(_batch, "get_body_layout") and hasattr(_batch, "set_space_bodies")
+except ImportError:  # pragma: no cover - depends on the installed pymunk
+    _batch = None
+    _HAVE_BATCH = False
+
+try:  # direct access to Chipmunk, bypassing pymunk's Python property layer
+    from pymunk._chipmunk import lib as _cp_lib
+
+    def _set_motor_rate(handle, rate):
+        _cp_lib.cpSimpleMotorSetRate(handle, rate)
+
+    def _motor_handle(motor):
+        return motor._constraint
+
+    def _space_step_fn(space):
+        ptr = space._space
+        step = _cp_lib.cpSpaceStep
+
+        def fast_step(h):
+            step(ptr, h)
+
+        return fast_step
+except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
+
+    def _set_motor_rate(handle, rate):
+        handle.rate = rate
+
+    def _motor_handle(motor):
+        return motor
+
+    def _space_step_fn(space):
+        return space.step
+
+
+__all__ = [
+    "ArmSpec",
+    "BODIES",
+    "OBJECTS",
+    "ObjectSpec",
+    "PhysicsWorld",
+    "PusherWorld",
+    "TorsoWorld",
+    "WALLS",
+    "WorldState",
+]
+
+PI = math.pi
+
+#: The four arena walls: (centre, half-extents), torso at the origin.
+WALLS = (
+    ((0.0, -1.0), (3.0, 0.2)),
+    ((0.0, 5.0), (3.0, 0.2)),
+    ((-3.2, 2.0), (0.2, 2.8)),
+    ((3.2, 2.0), (0.2, 2.8)),
+)
+#: Inner free arena (x_min, x_max, y_min, y_max).
+ARENA = (-3.0, 3.0, -0.8, 4.8)
+
+#: Collision group shared by the torso, the arm bases and the first links (Box2D group -1).
+_GROUP_TORSO = 1
+#: Group of every link when self-collisions are off.
+_GROUP_NO_SELF = 1
+
+# Category bits, used by sensing/drawing to tell shapes apart.
+CAT_STATIC = 0b0001
+CAT_ARM = 0b0010
+CAT_OBJECT = 0b0100
+CAT_PUSHER = 0b1000
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmSpec:
+    """Geometry, limits and gains of one planar arm of revolute joints.
+
+    Links are stacked along +y from ``base`` at zero angles; joint ``i``'s angle
+    is relative to link ``i-1`` (the static base for ``i = 0``), positive
+    counter-clockwise.
+    """
+
+    base: tuple[float, float]
+    lengths: tuple[float, ...]
+    joint_mins: tuple[float, ...]
+    joint_maxs: tuple[float, ...]
+    width_ratio: float = 0.2
+    gains: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        n = len(self.lengths)
+        if n < 1:
+            raise ValueError("The 'lengths' parameter of ArmSpec must have at least one link. Got %r instead."
+                             % (self.lengths,))
+        for name in ("joint_mins", "joint_maxs"):
+            if len(getattr(self, name)) != n:
+                raise ValueError("The %r parameter of ArmSpec must have one entry per link (%d). Got %r instead."
+                                 % (name, n, getattr(self, name)))
+        for length in self.lengths:
+            check_real(length, "lengths", low=0.0, low_inclusive=False, owner="ArmSpec")
+        if any(lo >= hi for lo, hi in zip(self.joint_mins, self.joint_maxs)):
+            raise ValueError("ArmSpec joint limits must satisfy joint_mins < joint_maxs. Got %r and %r instead."
+                             % (self.joint_mins, self.joint_maxs))
+        if self.gains is not None and len(self.gains) != n:
+            raise ValueError("The 'gains' parameter of ArmSpec must have one entry per link (%d). Got %r instead."
+                             % (n, self.gains))
+
+    @property
+    def n_joints(self):
+        return len(self.lengths)
+
+    @property
+    def p_gains(self):
+        """Proportional position gains: the original's 14 / max(1, 2 - i) (7, 14, 14, ...)."""
+        if self.gains is not None:
+            return tuple(float(g) for g in self.gains)
+        return tuple(14.0 / max(1, 2 - i) for i in range(self.n_joints))
+
+    @property
+    def reach(self):
+        return float(sum(self.lengths))
+
+    def with_lengths(self, lengths):
+        """The same arm with other link lengths (e.g. a longer forearm)."""
+        return dataclasses.replace(self, lengths=tuple(float(v) for v in lengths))
+
+
+def human_lengths(n_links=3, first=1 / 1.5, shrink=1.1):
+    """The original's "human" links: 1/1.5, then each 1.1 times shorter."""
+    return tuple(first / shrink**i for i in range(n_links))
+
+
+HUMAN_LENGTHS = human_lengths()
+
+
+def lateralised_limits(side, n_links=3):
+    """The original's lateralised joint limits (radians) for ``side`` 'left' or 'right'."""
+    mins, maxs = [], []
+    for i in range(n_links):
+        if i == 0:
+            lo, hi = -0.4 * PI, 0.4 * PI
+        elif i < n_links - 1:
+            lo, hi = (-0.87 * PI, 0.0) if side == "left" else (0.0, 0.87 * PI)
+        else:
+            lo, hi = (-0.87 * PI, 0.2 * PI) if side == "left" else (-0.2 * PI, 0.87 * PI)
+        mins.append(lo)
+        maxs.append(hi)
+    return tuple(mins), tuple(maxs)
+
+
+def human_arm(side, lengths=HUMAN_LENGTHS, torso_x=0.0, torso_y=0.0):
+    """The paper's arm on ``side`` ('left' or 'right') of a torso at (torso_x, torso_y)."""
+    check_choice(side, "side", ("left", "right"), owner="human_arm")
+    lo, hi = lateralised_limits(side, len(lengths))
+    base = (torso_x - 0.4, torso_y) if side == "left" else (torso_x + 0.4, torso_y)
+    return ArmSpec(base=base, lengths=tuple(float(v) for v in lengths), joint_mins=lo, joint_maxs=hi)
+
+
+def _long_forearm_lengths():
+    lengths = list(HUMAN_LENGTHS)
+    lengths[1] *= 1.5
+    return tuple(lengths)
+
+
+#: Named bodies: name -> link lengths of both arms.
+BODIES = {
+    "human": HUMAN_LENGTHS,
+    "long_forearm": _long_forearm_lengths(),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectSpec:
+    """A pushable object.
+
+    ``kind`` is 'box' (``size`` = side), 'circle' (``size`` = radius) or
+    'triangle' (``size`` = base = height, isosceles, apex up). The body origin
+    is the bounding-box centre, as in the original (for the triangle that is
+    not the centroid). ``marker`` is the second object SIP (s7): a corner for
+    box and triangle, rotating with the object; for the circle a lateral point
+    at (-radius, 0) in *world* axes (it does not rotate, as in the original's
+    "laterals" mode), unless ``marker_rotates`` is set.
+    """
+
+    kind: str
+    size: float
+    marker: tuple[float, float]
+    marker_rotates: bool = True
+    density: float = 1.0
+
+    def vertices(self):
+        """Polygon vertices in body coordinates (None for the circle)."""
+        if self.kind == "box":
+            h = self.size / 2
+            return [(-h, -h), (h, -h), (h, h), (-h, h)]
+        if self.kind == "triangle":
+            h = self.size / 2
+            return [(-h, -h), (0.0, h), (h, -h)]
+        return None
+
+
+def make_object(kind, size=None, marker_rotates=None):
+    """The original objects: box side 0.70, circle radius 0.45, triangle base/height 0.9."""
+    check_choice(kind, "object", tuple(OBJECTS), owner="make_object")
+    if size is None:
+        size = {"box": 0.70, "circle": 0.45, "triangle": 0.9}[kind]
+    size = check_real(size, "object_size", low=0.0, low_inclusive=False, owner="make_object")
+    if kind == "box":
+        return ObjectSpec("box", size, (-size / 2, -size / 2), True if marker_rotates is None else marker_rotates)
+    if kind == "triangle":
+        return ObjectSpec("triangle", size, (-size / 2, -size / 2),
+                          True if marker_rotates is None else marker_rotates)
+    return ObjectSpec("circle", size, (-size, 0.0), False if marker_rotates is None else marker_rotates)
+
+
+OBJECTS = ("box", "circle", "triangle")
+
+
+@dataclasses.dataclass
+class WorldState:
+    """The dynamic state of a world: enough to rebuild it exactly.
+
+    Arrays are indexed by dynamic body (see ``PhysicsWorld.body_names``).
+    """
+
+    poses: np.ndarray  # (n_bodies, 3) x, y, angle
+    velocities: np.ndarray  # (n_bodies, 3) vx, vy, angular velocity
+    motor_rates: np.ndarray  # (n_motors,)
+    steps: int
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def copy(self):
+        return WorldState(self.poses.copy(), self.velocities.copy(), self.motor_rates.copy(), int(self.steps),
+                          {k: np.array(v, copy=True) for k, v in self.extra.items()})
+
+    def to_arrays(self, prefix="world."):
+        out = {prefix + "poses": self.poses, prefix + "velocities": self.velocities,
+               prefix + "motor_rates": self.motor_rates, prefix + "steps": np.array(self.steps)}
+        for k, v in self.extra.items():
+            out[prefix + "extra." + k] = np.asarray(v)
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays, prefix="world."):
+        extra = {k[len(prefix) + 6:]: np.array(v) for k, v in arrays.items() if k.startswith(prefix + "extra.")}
+        return cls(np.array(arrays[prefix + "poses"], dtype=float), np.array(arrays[prefix + "velocities"],
+                   dtype=float), np.array(arrays[prefix + "motor_rates"], dtype=float),
+                   int(arrays[prefix + "steps"]), extra)
+
+    def equals(self, other):
+        """Bit-for-bit equality."""
+        return (np.array_equal(self.poses, other.poses) and np.array_equal(self.velocities, other.velocities)
+                and np.array_equal(self.motor_rates, other.motor_rates) and self.steps == other.steps
+                and self.extra.keys() == other.extra.keys()
+                and all(np.array_equal(self.extra[k], other.extra[k]) for k in self.extra))
+
+
+class PhysicsWorld:
+    """Base class: a pymunk space with walls, an optional object and damping.
+
+    Subclasses add their actuators in :meth:`_build_actuators` and describe
+    them through ``body_names``, ``motors`` and ``damping``.
+    """
+
+    def __init__(self, *, obj=None, object_pose=(0.0, 1.3, 0.0), dt=1 / 500, n_substeps=1, iterations=40,
+                 gravity=(0.0, -0.001), friction=0.3, object_damping=70.0, angular_damping=50.0, walls=True,
+                 collision_slop=0.005, contact_correction=0.2, batch_io=True):
+        owner = type(self).__name__
+        self._prefer_batch = bool(batch_io)
+        self.collision_slop = check_real(collision_slop, "collision_slop", low=0.0, owner=owner)
+        self.contact_correction = check_real(contact_correction, "contact_correction", low=0.0, high=1.0,
+                                             low_inclusive=False, high_inclusive=False, owner=owner)
+        self.dt = check_real(dt, "dt", low=0.0, low_inclusive=False, high=0.1, owner=owner)
+        self.n_substeps = check_int(n_substeps, "n_substeps", low=1, high=1000, owner=owner)
+        self.iterations = check_int(iterations, "iterations", low=1, high=10000, owner=owner)
+        self.gravity = tuple(check_array(gravity, "gravity", shape=(2,), owner=owner))
+        self.friction = check_real(friction, "friction", low=0.0, owner=owner)
+        self.object_damping = check_real(object_damping, "object_damping", low=0.0, owner=owner)
+        self.angular_damping = check_real(angular_damping, "angular_damping", low=0.0, owner=owner)
+        self.walls = bool(walls)
+        if obj is None or isinstance(obj, ObjectSpec):
+            self.object_spec = obj
+        elif isinstance(obj, str):
+            self.object_spec = None if obj == "none" else make_object(obj)
+        else:
+            raise TypeError("The 'obj' parameter of %s must be None, 'none', one of %s or an ObjectSpec. "
+                            "Got %r instead." % (owner, list(OBJECTS), obj))
+        self._initial_object_pose = tuple(check_array(object_pose, "object_pose", shape=(3,), owner=owner))
+        self.body_names = []
+        self._steps = 0
+        self._build(None)
+
+    # ------------------------------------------------------------------ build
+    @property
+    def has_object(self):
+        return self.object_spec is not None
+
+    @property
+    def substep_dt(self):
+        return self.dt / self.n_substeps
+
+    def _new_body(self, name, linear_damping, angular_damping, body_type=pymunk.Body.DYNAMIC):
+        body = pymunk.Body(body_type=body_type)
+        self._bodies.append(body)
+        if self._building_names:
+            self.body_names.append(name)
+        h = self.substep_dt
+        if body_type == pymunk.Body.DYNAMIC:
+            self._lin_factor.append(1.0 / (1.0 + h * linear_damping))
+            self._ang_factor.append(1.0 / (1.0 + h * angular_damping))
+        else:
+            self._lin_factor.append(1.0)
+            self._ang_factor.append(1.0)
+        return body
+
+    def _build(self, state):
+        space = pymunk.Space()
+        space.iterations = self.iterations
+        space.gravity = self.gravity
+        space.damping = 1.0
+        space.collision_slop = self.collision_slop
+        # Fraction of an overlap left after one second: Chipmunk's default
+        # (0.9^60) corrects ~1% per 2 ms step, far softer than Box2D's 0.2 per
+        # step; the arms' 1000-torque motors then push links through each other.
+        space.collision_bias = (1.0 - self.contact_correction) ** (1.0 / self.substep_dt)
+        self._space = space
+        self._building_names = not self.body_names
+        self._bodies = []
+        self._lin_factor = []
+        self._ang_factor = []
+        self._motors = []
+        self._object_body = None
+        self._object_shape = None
+        static = space.static_body
+        if self.walls:
+            for centre, half in WALLS:
+                shape = _box_shape(static, half, centre)
+                shape.friction = self.friction
+                shape.filter = pymunk.ShapeFilter(categories=CAT_STATIC)
+                space.add(shape)
+        self._build_actuators(space)
+        self._motor_handles = [_motor_handle(m) for m in self._motors]
+        self._fast_step = _space_step_fn(space)
+        if self.object_spec is not None:
+            body = self._new_body("object", self.object_damping, self.angular_damping)
+            body.position = self._initial_object_pose[:2]
+            body.angle = self._initial_object_pose[2]
+            shape = _object_shape(body, self.object_spec)
+            shape.density = self.object_spec.density
+            shape.friction = self.friction
+            shape.filter = pymunk.ShapeFilter(categories=CAT_OBJECT)
+            space.add(body, shape)
+            self._object_body = body
+            self._object_shape = shape
+        self._building_names = False
+        self._lin_factor = np.array(self._lin_factor)
+        self._ang_factor = np.array(self._ang_factor)
+        self._setup_batch()
+        if state is not None:
+            self._apply_state(state)
+        self._io.refresh()
+
+    def _build_actuators(self, space):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _setup_batch(self):
+        """Set up body I/O: pymunk's batch API when available, plain attribute access otherwise."""
+        io = None
+        if _HAVE_BATCH and self._prefer_batch:
+            try:
+                io = _BatchIO(self._space, self._bodies, self._lin_factor, self._ang_factor, self._object_body,
+                             self.substep_dt)
+            except Exception:  # pragma: no cover - unexpected pymunk internals
+                io = None
+        if io is None:
+            io = _PlainIO(self._space, self._bodies, self._lin_factor, self._ang_factor, self._object_body,
+                          self.substep_dt)
+        self._io = io
+
+    # ------------------------------------------------------------------ state
+    def _read_poses(self):
+        return np.array([(b.position.x, b.position.y, b.angle) for b in self._bodies], dtype=float).reshape(-1, 3)
+
+    def _read_velocities(self):
+        return np.array([(b.velocity.x, b.velocity.y, b.angular_velocity) for b in self._bodies],
+                        dtype=float).reshape(-1, 3)
+
+    @property
+    def steps(self):
+        """Number of world steps taken since construction."""
+        return self._steps
+
+    @property
+    def n_bodies(self):
+        return len(self._bodies)
+
+    def body_poses(self):
+        """(n_bodies, 3) array of x, y, angle of every dynamic body (a copy)."""
+        return self._last_poses.copy()
+
+    def body_velocities(self):
+        """(n_bodies, 3) array of vx, vy, angular velocity (a copy)."""
+        return self._read_velocities()
+
+    def snapshot(self):
+        """Return the world's :class:`WorldState` (and canonicalise the live world to it)."""
+        state = WorldState(self._read_poses(), self._read_velocities(),
+                           np.array([-m.rate for m in self._motors], dtype=float), self._steps)
+        state.extra.update(self._extra_state())
+        self._build(state)
+        return state.copy()
+
+    def restore(self, state):
+        """Rebuild the world from a :class:`WorldState` returned by :meth:`snapshot`."""
+        if not isinstance(state, WorldState):
+            raise TypeError("The 'state' parameter of %s.restore must be a WorldState. Got %r instead."
+                            % (type(self).__name__, state))
+        n = len(self._bodies)
+        if state.poses.shape != (n, 3) or state.velocities.shape != (n, 3) or \
+                state.motor_rates.shape != (len(self._motors),):
+            raise ValueError("The 'state' parameter of %s.restore has shapes poses %s, velocities %s, motor_rates %s; "
+                             "this world needs (%d, 3), (%d, 3), (%d,)" % (
+                                 type(self).__name__, state.poses.shape, state.velocities.shape,
+                                 state.motor_rates.shape, n, n, len(self._motors)))
+        self._build(state.copy())
+
+    def _apply_state(self, state):
+        for body, pose, vel in zip(self._bodies, state.poses, state.velocities):
+            body.position = (float(pose[0]), float(pose[1]))
+            body.angle = float(pose[2])
+            body.velocity = (float(vel[0]), float(vel[1]))
+            body.angular_velocity = float(vel[2])
+        for motor, rate in zip(self._motors, state.motor_rates):
+            motor.rate = -float(rate)
+        self._steps = int(state.steps)
+        self._load_extra_state(state.extra)
+        self._space.reindex_static()
+        for body in self._bodies:
+            self._space.reindex_shapes_for_body(body)
+
+    def _extra_state(self):
+        return {}
+
+    def _load_extra_state(self, extra):
+        pass
+
+    # ------------------------------------------------------------------ object
+    def object_pose(self):
+        """(x, y, angle) of the object's body origin, or None without object."""
+        if self._object_body is None:
+            return None
+        b = self._object_body
+        return np.array([b.position.x, b.position.y, b.angle])
+
+    def set_object_pose(self, pose):
+        """Teleport the object to ``pose`` = (x, y, angle) and stop it."""
+        if self._object_body is None:
+            raise RuntimeError("this world has no object (obj=None)")
+        x, y, a = check_array(pose, "pose", shape=(3,), owner="%s.set_object_pose" % type(self).__name__)
+        xmin, xmax, ymin, ymax = ARENA
+        if self.walls and not (xmin < x < xmax and ymin < y < ymax):
+            raise ValueError("The 'pose' parameter of %s.set_object_pose must lie inside the arena x in (%g, %g), "
+                             "y in (%g, %g). Got %r instead." % (type(self).__name__, xmin, xmax, ymin, ymax,
+                                                                 (x, y, a)))
+        b = self._object_body
+        b.position = (x, y)
+        b.angle = a
+        b.velocity = (0.0, 0.0)
+        b.angular_velocity = 0.0
+        self._space.reindex_shapes_for_body(b)
+        self._io.refresh()
+
+    @property
+    def object_index(self):
+        """Index of the object among the dynamic bodies (None without object)."""
+        return None if self._object_body is None else self._bodies.index(self._object_body)
+
+    # ------------------------------------------------------------------ step
+    @property
+    def _last_poses(self):
+        return self._io.poses()
+
+    def step(self, n=1):
+        """Advance ``n`` world steps (each ``n_substeps`` pymunk steps, with damping)."""
+        self.run(n)
+
+    def run(self, n_steps, before_step=None, stop=None):
+        """Step up to ``n_steps`` times, recording every step; the core loop of every command.
+
+        ``before_step(t)`` runs before step ``t`` (controllers set motor speeds
+        there) and ends the loop, without stepping, when it returns True;
+        ``stop(t)``, run after step ``t``, ends it when it returns True.
+
+        Returns
+        -------
+        steps : (T,) int array
+            World step index after each step.
+        poses : (T, n_bodies, 3) array
+            x, y, angle of every dynamic body after each step.
+        contacts : list of T arrays (k_t, 2)
+            The object's contact points after each step.
+        """
+        io = self._io
+        space = self._space
+        if space._bodies_to_check:
+            # pymunk's Space.step validates newly added bodies before calling
+            # cpSpaceStep; the loops below call cpSpaceStep directly (these
+            # worlds have no callbacks and no deferred additions/removals), so
+            # let pymunk run its checks once on a zero-length step.
+            space.step(0.0)
+        t = io.loop(n_steps, before_step, stop, self.n_substeps, self.substep_dt, self._fast_step)
+        io.clear_forces()
+        self._steps += t
+        steps = np.arange(self._steps - t + 1, self._steps + 1, dtype=np.int64)
+        poses, contacts = io.recorded(t)
+        return steps, poses, contacts
+
+    def bare_step(self, n=1):
+        """``n * n_substeps`` plain ``Space.step`` calls (no damping, no recording); for benchmarks."""
+        space = self._space
+        h = self.substep_dt
+        for _ in range(n * self.n_substeps):
+            space.step(h)
+
+    # ------------------------------------------------------------------ contacts
+    def object_contacts(self):
+        """World coordinates (k, 2) of the current contact points of the object.
+
+        Contacts with any partner (arm links, walls, torso, pusher) count, as in
+        the original's haptic signal (the midpoint of the two shapes' contact
+        points). Empty without object or contact.
+        """
+        return self._io.contacts()
+
+    def max_penetration(self, roles=("arm", "object", "pusher")):
+        """Deepest current overlap (>= 0) between a shape of ``roles`` and any other colliding shape."""
+        jointed = set()
+        for c in self._space.constraints:
+            if not c.collide_bodies:
+                jointed.add((id(c.a), id(c.b)))
+                jointed.add((id(c.b), id(c.a)))
+        worst = 0.0
+        for shape in self._space.shapes:
+            if getattr(shape, "_eb_role", "wall") not in roles:
+                continue
+            for info in self._space.shape_query(shape):
+                other = info.shape
+                if (id(shape.body), id(other.body)) in jointed:
+                    continue
+                if other.filter.group and other.filter.group == shape.filter.group:
+                    continue
+                for p in info.contact_point_set.points:
+                    worst = max(worst, -p.distance)
+        return worst
+
+    # ------------------------------------------------------------------ drawing
+    def geometry(self):
+        """Static description of every shape, for renderers (no pymunk types).
+
+        Returns a list of dicts with ``body`` (index into the dynamic bodies, or
+        -1 for static), ``kind`` ('poly' or 'circle'), ``vertices`` (body-local,
+        for polygons) or ``radius``/``offset`` (circles) and ``role``
+        ('wall', 'torso', 'arm', 'object', 'pusher').
+        """
+        out = []
+        index = {id(b): i for i, b in enumerate(self._bodies)}
+        for shape in self._space.shapes:
+            body = shape.body
+            i = index.get(id(body), -1)
+            role = getattr(shape, "_eb_role", "wall")
+            if isinstance(shape, pymunk.Circle):
+                out.append(dict(body=i, kind="circle", radius=shape.radius, offset=tuple(shape.offset), role=role))
+            else:
+                out.append(dict(body=i, kind="poly", vertices=[tuple(v) for v in shape.get_vertices()], role=role))
+        return out
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self):
+        # Canonicalise the live world as snapshot() does, so that the original
+        # and every unpickled copy continue bit-identically.
+        snapshot = self.snapshot()
+        state = {k: v for k, v in self.__dict__.items() if k not in self._RUNTIME}
+        state["_snapshot"] = snapshot
+        return state
+
+    #: Attributes rebuilt from scratch by ``_build`` (pymunk objects, caches).
+    _RUNTIME = frozenset(("_space", "_bodies", "_motors", "_motor_handles", "_fast_step", "_io", "_object_body",
+                          "_object_shape", "_links", "_control", "_pusher", "_lin_factor", "_ang_factor",
+                          "_building_names"))
+
+    def __setstate__(self, state):
+        snapshot = state.pop("_snapshot")
+        self.__dict__.update(state)
+        self._build(snapshot)
+
+
+def _box_shape(body, half, centre=(0.0, 0.0)):
+    hx, hy = half
+    cx, cy = centre
+    return pymunk.Poly(body, [(cx - hx, cy - hy), (cx + hx, cy - hy), (cx + hx, cy + hy), (cx - hx, cy + hy)])
+
+
+def _object_shape(body, spec):
+    if spec.kind == "circle":
+        shape = pymunk.Circle(body, spec.size)
+    else:
+        shape = pymunk.Poly(body, spec.vertices())
+    shape._eb_role = "object"
+    return shape
+
+
+class TorsoWorld(PhysicsWorld):
+    """A fixed torso with arms of revolute joints, pushing one object.
+
+    Parameters
+    ----------
+    arms : sequence of ArmSpec, optional
+        Default: the paper's two "human" arms (``human_arm('left')``,
+        ``human_arm('right')``). Joints are numbered arm by arm (left m0..m2,
+        right m3..m5).
+    obj : {'box', 'circle', 'triangle', 'none'} or ObjectSpec or None
+        The object; ``None``/'none' for an empty table.
+    object_pose : (x, y, angle)
+        Initial pose of the object (default (0, 1.3, 0)).
+    link_damping : (float, float)
+        Linear damping of the first link and of the other links (70, 500).
+    motor_max_force : float
+        Maximum motor torque (1000).
+    self_collisions : bool
+        Non-adjacent links and the two arms collide (True, the paper's setting).
+    initial_angles : array-like, optional
+        Initial joint angles (default: :meth:`rest_angles`).
+    dt, n_substeps, iterations, gravity, friction, object_damping, angular_damping, walls
+        See :class:`PhysicsWorld`.
+    """
+
+    def __init__(self, arms=None, *, obj=None, object_pose=(0.0, 1.3, 0.0), link_damping=(70.0, 500.0),
+                 motor_max_force=1000.0, self_collisions=True, torso=True, initial_angles=None, **kwargs):
+        if arms is None:
+            arms = (human_arm("left"), human_arm("right"))
+        arms = tuple(arms)
+        if not arms or not all(isinstance(a, ArmSpec) for a in arms):
+            raise TypeError("The 'arms' parameter of TorsoWorld must be a non-empty sequence of ArmSpec. "
+                            "Got %r instead." % (arms,))
+        self.arms = arms
+        ld = check_array(link_damping, "link_damping", shape=(2,), owner="TorsoWorld")
+        if np.any(ld < 0):
+            raise ValueError("The 'link_damping' parameter of TorsoWorld must be non-negative. Got %r instead."
+                             % (tuple(ld),))
+        self.link_damping = tuple(float(v) for v in ld)
+        self.motor_max_force = check_real(motor_max_force, "motor_max_force", low=0.0, low_inclusive=False,
+                                          owner="TorsoWorld")
+        self.self_collisions = bool(self_collisions)
+        self.torso = bool(torso)
+        self.joint_mins = np.array([v for a in arms for v in a.joint_mins])
+        self.joint_maxs = np.array([v for a in arms for v in a.joint_maxs])
+        self.n_joints = len(self.joint_mins)
+        self.arm_slices = []
+        start = 0
+        for a in arms:
+            self.arm_slices.append(slice(start, start + a.n_joints))
+            start += a.n_joints
+        self.p_gains = np.array([g for a in arms for g in a.p_gains])
+        parents = []
+        for sl in self.arm_slices:
+            parents.extend([-1] + list(range(sl.start, sl.stop - 1)))
+        self._parents = np.array(parents)
+        if initial_angles is None:
+            initial_angles = self.rest_angles()
+        self._initial_angles = self._check_angles(initial_angles, "initial_angles", "TorsoWorld")
+        super().__init__(obj=obj, object_pose=object_pose, **kwargs)
+
+    def rest_angles(self):
+        """The original's ``restPosition()``: shoulders spread outward (joint 0 at +-0.4 pi), others 0.
+
+        The first arm spreads to its joint-0 maximum, the others to their minimum.
+        Joints whose limits exclude 0 get the nearest limit.
+        """
+        out = []
+        for k, a in enumerate(self.arms):
+            for i in range(a.n_joints):
+                if i == 0:
+                    out.append(a.joint_maxs[0] if k == 0 else a.joint_mins[0])
+                else:
+                    out.append(min(max(0.0, a.joint_mins[i]), a.joint_maxs[i]))
+        return np.array(out)
+
+    def _check_angles(self, angles, name, owner):
+        arr = check_array(angles, name, shape=(self.n_joints,), owner=owner)
+        return np.clip(arr, self.joint_mins, self.joint_maxs)
+
+    def _build_actuators(self, space):
+        static = space.static_body
+        torso_filter = pymunk.ShapeFilter(group=_GROUP_TORSO, categories=CAT_STATIC)
+        if self.torso:
+            for dx in (-0.2, 0.2):
+                shape = _box_shape(static, (0.2, 0.4 / 1.8), (dx, 0.0))
+                shape.friction = self.friction
+                shape.filter = torso_filter
+                shape._eb_role = "torso"
+                space.add(shape)
+        self._links = []
+        angles = self._initial_angles
+        for k, arm in enumerate(self.arms):
+            base = arm.base
+            shape = _box_shape(static, (0.1, 0.1), base)
+            shape.filter = torso_filter
+            shape.friction = self.friction
+            shape._eb_role = "torso"
+            space.add(shape)
+            prev, prev_len = static, None
+            phi = 0.0
+            joint = np.array(base, dtype=float)
+            for i, length in enumerate(arm.lengths):
+                damping = self.link_damping[0] if i == 0 else self.link_damping[1]
+                side = "left" if k == 0 else ("right" if k == 1 else "arm%d" % k)
+                body = self._new_body("%s_link%d" % (side, i), damping, self.angular_damping)
+                phi += float(angles[self.arm_slices[k]][i])
+                direction = np.array([-math.sin(phi), math.cos(phi)])
+                body.position = tuple(joint + direction * length / 2)
+                body.angle = phi
+                w = length * arm.width_ratio
+                shape = _box_shape(body, (w / 2, length / 2))
+                shape.density = 1.0
+                shape.friction = self.friction
+                if i == 0 or not self.self_collisions:
+                    shape.filter = pymunk.ShapeFilter(group=_GROUP_TORSO, categories=CAT_ARM)
+                else:
+                    shape.filter = pymunk.ShapeFilter(categories=CAT_ARM)
+                shape._eb_role = "arm"
+                space.add(body, shape)
+                anchor_prev = tuple(base) if prev is static else (0.0, prev_len / 2)
+                pivot = pymunk.PivotJoint(prev, body, anchor_prev, (0.0, -length / 2))
+                limit = pymunk.RotaryLimitJoint(prev, body, arm.joint_mins[i], arm.joint_maxs[i])
+                motor = pymunk.SimpleMotor(prev, body, 0.0)
+                motor.max_force = self.motor_max_force
+                for c in (pivot, limit, motor):
+                    c.collide_bodies = False
+                # Correct joint and limit errors as firmly as overlaps (see collision_bias).
+                pivot.error_bias = limit.error_bias = space.collision_bias
+                space.add(pivot, limit, motor)
+                self._motors.append(motor)
+                self._links.append(body)
+                joint = joint + direction * length
+                prev, prev_len = body, length
+
+    # ------------------------------------------------------------------ joints
+    def joint_angles(self):
+        """Relative joint angles (n_joints,), left arm first."""
+        a = self._io.angles()[: self.n_joints]
+        p = self._parents
+        return a - np.where(p >= 0, a[np.maximum(p, 0)], 0.0)
+
+    def set_motor_speeds(self, speeds, joints=None):
+        """Set the joints' motor speeds (rad/s, Box2D sign: positive = counter-clockwise)."""
+        set_rate = _set_motor_rate
+        handles = self._motor_handles
+        if joints is None:
+            for h, s in zip(handles, speeds.tolist() if isinstance(speeds, np.ndarray) else speeds):
+                set_rate(h, -s)
+        else:
+            js = joints.tolist() if isinstance(joints, np.ndarray) else joints
+            for j, s in zip(js, speeds.tolist() if isinstance(speeds, np.ndarray) else speeds):
+                set_rate(handles[j], -s)
+
+    def motor_speeds(self):
+        return np.array([-m.rate for m in self._motors])
+
+    def stop(self):
+        """Brake every joint (motor speed 0)."""
+        set_rate = _set_motor_rate
+        for h in self._motor_handles:
+            set_rate(h, 0.0)
+
+    def set_joint_angles(self, angles):
+        """Teleport the arms to ``angles`` (clipped to the limits) at rest (zero velocity)."""
+        angles = self._check_angles(angles, "angles", "TorsoWorld.set_joint_angles")
+        j = 0
+        for arm in self.arms:
+            joint = np.array(arm.base, dtype=float)
+            phi = 0.0
+            for length in arm.lengths:
+                body = self._links[j]
+                phi += float(angles[j])
+                direction = np.array([-math.sin(phi), math.cos(phi)])
+                body.position = tuple(joint + direction * length / 2)
+                body.angle = phi
+                body.velocity = (0.0, 0.0)
+                body.angular_velocity = 0.0
+                self._space.reindex_shapes_for_body(body)
+                joint = joint + direction * length
+                j += 1
+        self.stop()
+        self._io.refresh()
+
+    def link_ends(self, poses=None):
+        """World positions (n_joints, 2) of each link's distal end for given body poses."""
+        poses = self._last_poses if poses is None else poses
+        lengths = np.array([v for a in self.arms for v in a.lengths])
+        p = poses[: self.n_joints]
+        return p[:, :2] + (lengths / 2)[:, None] * np.stack([-np.sin(p[:, 2]), np.cos(p[:, 2])], axis=1)
+
+
+class PusherWorld(PhysicsWorld):
+    """A freely moving e-puck-like disc that pushes the object from any direction.
+
+    The disc is dynamic (radius ``radius``, density 1, heavily damped like the
+    objects) and is dragged by a kinematic control body through a pivot joint
+    of bounded force (``max_force``), so it pushes with bounded force and is
+    stopped by walls and the object. It does not rotate.
+
+    Parameters
+    ----------
+    radius : float
+        Disc radius (0.2).
+    start : (x, y)
+        Initial position (0, 0.3).
+    max_force : float
+        Maximum drive force (1000).
+    """
+
+    def __init__(self, *, obj="box", object_pose=(0.0, 1.3, 0.0), radius=0.2, start=(0.0, 0.3), max_force=1000.0,
+                 **kwargs):
+        self.radius = check_real(radius, "radius", low=0.0, low_inclusive=False, owner="PusherWorld")
+        self.max_force = check_real(max_force, "max_force", low=0.0, low_inclusive=False, owner="PusherWorld")
+        self._start = tuple(check_array(start, "start", shape=(2,), owner="PusherWorld"))
+        super().__init__(obj=obj, object_pose=object_pose, **kwargs)
+
+    def _build_actuators(self, space):
+        control = self._new_body("pusher_control", 0.0, 0.0, body_type=pymunk.Body.KINEMATIC)
+        control.position = self._start
+        space.add(control)
+        body = self._new_body("pusher", self.object_damping, self.angular_damping)
+        body.position = self._start
+        shape = pymunk.Circle(body, self.radius)
+        shape.density = 1.0
+        shape.friction = self.friction
+        shape.filter = pymunk.ShapeFilter(categories=CAT_PUSHER)
+        shape._eb_role = "pusher"
+        space.add(body, shape)
+        pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
+        pivot.max_bias = 0.0
+        pivot.max_force = self.max_force
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = 1e6
+        space.add(pivot, gear)
+        self._control = control
+        self._pusher = body
+
+    @property
+    def pusher_index(self):
+        return self._bodies.index(self._pusher)
+
+    def pusher_position(self):
+        return np.array(self._pusher.position)
+
+    def set_velocity(self, velocity):
+        """Drive the disc at ``velocity`` (vx, vy) units/s."""
+        v = check_array(velocity, "velocity", shape=(2,), owner="PusherWorld.set_velocity")
+        self._control.velocity = (float(v[0]), float(v[1]))
+
+    def stop(self):
+        self._control.velocity = (0.0, 0.0)
+
+    def set_pusher_position(self, position):
+        """Teleport the disc (and its control body) to ``position``, at rest."""
+        p = check_array(position, "position", shape=(2,), owner="PusherWorld.set_pusher_position")
+        for b in (self._control, self._pusher):
+            b.position = (float(p[0]), float(p[1]))
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+            self._space.reindex_shapes_for_body(b)
+        self._io.refresh()
+
+    def motor_speeds(self):
+        return np.array(self._control.velocity)
+
+    def _extra_state(self):
+        return {}
+
+
+class _PlainIO:
+    """Body I/O through pymunk's attribute API (fallback; slower).
+
+    Damping is applied as a force (and torque) ``m v (d - 1) / h`` set before
+    each step: pymunk integrates it with the velocities, before the constraint
+    solve, which turns ``v`` into ``v d`` exactly as Box2D's damping does.
+    """
+
+    def __init__(self, space, bodies, lin, ang, object_body, h):
+        self._bodies = bodies
+        self._object_body = object_body
+        self._coef = [(b.mass * (kl - 1.0) / h if kl != 1.0 else 0.0, b.moment * (ka - 1.0) / h if ka != 1.0 else 0.0)
+                      for b, kl, ka in zip(bodies, lin, ang)]
+        self._state = np.zeros((len(bodies), 6))  # x, y, angle, vx, vy, w
+        self._buf = None
+
+    def refresh(self):
+        st = self._state
+        for i, b in enumerate(self._bodies):
+            p, v = b.position, b.velocity
+            st[i] = (p.x, p.y, b.angle, v.x, v.y, b.angular_velocity)
+
+    def set_forces(self):
+        for b, (cl, ca), row in zip(self._bodies, self._coef, self._state):
+            if cl:
+                b.force = (cl * row[3], cl * row[4])
+            if ca:
+                b.torque = ca * row[5]
+
+    def clear_forces(self):
+        for b in self._bodies:
+            b.force = (0.0, 0.0)
+            b.torque = 0.0
+
+    def poses(self):
+        return self._state[:, :3].copy()
+
+    def angles(self):
+        return self._state[:, 2]
+
+    def loop(self, n, before, stop, nsub, h, step):
+        self._buf = buf = np.empty((n, len(self._bodies), 3))
+        self._contacts = contacts = []
+        self.refresh()
+        t = 0
+        while t < n:
+            if before is not None and before(t):
+                break
+            for _ in range(nsub):
+                self.set_forces()
+                step(h)
+                self.refresh()
+            buf[t] = self._state[:, :3]
+            contacts.append(self.contacts() if self._object_body is not None else _NO_CONTACTS)
+            t += 1
+            if stop is not None and stop(t - 1):
+                break
+        return t
+
+    def recorded(self, t):
+        return self._buf[:t], self._contacts[:t]
+
+    def contacts(self):
+        body = self._object_body
+        if body is None:
+            return _NO_CONTACTS
+        points = []
+
+        def collect(arbiter):
+            for cp in arbiter.contact_point_set.points:
+                a, b = cp.point_a, cp.point_b
+                points.append(((a.x + b.x) / 2, (a.y + b.y) / 2))
+
+        body.each_arbiter(collect)
+        return np.array(points, dtype=float).reshape(-1, 2)
+
+
+_NO_CONTACTS = np.zeros((0, 2))
+
+
+class _BatchIO:
+    """Body and contact I/O through pymunk's batch API, with reused buffers.
+
+    One ``cpSpaceEachBody`` call reads position, angle and velocities of every
+    body into pymunk's own float array (viewed by numpy without copying); one
+    more writes the damping forces and torques (see :class:`_PlainIO`).
+    """
+
+    def __init__(self, space, bodies, lin, ang, object_body, h):
+        B = _batch
+        ffi, lib = B.ffi, B.lib
+        self._lib = lib
+        self._ffi = ffi
+        self._space_ptr = space._space
+        self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+        self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+        get_flags = B.BodyFields.POSITION | B.BodyFields.ANGLE | B.BodyFields.VELOCITY | B.BodyFields.ANGULAR_VELOCITY
+        set_flags = B.BodyFields.FORCE | B.BodyFields.TORQUE
+        layout = B.get_body_layout(get_flags)
+        set_layout = B.get_body_layout(set_flags)
+        pos = layout[B.BodyFields.POSITION][0]
+        ang_c = layout[B.BodyFields.ANGLE][0]
+        vel = layout[B.BodyFields.VELOCITY][0]
+        w = layout[B.BodyFields.ANGULAR_VELOCITY][0]
+        if (w != vel + 2 or set_layout[B.BodyFields.FORCE][0] != 0 or set_layout[B.BodyFields.TORQUE][0] != 2
+                or set_layout.float_stride != 3):
+            raise RuntimeError("unexpected pymunk batch layout")
+        self._stride = layout.float_stride
+        # Body order: read the ids once.
+        ids_buf = B.Buffer()
+        B.get_space_bodies(space, B.BodyFields.BODY_ID, ids_buf)
+        ids = list(memoryview(ids_buf.int_buf()).cast("P"))
+        n_rows = len(ids)
+        self._n_rows = n_rows
+        index = {b.id: i for i, b in enumerate(bodies)}
+        rows = np.full(len(bodies), -1)
+        coef = np.zeros((n_rows, 3))
+        for row, body_id in enumerate(ids):
+            if body_id in index:
+                i = index[body_id]
+                rows[i] = row
+                b = bodies[i]
+                if lin[i] != 1.0:
+                    coef[row, 0:2] = b.mass * (lin[i] - 1.0) / h
+                if ang[i] != 1.0:
+                    coef[row, 2] = b.moment * (ang[i] - 1.0) / h
+        if (rows < 0).any():
+            raise RuntimeError("a world body is missing from the space")
+        self._rows = rows
+        self._coef = coef
+        self._get_buf = B.Buffer()
+        self._get_data = ffi.new("pmBatchedData *")
+        self._get_data.fields = get_flags.value
+        self._get_data.floatArray = self._get_buf._float_arr
+        self._get_data.intArray = self._get_buf._int_arr
+        # First read sizes pymunk's array; it never reallocates afterwards for
+        # the same number of bodies, so a numpy view on it stays valid.
+        self._fetch()
+        self._arr_addr = int(ffi.cast("uintptr_t", self._get_buf._float_arr.arr))
+        self._view = np.frombuffer(ffi.buffer(self._get_buf._float_arr.arr, 8 * n_rows * self._stride),
+                                   dtype=np.float64).reshape(n_rows, self._stride)
+        self._vel_view = self._view[:, vel:vel + 3]
+        self._pose_index = (rows[:, None], np.array([pos, pos + 1, ang_c])[None, :])
+        self._ang_index = (rows, ang_c)
+        self._set_array = np.zeros((n_rows, 3))
+        self._set_buf = B.Buffer()
+        self._set_buf.set_float_buf(self._set_array)
+        self._set_data = ffi.new("pmBatchedData *")
+        self._set_data.fields = set_flags.value
+        self._set_data.floatArray = self._set_buf._float_arr
+        self._set_data.intArray = self._set_buf._int_arr
+        self._object_id = None if object_body is None else object_body.id
+        if object_body is not None:
+            af = B.ArbiterFields
+            arb_flags = af.BODY_A_ID | af.BODY_B_ID | af.CONTACT_COUNT | af.POINT_A_1 | af.POINT_B_1 | af.POINT_A_2 \
+                | af.POINT_B_2
+            alay = B.get_arbiter_layout(arb_flags)
+            if (alay.float_stride, alay.int_stride) != (8, 3) or alay[af.CONTACT_COUNT][0] != 2:
+                raise RuntimeError("unexpected pymunk arbiter layout")
+            self._arb_buf = B.Buffer()
+            self._arb_data = ffi.new("pmBatchedData *")
+            self._arb_data.fields = arb_flags.value
+            self._arb_data.floatArray = self._arb_buf._float_arr
+            self._arb_data.intArray = self._arb_buf._int_arr
+            self._arb_fn = ffi.addressof(lib, "pmSpaceArbiterIteratorFuncBatched")
+        self._buf = None
+
+    def _fetch(self):
+        self._get_buf._float_arr.num = 0
+        self._lib.cpSpaceEachBody(self._space_ptr, self._get_fn, self._get_data)
+
+    def _check(self):
+        arr = self._get_buf._float_arr
+        if int(self._ffi.cast("uintptr_t", arr.arr)) != self._arr_addr or arr.num != self._n_rows * self._stride:
+            raise RuntimeError("pymunk reallocated its batch buffer")  # pragma: no cover
+
+    def refresh(self):
+        self._fetch()
+        self._check()
+
+    def set_forces(self):
+        np.multiply(self._vel_view, self._coef, out=self._set_array)
+        self._set_buf._float_arr.num = 0
+        self._lib.cpSpaceEachBody(self._space_ptr, self._set_fn, self._set_data)
+
+    def clear_forces(self):
+        self._set_array[:] = 0.0
+        self._set_buf._float_arr.num = 0
+        self._lib.cpSpaceEachBody(self._space_ptr, self._set_fn, self._set_data)
+
+    def poses(self):
+        return self._view[self._pose_index]
+
+    def angles(self):
+        return self._view[self._ang_index]
+
+    def loop(self, n, before, stop, nsub, h, step):
+        """The world loop with every per-step operation inlined (hot path)."""
+        self.refresh()
+        buf = self._buf = np.empty((n, self._n_rows, self._stride))
+        self._raw_ints = raw_ints = []
+        self._raw_floats = raw_floats = []
+        self._raw_steps = raw_steps = []
+        lib = self._lib
+        each_body = lib.cpSpaceEachBody
+        cp_step = lib.cpSpaceStep
+        ptr = self._space_ptr
+        get_fn, get_data, set_fn, set_data = self._get_fn, self._get_data, self._set_fn, self._set_data
+        gfa = self._get_buf._float_arr
+        sfa = self._set_buf._float_arr
+        vel, coef, out = self._vel_view, self._coef, self._set_array
+        multiply = np.multiply
+        view = self._view
+        track = self._object_id is not None
+        if track:
+            each_arb = lib.cpSpaceEachCachedArbiter
+            arb_fn, arb_data = self._arb_fn, self._arb_data
+            afa = self._arb_buf._float_arr
+            aia = self._arb_buf._int_arr
+            buffer = self._ffi.buffer
+        t = 0
+        while t < n:
+            if before is not None and before(t):
+                break
+            for _ in range(nsub):
+                multiply(vel, coef, out=out)  # damping forces from the current velocities
+                sfa.num = 0
+                each_body(ptr, set_fn, set_data)
+                cp_step(ptr, h)
+                gfa.num = 0
+                each_body(ptr, get_fn, get_data)
+            buf[t] = view
+            if track:
+                afa.num = 0
+                aia.num = 0
+                each_arb(ptr, arb_fn, arb_data)
+                k = aia.num // 3
+                if k:
+                    raw_ints.append(buffer(aia.arr, 24 * k)[:])
+                    raw_floats.append(buffer(afa.arr, 64 * k)[:])
+                    raw_steps.append((t, k))
+            t += 1
+            if stop is not None and stop(t - 1):
+                break
+        sfa.num = out.size
+        return t
+
+    def recorded(self, t):
+        raw = self._buf[:t]
+        poses = raw[:, self._pose_index[0], self._pose_index[1]]
+        if self._object_id is None or not self._raw_steps:
+            return poses, [_NO_CONTACTS] * t
+        ints = np.frombuffer(b"".join(self._raw_ints), dtype=np.uint64).reshape(-1, 3)
+        floats = np.frombuffer(b"".join(self._raw_floats), dtype=np.float64).reshape(-1, 8)
+        step_of = np.repeat([s for s, _ in self._raw_steps], [n for _, n in self._raw_steps])
+        return poses, self._split_contacts(t, ints, floats, step_of)
+
+    def _split_contacts(self, t, ints, floats, step_of):
+        oid = self._object_id
+        mask = ((ints[:, 0] == oid) | (ints[:, 1] == oid)) & (ints[:, 2] > 0)
+        contacts = [_NO_CONTACTS] * t
+        if not mask.any():
+            return contacts
+        sel = floats[mask]
+        count = ints[mask, 2]
+        steps = step_of[mask]
+        p1 = (sel[:, 0:2] + sel[:, 2:4]) / 2
+        p2 = (sel[:, 4:6] + sel[:, 6:8]) / 2
+        two = count >= 2
+        pts = np.concatenate([p1, p2[two]], axis=0)
+        pst = np.concatenate([steps, steps[two]])
+        order = np.argsort(pst, kind="stable")
+        pts, pst = pts[order], pst[order]
+        bounds = np.searchsorted(pst, np.arange(t + 1))
+        for k in np.unique(pst):
+            contacts[k] = pts[bounds[k]:bounds[k + 1]]
+        return contacts
+
+    def contacts(self):
+        if self._object_id is None:
+            return _NO_CONTACTS
+        buf = self._arb_buf
+        buf._float_arr.num = 0
+        buf._int_arr.num = 0
+        self._lib.cpSpaceEachCachedArbiter(self._space_ptr, self._arb_fn, self._arb_data)
+        n = buf._int_arr.num // 3
+        if n == 0:
+            return _NO_CONTACTS
+        ffi = self._ffi
+        ints = np.frombuffer(ffi.buffer(buf._int_arr.arr, 24 * n)[:], dtype=np.uint64).reshape(n, 3)
+        floats = np.frombuffer(ffi.buffer(buf._float_arr.arr, 64 * n)[:], dtype=np.float64).reshape(n, 8)
+        return self._split_contacts(1, ints, floats, np.zeros(n, dtype=np.int64))[0]

@@ -1,0 +1,405 @@
+"""Sensing: sensory interest points (SIPs), velocities, haptic signals and events.
+
+This layer knows nothing of pymunk. It turns a block of recorded body poses
+(``(T, n_bodies, 3)``: x, y, angle per world step) and the object's contact
+points per step into, for every SIP and step, a position, a velocity and a
+haptic signal, and detects events. Formulas and defaults follow the authors'
+code (``original-implementation-facts.md`` §3-§4):
+
+* **position**: a point fixed on a body (e.g. the distal end of a link), or a
+  point at a fixed *world-axes* offset from a body's origin (the circle's
+  lateral marker);
+* **velocity**: ``v_t = gain * (p_t - p_{t-lag})`` with gain 5 and lag 7 steps,
+  zero until ``lag + 1`` samples exist since the last reset, rescaled to unit
+  norm when ``|v| > 1`` (so ``|v|`` is in [0, 1]);
+* **haptic**: every step ``h <- h / decay`` (1.3), then, if an object contact
+  point lies within ``haptic_radius`` (0.5) of the SIP, ``h = 1 - d / radius``
+  for the nearest one. Object SIPs get haptics too;
+* **events** (the paper's definition, §2.5): a change of speed of a SIP (its
+  ``|v|`` rising to ``speed_on`` or falling below ``speed_off``) or a change of
+  its haptic signal (``h`` rising to ``haptic_on``, falling below
+  ``haptic_off``). Each event carries its causal context
+  ``C = {s_j : j != i, h_j > context_haptic or |v_j| > context_speed}`` and a
+  copy of every SIP's state at that step. ``event_kinds=('speed_up',)``,
+  ``context_sips=<arm SIPs>``, ``context_haptic=0.3``, ``context_speed=inf``
+  reproduces the original code (onsets only, arm SIPs touching the object).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from explauto_bimanual._validation import check_choice, check_int, check_real
+
+__all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
+
+#: The event kinds: speed onset/offset and haptic onset/offset.
+EVENT_KINDS = ("speed_up", "speed_down", "touch", "release")
+
+
+@dataclasses.dataclass(frozen=True)
+class SIPSpec:
+    """Where a SIP sits: ``offset`` in the frame of dynamic body ``body``.
+
+    With ``rotates=False`` the offset is in world axes from the body origin
+    (the point does not turn with the body).
+    """
+
+    name: str
+    body: int
+    offset: tuple[float, float] = (0.0, 0.0)
+    rotates: bool = True
+    group: str = "arm"  # 'arm', 'object' or 'pusher'
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorConfig:
+    """Sensing constants (defaults: the original code's, events per the paper)."""
+
+    velocity_gain: float = 5.0
+    velocity_lag: int = 7
+    max_speed: float = 1.0
+    haptic_radius: float = 0.5
+    haptic_decay: float = 1.3
+    speed_on: float = 0.2
+    speed_off: float = 0.2
+    haptic_on: float = 0.3
+    haptic_off: float = 0.1
+    event_kinds: tuple[str, ...] = EVENT_KINDS
+    context_speed: float = 0.01
+    context_haptic: float = 0.01
+    context_sips: tuple[int, ...] | None = None
+
+    def __post_init__(self):
+        o = "SensorConfig"
+        check_real(self.velocity_gain, "velocity_gain", low=0.0, low_inclusive=False, owner=o)
+        check_int(self.velocity_lag, "velocity_lag", low=1, high=10000, owner=o)
+        check_real(self.max_speed, "max_speed", low=0.0, low_inclusive=False, owner=o)
+        check_real(self.haptic_radius, "haptic_radius", low=0.0, low_inclusive=False, owner=o)
+        check_real(self.haptic_decay, "haptic_decay", low=1.0, owner=o)
+        check_real(self.speed_on, "speed_on", low=0.0, low_inclusive=False, owner=o)
+        check_real(self.speed_off, "speed_off", low=0.0, high=self.speed_on, owner=o)
+        check_real(self.haptic_on, "haptic_on", low=0.0, low_inclusive=False, high=1.0, owner=o)
+        check_real(self.haptic_off, "haptic_off", low=0.0, high=self.haptic_on, owner=o)
+        for k in self.event_kinds:
+            check_choice(k, "event_kinds", EVENT_KINDS, owner=o)
+        if self.context_speed != np.inf:
+            check_real(self.context_speed, "context_speed", low=0.0, owner=o)
+        if self.context_haptic != np.inf:
+            check_real(self.context_haptic, "context_haptic", low=0.0, owner=o)
+
+    @classmethod
+    def original(cls, arm_sips=(0, 1, 2, 3, 4, 5)):
+        """The authors' code: speed onsets only; context = arm SIPs with h > 0.3."""
+        return cls(event_kinds=("speed_up",), context_speed=np.inf, context_haptic=0.3,
+                   context_sips=tuple(arm_sips))
+
+
+class Event(NamedTuple):
+    """A sensory event of SIP ``sip`` at world step ``step``.
+
+    ``positions``/``velocities``/``haptics`` hold every SIP's state at that
+    step (read-only arrays); ``context`` is the causal context (indices of the
+    other SIPs that are moving or touching); ``object_pose`` is (x, y, angle)
+    or None.
+    """
+
+    step: int
+    sip: int
+    kind: str
+    context: tuple
+    positions: np.ndarray
+    velocities: np.ndarray
+    haptics: np.ndarray
+    object_pose: np.ndarray | None
+
+    def __repr__(self):
+        return "Event(step=%d, sip=%d, kind=%r, context=%r)" % (self.step, self.sip, self.kind, self.context)
+
+
+@dataclasses.dataclass(frozen=True)
+class Observation:
+    """What the robot senses now (copies; never aliases internal state)."""
+
+    positions: np.ndarray  # (n_sips, 2)
+    velocities: np.ndarray  # (n_sips, 2)
+    haptics: np.ndarray  # (n_sips,)
+    object_pose: np.ndarray | None  # (x, y, angle)
+    events: tuple[Event, ...]  # events of the last command
+    sip_names: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """Per-step sensing of the last command (for plots and animations)."""
+
+    steps: np.ndarray  # (T,) world step index
+    body_poses: np.ndarray  # (T, n_bodies, 3)
+    positions: np.ndarray  # (T, n_sips, 2)
+    velocities: np.ndarray  # (T, n_sips, 2)
+    haptics: np.ndarray  # (T, n_sips)
+    events: tuple[Event, ...]
+
+    @classmethod
+    def concatenate(cls, parts):
+        parts = [p for p in parts if p is not None and len(p.steps)]
+        if not parts:
+            return None
+        return cls(np.concatenate([p.steps for p in parts]), np.concatenate([p.body_poses for p in parts]),
+                   np.concatenate([p.positions for p in parts]), np.concatenate([p.velocities for p in parts]),
+                   np.concatenate([p.haptics for p in parts]), tuple(e for p in parts for e in p.events))
+
+
+class SIPSensor:
+    """Computes SIP signals and events from recorded body poses and contacts.
+
+    Parameters
+    ----------
+    sips : sequence of SIPSpec
+    config : SensorConfig
+    object_body : int or None
+        Index of the object body (its pose is attached to events).
+    """
+
+    def __init__(self, sips, config=None, object_body=None):
+        self.sips = tuple(sips)
+        if not self.sips:
+            raise ValueError("The 'sips' parameter of SIPSensor must not be empty.")
+        self.config = SensorConfig() if config is None else config
+        if not isinstance(self.config, SensorConfig):
+            raise TypeError("The 'config' parameter of SIPSensor must be a SensorConfig. Got %r instead."
+                            % (self.config,))
+        self.object_body = object_body
+        n = len(self.sips)
+        self._bodies = np.array([s.body for s in self.sips])
+        self._offsets = np.array([s.offset for s in self.sips], dtype=float)
+        self._rotates = np.array([s.rotates for s in self.sips])
+        if self.config.context_sips is None:
+            self._context_mask = np.ones(n, dtype=bool)
+        else:
+            self._context_mask = np.zeros(n, dtype=bool)
+            self._context_mask[list(self.config.context_sips)] = True
+        self._kinds = frozenset(self.config.event_kinds)
+        self.reset()
+
+    @property
+    def n_sips(self):
+        return len(self.sips)
+
+    @property
+    def names(self):
+        return tuple(s.name for s in self.sips)
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        """Forget the history (velocities restart from zero, haptics to 0, detectors re-armed)."""
+        n = self.n_sips
+        lag = self.config.velocity_lag
+        self._history = np.zeros((lag, n, 2))  # the last `lag` positions, oldest first
+        self._count = 0  # samples since reset
+        self.positions = np.zeros((n, 2))
+        self.velocities = np.zeros((n, 2))
+        self.haptics = np.zeros(n)
+        # h = value * decay^-age: the value at the last contact and the steps since
+        # (exactly the same whatever the block boundaries).
+        self._hap_value = np.zeros(n)
+        self._hap_age = np.zeros(n)
+        self._moving = np.zeros(n, dtype=bool)
+        self._touching = np.zeros(n, dtype=bool)
+        self.object_pose = None
+        self.events = ()
+
+    def get_state(self):
+        """Arrays describing the sensor state (for snapshots and checkpoints)."""
+        return {"history": self._history.copy(), "count": np.array(self._count), "positions": self.positions.copy(),
+                "velocities": self.velocities.copy(), "haptics": self.haptics.copy(), "moving": self._moving.copy(),
+                "touching": self._touching.copy(), "hap_value": self._hap_value.copy(), "hap_age": self._hap_age.copy(),
+                "object_pose": np.full(3, np.nan) if self.object_pose is None else self.object_pose.copy()}
+
+    def set_state(self, state):
+        self._history = np.array(state["history"], dtype=float)
+        self._count = int(state["count"])
+        self.positions = np.array(state["positions"], dtype=float)
+        self.velocities = np.array(state["velocities"], dtype=float)
+        self.haptics = np.array(state["haptics"], dtype=float)
+        self._hap_value = np.array(state["hap_value"], dtype=float)
+        self._hap_age = np.array(state["hap_age"], dtype=float)
+        self._moving = np.array(state["moving"], dtype=bool)
+        self._touching = np.array(state["touching"], dtype=bool)
+        op = np.array(state["object_pose"], dtype=float)
+        self.object_pose = None if np.isnan(op).any() else op
+        self.events = ()
+
+    # ------------------------------------------------------------------ geometry
+    def sip_positions(self, poses):
+        """SIP positions for body poses ``(..., n_bodies, 3)`` -> ``(..., n_sips, 2)``."""
+        p = poses[..., self._bodies, :]
+        angle = np.where(self._rotates, p[..., 2], 0.0)
+        c, s = np.cos(angle), np.sin(angle)
+        ox, oy = self._offsets[:, 0], self._offsets[:, 1]
+        x = p[..., 0] + c * ox - s * oy
+        y = p[..., 1] + s * ox + c * oy
+        return np.stack([x, y], axis=-1)
+
+    # ------------------------------------------------------------------ processing
+    def process(self, steps, poses, contacts):
+        """Advance the sensor over a block of ``T`` world steps.
+
+        Parameters
+        ----------
+        steps : (T,) int array
+            World step index of each sample.
+        poses : (T, n_bodies, 3) array
+            Body poses after each step.
+        contacts : list of T arrays of shape (k_t, 2)
+            Object contact points after each step.
+
+        Returns
+        -------
+        Trajectory
+        """
+        cfg = self.config
+        T = len(poses)
+        n = self.n_sips
+        if T == 0:
+            self.events = ()
+            return Trajectory(np.zeros(0, dtype=int), poses, np.zeros((0, n, 2)), np.zeros((0, n, 2)),
+                              np.zeros((0, n)), ())
+        pos = self.sip_positions(poses)  # (T, n, 2)
+        lag = cfg.velocity_lag
+
+        # Velocity: gain * (p_t - p_{t-lag}); zero until lag+1 samples since reset.
+        full = np.concatenate([self._history, pos], axis=0)  # (lag + T, n, 2)
+        vel = full[lag:] - full[:-lag]
+        vel *= cfg.velocity_gain
+        if self._count < lag:
+            first_valid = lag - self._count
+            vel[:first_valid] = 0.0
+        else:
+            first_valid = 0
+        speed = np.sqrt(np.einsum("tij,tij->ti", vel, vel))
+        over = speed > cfg.max_speed
+        if over.any():
+            vel[over] *= (cfg.max_speed / speed[over])[:, None]
+            np.minimum(speed, cfg.max_speed, out=speed)
+
+        # Haptics: nearest contact within the radius, else geometric decay, as
+        # h = value * decay^-age (value at the last contact, age = steps since).
+        decay = cfg.haptic_decay
+        ts = np.arange(1, T + 1, dtype=float)
+        value = np.broadcast_to(self._hap_value, (T, n))
+        age = self._hap_age[None, :] + ts[:, None]
+        if any(len(c) for c in contacts):
+            dmin = np.full((T, n), np.inf)
+            for t, pts in enumerate(contacts):
+                if len(pts):
+                    diff = pos[t][:, None, :] - pts[None, :, :]
+                    dmin[t] = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff).min(axis=1))
+            has = dmin < cfg.haptic_radius
+            if has.any():
+                contact_value = 1.0 - dmin / cfg.haptic_radius
+                idx = np.arange(T)
+                last = np.maximum.accumulate(np.where(has, idx[:, None], -1), axis=0)
+                safe = np.maximum(last, 0)
+                seen = last >= 0
+                value = np.where(seen, contact_value[safe, np.arange(n)[None, :]], value)
+                age = np.where(seen, (idx[:, None] - safe).astype(float), age)
+        hap = value * np.power(decay, -age)
+
+        # Events: hysteresis state machines (vectorised), skipped when nothing can change.
+        _frozen(pos)
+        _frozen(vel)
+        _frozen(hap)
+        object_poses = None if self.object_body is None else _frozen(poses[:, self.object_body, :])
+        moving = _hysteresis(speed, cfg.speed_on, cfg.speed_off, self._moving, first_valid)
+        touching = _hysteresis(hap, cfg.haptic_on, cfg.haptic_off, self._touching, 0)
+        events = ()
+        if moving is not None or touching is not None:
+            events = self._events(steps, pos, vel, speed, hap, object_poses,
+                                  moving if moving is not None else np.broadcast_to(self._moving, (T, n)),
+                                  touching if touching is not None else np.broadcast_to(self._touching, (T, n)))
+            if moving is not None:
+                self._moving = moving[-1].copy()
+            if touching is not None:
+                self._touching = touching[-1].copy()
+
+        # Commit state.
+        self._history = full[-lag:].copy()
+        self._count += T
+        self.positions = pos[-1].copy()
+        self.velocities = vel[-1].copy()
+        self.haptics = hap[-1].copy()
+        self._hap_value = np.array(value[-1], dtype=float)
+        self._hap_age = np.array(age[-1], dtype=float)
+        self.object_pose = None if object_poses is None else object_poses[-1].copy()
+        self.events = events
+        return Trajectory(_frozen(np.asarray(steps)), _frozen(poses), pos, vel, hap, events)
+
+    def _events(self, steps, pos, vel, speed, hap, object_poses, moving, touching):
+        cfg = self.config
+        prev_m = np.concatenate([self._moving[None, :], moving[:-1]])
+        prev_t = np.concatenate([self._touching[None, :], touching[:-1]])
+        kinds = self._kinds
+        changes = []
+        if "speed_up" in kinds:
+            changes.append(("speed_up", moving & ~prev_m))
+        if "speed_down" in kinds:
+            changes.append(("speed_down", ~moving & prev_m))
+        if "touch" in kinds:
+            changes.append(("touch", touching & ~prev_t))
+        if "release" in kinds:
+            changes.append(("release", ~touching & prev_t))
+        found = []
+        for order, (kind, mask) in enumerate(changes):
+            ts, idx = np.nonzero(mask)
+            if len(ts):
+                found.extend(zip(ts.tolist(), idx.tolist(), [order] * len(ts), [kind] * len(ts)))
+        if not found:
+            return ()
+        found.sort()
+        times = [f[0] for f in found]
+        active = ((hap[times] > cfg.context_haptic) | (speed[times] > cfg.context_speed)) \
+            & self._context_mask[None, :]
+        step_list = steps[times].tolist()
+        rows = active.tolist()
+        make = Event
+        obj = object_poses
+        events = [
+            make(st, i, kind, tuple(j for j, a in enumerate(row) if a and j != i), pos[t], vel[t], hap[t],
+                 None if obj is None else obj[t])
+            for (t, i, _, kind), st, row in zip(found, step_list, rows)
+        ]
+        return tuple(events)
+
+    def observation(self):
+        """The current :class:`Observation` (copies)."""
+        return Observation(self.positions.copy(), self.velocities.copy(), self.haptics.copy(),
+                           None if self.object_pose is None else self.object_pose.copy(), self.events, self.names)
+
+
+def _frozen(a):
+    a.flags.writeable = False
+    return a
+
+
+def _hysteresis(x, on, off, initial, first_valid):
+    """State per (t, i): becomes True where x >= on, False where x < off, else keeps the previous value.
+
+    Rows before ``first_valid`` keep the previous state. Returns None when no
+    state changes in the block (the common case), so callers can skip work.
+    """
+    up = x >= on
+    down = x < off
+    if first_valid:
+        up[:first_valid] = False
+        down[:first_valid] = False
+    if not ((up.any(axis=0) & ~initial) | (down.any(axis=0) & initial)).any():
+        return None
+    T, n = x.shape
+    code = np.where(up, 1, np.where(down, 0, -1))
+    idx = np.where(code >= 0, np.arange(T)[:, None], -1)
+    last = np.maximum.accumulate(idx, axis=0)
+    return np.where(last >= 0, code[np.maximum(last, 0), np.arange(n)[None, :]] == 1, initial[None, :])

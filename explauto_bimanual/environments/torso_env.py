@@ -1,0 +1,457 @@
+"""Explauto environments over the bimanual torso and the mobile pusher.
+
+Registered in explauto as ``'bimanual_torso'`` and ``'mobile_pusher'`` (see
+:data:`CONFIGURATIONS` and :data:`PUSHER_CONFIGURATIONS`), so that::
+
+    import explauto_bimanual
+    from explauto import Environment, Experiment
+    from explauto.experiment import make_settings
+
+    env = Environment.from_configuration('bimanual_torso', 'default')
+    settings = make_settings('bimanual_torso', 'goal', 'discretized_progress', 'nearest_neighbor')
+    xp = Experiment.from_settings(settings)
+
+runs stock explauto goal babbling on the paper's robot.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from explauto import Environment
+from explauto.utils.observer import Observable
+
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state
+
+from .physics import BODIES, OBJECTS
+from .robots import BimanualTorso, ControlConfig, MobilePusher
+from .sensing import SensorConfig
+
+__all__ = [
+    "BimanualTorsoEnvironment",
+    "CONFIGURATIONS",
+    "MobilePusherEnvironment",
+    "PUSHER_CONFIGURATIONS",
+    "pusher_testcases",
+    "testcases",
+]
+
+#: Bounds of SIP positions (the original's figure limits x_lim, y_lim).
+X_LIM = (-4.0, 4.0)
+Y_LIM = (-1.5, 5.5)
+#: Bounds of the displacement of a SIP during one delta command.
+DS_LIM = 1.0
+#: Bounds of delta motor commands.
+DM_LIM = 1.0
+MODES = ("absolute", "delta")
+ARMS = ("both", "left", "right")
+
+
+def _rounded_joint_limits(robot, joints):
+    """The joint limits rounded to 2 decimals (the original's learning bounds)."""
+    lo = np.round(robot.world.joint_mins[joints], 2) + 0.0
+    hi = np.round(robot.world.joint_maxs[joints], 2) + 0.0
+    return lo, hi
+
+
+class BimanualTorsoEnvironment(Environment):
+    """The paper's two-arm torso as an Explauto environment.
+
+    Description
+        A fixed torso with two 3-joint arms on a table (pymunk, top-down),
+        optionally with an object (box, circle, triangle) to push. Sensing is
+        through 8 sensory interest points (SIPs): s0-s2 left end-effector,
+        wrist, elbow; s3-s5 the same for the right arm; s6 object centre; s7
+        object corner (box, triangle) or lateral point (circle).
+
+    Motor space m
+        ``mode='absolute'``: target joint angles of the commanded arm(s)
+        (left m0..m2 = shoulder, elbow, wrist; right m3..m5), bounded by the
+        joint limits rounded to 2 decimals::
+
+            left  [-1.26, -2.73, -2.73] .. [1.26, 0.00, 0.63]
+            right [-1.26,  0.00, -0.63] .. [1.26, 2.73, 2.73]
+
+        reached with the original's position control (see
+        :meth:`~.robots.BimanualTorso.goto`).
+        ``mode='delta'``: explauto's ``mdmsds`` convention, ``(m, dm)``: the
+        current joint angles ``m`` (context) and a delta command ``dm`` in
+        [-1, 1]^n (joint speeds 12 dm for 10 steps, braked, 25 steps). With
+        ``choose_m=False`` (default, explauto's meaning) the given ``m`` is
+        ignored and ``dm`` is applied from the current state; with
+        ``choose_m=True`` the arms first go to ``m``.
+        Finite out-of-range commands are clipped to the bounds (as explauto's
+        ``compute_motor_command``); NaN/inf, wrong lengths and non-numeric
+        commands raise ``ValueError``/``TypeError`` and leave the world unchanged.
+
+    Sensory space s
+        Positions of the selected SIPs (``sips``), x in [-4, 4], y in
+        [-1.5, 5.5] each. In delta mode ``(s, ds)``: the positions before the
+        command and their displacement during it, ds in [-1, 1].
+
+    Context
+        Delta mode keeps its state between updates when ``update(..,
+        reset=False)`` is used (``current_motor_position``,
+        ``current_sensori_position``, as explauto's ``ContextEnvironment``).
+
+    Events
+        Every command is sensed step by step; :meth:`observe` returns the SIP
+        positions, velocities, haptics, object pose and the events of the last
+        command (see :mod:`explauto_bimanual.environments.sensing`).
+
+    Reset
+        :meth:`reset` restores the initial state exactly (arms at the rest
+        posture, object at its initial pose). Explauto's ``update(m)`` resets
+        before every command by default (``reset=True``).
+
+    Arguments
+        mode : {'absolute', 'delta'}
+        arm : {'both', 'left', 'right'} -- the commanded arm(s); the other rests.
+        sips : sequence of str or int -- SIPs in the sensory vector, e.g. ('s0', 's3').
+        obj : {'none', 'box', 'circle', 'triangle'}
+        object_pose : (x, y, angle)
+        body : {'human', 'long_forearm'} or link lengths
+        choose_m : bool -- delta mode only.
+        m_mins, m_maxs, s_mins, s_maxs : array-like, optional -- override the bounds.
+        random_state : None, int or numpy.random.Generator -- for ``random_motors``.
+        world_kwargs, sensor_kwargs, control_kwargs : dict, optional --
+        passed to :class:`~.physics.TorsoWorld`, :class:`~.sensing.SensorConfig`
+        and :class:`~.robots.ControlConfig`.
+
+    Version history
+        v0: first release.
+    """
+
+    use_process = True
+
+    def __init__(self, m_mins=None, m_maxs=None, s_mins=None, s_maxs=None, *, mode="absolute", arm="both",
+                 sips=None, obj="none", object_pose=(0.0, 1.3, 0.0), body="human", choose_m=False,
+                 random_state=None, world_kwargs=None, sensor_kwargs=None, control_kwargs=None):
+        owner = "BimanualTorsoEnvironment"
+        self.mode = check_choice(mode, "mode", MODES, owner=owner)
+        self.arm = check_choice(arm, "arm", ARMS, owner=owner)
+        self.obj = check_choice(obj, "obj", OBJECTS + ("none",), owner=owner)
+        if isinstance(body, str):
+            check_choice(body, "body", tuple(BODIES), owner=owner)
+        self.body = body
+        self.choose_m = bool(choose_m)
+        self.object_pose_init = tuple(check_array(object_pose, "object_pose", shape=(3,), owner=owner))
+        self.random_state = random_state
+        self._rng = check_random_state(random_state, owner=owner)
+        self.world_kwargs = dict(world_kwargs or {})
+        self.sensor_kwargs = dict(sensor_kwargs or {})
+        self.control_kwargs = dict(control_kwargs or {})
+        self.robot = BimanualTorso(body, obj=self.obj, object_pose=self.object_pose_init,
+                                   sensor_config=SensorConfig(**self.sensor_kwargs),
+                                   control_config=ControlConfig(**self.control_kwargs), **self.world_kwargs)
+        robot = self.robot
+        if sips is None:
+            left, right = robot.arm_sip_slices[0].start, robot.arm_sip_slices[1].start
+            ee = {"both": [left, right], "left": [left], "right": [right]}[self.arm]
+            sips = ee + (list(robot.object_sips) if robot.world.has_object else [])
+        self.sips = tuple(self._sip_index(s) for s in sips)
+        if not self.sips:
+            raise ValueError("The 'sips' parameter of %s must name at least one SIP." % owner)
+        self._joints = robot._joints_for(None if self.arm == "both" else self.arm, owner)
+        jlo, jhi = _rounded_joint_limits(robot, self._joints)
+        n_s = 2 * len(self.sips)
+        pos_lo = np.tile([X_LIM[0], Y_LIM[0]], len(self.sips))
+        pos_hi = np.tile([X_LIM[1], Y_LIM[1]], len(self.sips))
+        if self.mode == "absolute":
+            d_m_lo, d_m_hi, d_s_lo, d_s_hi = jlo, jhi, pos_lo, pos_hi
+        else:
+            n_j = len(self._joints)
+            d_m_lo = np.concatenate([jlo, -DM_LIM * np.ones(n_j)])
+            d_m_hi = np.concatenate([jhi, DM_LIM * np.ones(n_j)])
+            d_s_lo = np.concatenate([pos_lo, -DS_LIM * np.ones(n_s)])
+            d_s_hi = np.concatenate([pos_hi, DS_LIM * np.ones(n_s)])
+        bounds = []
+        for name, value, default in (("m_mins", m_mins, d_m_lo), ("m_maxs", m_maxs, d_m_hi),
+                                     ("s_mins", s_mins, d_s_lo), ("s_maxs", s_maxs, d_s_hi)):
+            bounds.append(default if value is None else
+                          check_array(value, name, shape=(len(default),), owner=owner))
+        Environment.__init__(self, *bounds)
+        if np.any(self.conf.m_mins >= self.conf.m_maxs) or np.any(self.conf.s_mins >= self.conf.s_maxs):
+            raise ValueError("%s bounds must satisfy mins < maxs. Got m %s..%s, s %s..%s." % (
+                owner, self.conf.m_mins, self.conf.m_maxs, self.conf.s_mins, self.conf.s_maxs))
+        self._initial_state = robot.snapshot()
+        self.current_motor_position = None
+        self.current_sensori_position = None
+        self._sync_current()
+
+    # ------------------------------------------------------------------ helpers
+    def _sip_index(self, sip):
+        n = self.robot.sensor.n_sips
+        labels = self.robot.sip_labels
+        if isinstance(sip, str):
+            if sip in labels:
+                return labels.index(sip)
+            if sip in self.robot.sip_names:
+                return self.robot.sip_names.index(sip)
+            raise ValueError("The 'sips' parameter of BimanualTorsoEnvironment must name SIPs among %s (or %s). "
+                             "Got %r instead." % (list(labels), list(self.robot.sip_names), sip))
+        return check_int(sip, "sips", low=0, high=n - 1, owner="BimanualTorsoEnvironment")
+
+    def _positions(self):
+        return self.robot.sip_positions()[list(self.sips)].ravel()
+
+    def _sync_current(self):
+        self.current_motor_position = self.robot.joint_angles()[self._joints]
+        self.current_sensori_position = self._positions()
+
+    @property
+    def n_joints(self):
+        return len(self._joints)
+
+    # ------------------------------------------------------------------ explauto API
+    def reset(self):
+        """Restore the initial state exactly (rest posture, object at its initial pose)."""
+        self.robot.restore(self._initial_state)
+        self._sync_current()
+
+    def compute_motor_command(self, m_ag):
+        """Validate ``m_ag`` and clip it to the motor bounds."""
+        m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
+                        % type(self).__name__)
+        return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
+
+    def compute_sensori_effect(self, m_env):
+        m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
+                        % type(self).__name__)
+        robot = self.robot
+        arm = None if self.arm == "both" else self.arm
+        if self.mode == "absolute":
+            robot.goto(m, arm=arm)
+            self._sync_current()
+            return self.current_sensori_position.copy()
+        n = self.n_joints
+        if self.choose_m:
+            robot.goto(m[:n], arm=arm)
+        s_before = self._positions()
+        robot.delta(m[n:], arm=arm)
+        self._sync_current()
+        return np.concatenate([s_before, self.current_sensori_position - s_before])
+
+    def update(self, m_ag, reset=True, log=True):
+        """Run motor command(s) ``m_ag`` (see explauto's ``Environment.update``).
+
+        Validates the whole command before anything moves.
+        """
+        arr = np.asarray(m_ag) if not isinstance(m_ag, (str, bytes)) else m_ag
+        shape = (None, self.conf.m_ndims) if getattr(arr, "ndim", 1) == 2 else (self.conf.m_ndims,)
+        check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
+        return Environment.update(self, m_ag, reset=reset, log=log)
+
+    def random_motors(self, n=1):
+        """``n`` motor commands uniform in the motor bounds, from this environment's generator."""
+        n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
+        lo, hi = self.conf.m_mins, self.conf.m_maxs
+        return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
+
+    def observe(self):
+        """The robot's current :class:`~.sensing.Observation` (positions, velocities, haptics, object pose, events)."""
+        return self.robot.observe()
+
+    def plot(self, ax, m=None, s=None, **kwargs):
+        """Draw the current world on a matplotlib ``ax`` (see :func:`~.drawing.draw_robot`)."""
+        from .drawing import draw_robot
+
+        return draw_robot(ax, self.robot, **kwargs)
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["subscribers"] = None  # observers (e.g. a running Experiment) are not part of the environment
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        Observable.__init__(self)
+
+
+def _config(**kwargs):
+    return kwargs
+
+
+#: Registered configurations of ``'bimanual_torso'``.
+CONFIGURATIONS = {
+    "default": _config(mode="absolute", arm="both"),
+    "left_arm": _config(mode="absolute", arm="left"),
+    "right_arm": _config(mode="absolute", arm="right"),
+    "delta": _config(mode="delta", arm="both"),
+    "delta_left": _config(mode="delta", arm="left"),
+    "delta_right": _config(mode="delta", arm="right"),
+    "delta_choose_m": _config(mode="delta", arm="both", choose_m=True),
+    "box": _config(mode="absolute", arm="both", obj="box"),
+    "circle": _config(mode="absolute", arm="both", obj="circle"),
+    "triangle": _config(mode="absolute", arm="both", obj="triangle"),
+    "box_delta": _config(mode="delta", arm="both", obj="box"),
+    "circle_delta": _config(mode="delta", arm="both", obj="circle"),
+    "triangle_delta": _config(mode="delta", arm="both", obj="triangle"),
+    "long_forearm": _config(mode="absolute", arm="both", body="long_forearm"),
+    "long_forearm_delta": _config(mode="delta", arm="both", body="long_forearm"),
+}
+
+
+@functools.lru_cache(maxsize=64)
+def _testcases_cached(config_name, n_samples, seed):
+    env = BimanualTorsoEnvironment(**dict(CONFIGURATIONS[config_name], random_state=seed))
+    goals = []
+    for m in env.random_motors(n_samples):
+        goals.append(env.update(m, reset=True, log=False))
+    out = np.array(goals)
+    out.flags.writeable = False
+    return out
+
+
+def testcases(config_name, n_samples=100, seed=0):
+    """Reachable sensory goals of a configuration (``n_samples`` x s_ndims).
+
+    Each is the outcome of a random motor command executed from the reset
+    state, so every goal is reachable. Deterministic (``seed``) and cached.
+    """
+    check_choice(config_name, "config_name", tuple(CONFIGURATIONS), owner="testcases")
+    n = check_int(n_samples, "n_samples", low=1, high=100000, owner="testcases")
+    return np.array(_testcases_cached(config_name, n, int(seed)))
+
+
+class MobilePusherEnvironment(Environment):
+    """An e-puck-like disc pushing an object, as an Explauto environment.
+
+    Description
+        The freely moving pusher of the paper's Fig. 2 / Fig. 6 (right): a
+        disc that can push the object from any direction. SIPs: p0 the pusher
+        centre, then the object centre (s1) and marker (s2), with the same
+        velocity, haptic and event definitions as the torso.
+
+    Motor space m
+        ``mode='delta'`` (default), explauto's ``mdmsds`` convention: ``(m, dm)``
+        where ``m`` is the pusher position (context, x in [-2.8, 2.8], y in
+        [-0.6, 4.6]) and ``dm`` in [-1, 1]^2 a velocity command (5 dm units/s
+        for 10 steps, braked, 25 steps). ``choose_m=True`` first drives the
+        pusher to ``m``. ``mode='absolute'``: a target position.
+
+    Sensory space s
+        Positions of the SIPs (pusher, object centre, object marker); in delta
+        mode followed by their displacement during the command (in [-1, 1]).
+
+    Arguments
+        mode, obj, object_pose, choose_m, random_state, m_mins..s_maxs as for
+        :class:`BimanualTorsoEnvironment`; pusher_kwargs for
+        :class:`~.robots.MobilePusher`.
+
+    Version history
+        v0: first release.
+    """
+
+    use_process = True
+
+    def __init__(self, m_mins=None, m_maxs=None, s_mins=None, s_maxs=None, *, mode="delta", obj="box",
+                 object_pose=(0.0, 1.3, 0.0), choose_m=False, random_state=None, pusher_kwargs=None,
+                 sensor_kwargs=None):
+        owner = "MobilePusherEnvironment"
+        self.mode = check_choice(mode, "mode", MODES, owner=owner)
+        self.obj = check_choice(obj, "obj", OBJECTS + ("none",), owner=owner)
+        self.choose_m = bool(choose_m)
+        self.object_pose_init = tuple(check_array(object_pose, "object_pose", shape=(3,), owner=owner))
+        self.random_state = random_state
+        self._rng = check_random_state(random_state, owner=owner)
+        self.pusher_kwargs = dict(pusher_kwargs or {})
+        self.sensor_kwargs = dict(sensor_kwargs or {})
+        self.robot = MobilePusher(obj=self.obj, object_pose=self.object_pose_init,
+                                  sensor_config=SensorConfig(**self.sensor_kwargs), **self.pusher_kwargs)
+        n_sips = self.robot.sensor.n_sips
+        self.sips = tuple(range(n_sips))
+        p_lo, p_hi = np.array([-2.8, -0.6]), np.array([2.8, 4.6])
+        pos_lo = np.tile([X_LIM[0], Y_LIM[0]], n_sips)
+        pos_hi = np.tile([X_LIM[1], Y_LIM[1]], n_sips)
+        if self.mode == "absolute":
+            d = (p_lo, p_hi, pos_lo, pos_hi)
+        else:
+            d = (np.concatenate([p_lo, -np.ones(2)]), np.concatenate([p_hi, np.ones(2)]),
+                 np.concatenate([pos_lo, -DS_LIM * np.ones(2 * n_sips)]),
+                 np.concatenate([pos_hi, DS_LIM * np.ones(2 * n_sips)]))
+        bounds = []
+        for name, value, default in zip(("m_mins", "m_maxs", "s_mins", "s_maxs"), (m_mins, m_maxs, s_mins, s_maxs), d):
+            bounds.append(default if value is None else check_array(value, name, shape=(len(default),), owner=owner))
+        Environment.__init__(self, *bounds)
+        self._initial_state = self.robot.snapshot()
+        self._sync_current()
+
+    def _positions(self):
+        return self.robot.sip_positions().ravel()
+
+    def _sync_current(self):
+        self.current_motor_position = self.robot.position()
+        self.current_sensori_position = self._positions()
+
+    def reset(self):
+        self.robot.restore(self._initial_state)
+        self._sync_current()
+
+    def compute_motor_command(self, m_ag):
+        m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
+                        % type(self).__name__)
+        return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
+
+    def compute_sensori_effect(self, m_env):
+        m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
+                        % type(self).__name__)
+        if self.mode == "absolute":
+            self.robot.goto(m)
+            self._sync_current()
+            return self.current_sensori_position.copy()
+        if self.choose_m:
+            self.robot.goto(m[:2])
+        s_before = self._positions()
+        self.robot.delta(m[2:])
+        self._sync_current()
+        return np.concatenate([s_before, self.current_sensori_position - s_before])
+
+    def update(self, m_ag, reset=True, log=True):
+        arr = np.asarray(m_ag) if not isinstance(m_ag, (str, bytes)) else m_ag
+        shape = (None, self.conf.m_ndims) if getattr(arr, "ndim", 1) == 2 else (self.conf.m_ndims,)
+        check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
+        return Environment.update(self, m_ag, reset=reset, log=log)
+
+    def random_motors(self, n=1):
+        n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
+        lo, hi = self.conf.m_mins, self.conf.m_maxs
+        return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
+
+    def observe(self):
+        return self.robot.observe()
+
+    def plot(self, ax, m=None, s=None, **kwargs):
+        from .drawing import draw_robot
+
+        return draw_robot(ax, self.robot, **kwargs)
+
+    __getstate__ = BimanualTorsoEnvironment.__getstate__
+    __setstate__ = BimanualTorsoEnvironment.__setstate__
+
+
+#: Registered configurations of ``'mobile_pusher'``.
+PUSHER_CONFIGURATIONS = {
+    "default": _config(mode="delta", obj="box"),
+    "box": _config(mode="delta", obj="box"),
+    "circle": _config(mode="delta", obj="circle"),
+    "triangle": _config(mode="delta", obj="triangle"),
+    "absolute": _config(mode="absolute", obj="box"),
+}
+
+
+@functools.lru_cache(maxsize=16)
+def _pusher_testcases_cached(config_name, n_samples, seed):
+    env = MobilePusherEnvironment(**dict(PUSHER_CONFIGURATIONS[config_name], random_state=seed))
+    out = np.array([env.update(m, reset=True, log=False) for m in env.random_motors(n_samples)])
+    out.flags.writeable = False
+    return out
+
+
+def pusher_testcases(config_name, n_samples=100, seed=0):
+    """Reachable sensory goals of a ``'mobile_pusher'`` configuration."""
+    check_choice(config_name, "config_name", tuple(PUSHER_CONFIGURATIONS), owner="pusher_testcases")
+    n = check_int(n_samples, "n_samples", low=1, high=100000, owner="pusher_testcases")
+    return np.array(_pusher_testcases_cached(config_name, n, int(seed)))

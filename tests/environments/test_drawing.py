@@ -1,0 +1,66 @@
+"""Drawing: figures and animations render, and the simulation never imports matplotlib."""
+
+import subprocess
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from explauto_bimanual.environments import BimanualTorso, BimanualTorsoEnvironment, MobilePusher  # noqa: E402
+from explauto_bimanual.environments.drawing import draw_robot, save_animation  # noqa: E402
+
+
+def test_simulation_does_not_import_rendering():
+    code = ("import sys, explauto_bimanual.environments.robots as r, explauto_bimanual.environments.physics, "
+            "explauto_bimanual.environments.sensing; "
+            "b = r.BimanualTorso(obj='box'); b.delta([0.3] * 6); b.observe(); "
+            "print(any(m.startswith('explauto_bimanual.environments.drawing') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
+
+
+def test_draw_robot_and_env_plot(tmp_path):
+    r = BimanualTorso(obj="triangle")
+    r.delta([0.8, -0.5, -0.5, -0.8, 0.5, 0.5])
+    fig, ax = plt.subplots()
+    draw_robot(ax, r)
+    assert len(ax.patches) >= 8  # walls, torso, 6 links, object
+    fig.savefig(tmp_path / "robot.png")
+    plt.close(fig)
+    env = BimanualTorsoEnvironment(obj="circle")
+    fig, ax = plt.subplots()
+    env.plot(ax)
+    plt.close(fig)
+    fig, ax = plt.subplots()
+    draw_robot(ax, MobilePusher())
+    plt.close(fig)
+    assert (tmp_path / "robot.png").stat().st_size > 1000
+
+
+def test_save_gif_animation(tmp_path):
+    r = BimanualTorso(obj="box")
+    r.goto([0.8, -0.8, -0.5, -0.8, 0.8, 0.5])
+    path = save_animation(r, r.last_trajectory, str(tmp_path / "move.gif"), every=40, fps=10)
+    from PIL import Image
+
+    with Image.open(path) as im:
+        assert im.n_frames >= 2
+    with pytest.raises(ValueError, match="'path' parameter"):
+        save_animation(r, r.last_trajectory, str(tmp_path / "move.avi"))
+    assert not any(p.name.startswith(".tmp-") for p in tmp_path.iterdir())
+
+
+def test_velocities_and_haptics_are_drawn():
+    p = MobilePusher(obj="box", start=(0.0, 0.5))
+    p.push((0.0, 4.0), 40)
+    obs = p.observe()
+    assert np.linalg.norm(obs.velocities[0]) > 0 and obs.haptics[0] > 0
+    fig, ax = plt.subplots()
+    draw_robot(ax, p)
+    assert ax.collections  # scatter + quiver + haptic rings
+    plt.close(fig)

@@ -1,0 +1,227 @@
+"""The pymunk worlds: geometry, masses, damping, motors, limits, collisions, snapshots."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from explauto_bimanual.environments.physics import (
+    ARENA,
+    BODIES,
+    HUMAN_LENGTHS,
+    ArmSpec,
+    PusherWorld,
+    TorsoWorld,
+    WorldState,
+    human_arm,
+    lateralised_limits,
+    make_object,
+)
+
+
+def test_human_arm_geometry_and_masses():
+    np.testing.assert_allclose(HUMAN_LENGTHS, [0.6667, 0.6061, 0.5510], atol=1e-4)
+    w = TorsoWorld()
+    masses = [b.mass for b in w._bodies]
+    np.testing.assert_allclose(masses, [0.0889, 0.0735, 0.0607] * 2, atol=1e-3)
+    assert w.n_joints == 6
+    assert w.body_names[:3] == ["left_link0", "left_link1", "left_link2"]
+
+
+@pytest.mark.parametrize("kind, mass", [("box", 0.49), ("circle", 0.636), ("triangle", 0.405)])
+def test_object_masses(kind, mass):
+    w = TorsoWorld(obj=kind)
+    assert w._object_body.mass == pytest.approx(mass, abs=2e-3)
+    np.testing.assert_allclose(w.object_pose(), [0.0, 1.3, 0.0])
+
+
+def test_joint_limits_follow_the_original():
+    lo, hi = lateralised_limits("left")
+    np.testing.assert_allclose(lo, np.array([-0.4, -0.87, -0.87]) * np.pi)
+    np.testing.assert_allclose(hi, np.array([0.4, 0.0, 0.2]) * np.pi)
+    lo, hi = lateralised_limits("right")
+    np.testing.assert_allclose(lo, np.array([-0.4, 0.0, -0.2]) * np.pi)
+    np.testing.assert_allclose(hi, np.array([0.4, 0.87, 0.87]) * np.pi)
+
+
+def test_rest_posture():
+    w = TorsoWorld()
+    np.testing.assert_allclose(w.joint_angles(), [0.4 * np.pi, 0, 0, -0.4 * np.pi, 0, 0], atol=1e-12)
+
+
+def test_damping_per_step_matches_box2d():
+    # A free object in an empty world: v <- v / (1 + h c) per step, linear and angular separately.
+    w = TorsoWorld(obj="circle", object_pose=(0.0, 3.0, 0.0), gravity=(0.0, 0.0), arms=[human_arm("left")])
+    b = w._object_body
+    b.velocity = (1.0, 0.0)
+    b.angular_velocity = 2.0
+    w.step(5)
+    assert b.velocity.x == pytest.approx((1 / (1 + 0.002 * 70)) ** 5, rel=1e-9)
+    assert b.angular_velocity == pytest.approx(2.0 * (1 / (1 + 0.002 * 50)) ** 5, rel=1e-9)
+
+
+def test_plain_io_matches_batch_io():
+    a = TorsoWorld(obj="box")
+    b = TorsoWorld(obj="box", batch_io=False)
+    for w in (a, b):
+        w.set_motor_speeds(np.array([1.0, -2.0, 1.0, -1.0, 2.0, -1.0]))
+        w.run(40)
+    np.testing.assert_allclose(a.body_poses(), b.body_poses(), rtol=0, atol=1e-12)
+
+
+def test_motor_sign_is_box2d_convention():
+    w = TorsoWorld()
+    before = w.joint_angles()
+    w.set_motor_speeds(np.array([-1.0, -1.0, -1.0, 1.0, 1.0, 1.0]))
+    w.run(20)
+    after = w.joint_angles()
+    # positive speed = counter-clockwise = increasing relative angle
+    assert np.all(after[[0, 1, 2]] < before[[0, 1, 2]])
+    assert np.all(after[[3, 4, 5]] > before[[3, 4, 5]])
+    # 20 steps at 1 rad/s: about 0.04 rad
+    np.testing.assert_allclose(after[1] - before[1], -0.04, atol=0.01)
+
+
+def test_rotary_limits_hold():
+    w = TorsoWorld()
+    w.set_motor_speeds(np.full(6, 10.0))
+    w.run(400)
+    a = w.joint_angles()
+    assert np.all(a <= w.joint_maxs + 0.05) and np.all(a >= w.joint_mins - 0.05)
+    w.set_motor_speeds(np.full(6, -10.0))
+    w.run(400)
+    a = w.joint_angles()
+    assert np.all(a <= w.joint_maxs + 0.05) and np.all(a >= w.joint_mins - 0.05)
+
+
+def test_links_do_not_interpenetrate_when_folding_fast():
+    w = TorsoWorld()
+    worst = 0.0
+    for _ in range(10):
+        w.set_motor_speeds(np.array([0, 0, 0, 12.0, 12.0, 12.0]))
+        w.run(10)
+        w.stop()
+        w.run(15)
+        worst = max(worst, w.max_penetration())
+    assert worst < 0.02
+
+
+def test_walls_contain_the_object():
+    w = TorsoWorld(obj="box", object_pose=(2.5, 4.4, 0.0))
+    w._object_body.velocity = (60.0, 60.0)  # 0.12 units per step
+    w.run(300)
+    x, y, _ = w.object_pose()
+    xmin, xmax, ymin, ymax = ARENA
+    assert xmin < x < xmax and ymin < y < ymax
+
+
+def test_snapshot_restore_is_bit_identical():
+    w = TorsoWorld(obj="box")
+    w.set_motor_speeds(np.array([-3.0, 1.0, 0.5, 2.0, 1.0, 0.0]))
+    w.run(100)
+    state = w.snapshot()
+    rng = np.random.default_rng(0)
+    speeds = rng.uniform(-8, 8, (20, 6))
+
+    def play():
+        for s in speeds:
+            w.set_motor_speeds(s)
+            w.run(10)
+        return w.snapshot()
+
+    first = play()
+    w.restore(state)
+    second = play()
+    assert first.equals(second)
+    assert first.steps == state.steps + 200
+
+
+def test_world_state_arrays_round_trip():
+    w = TorsoWorld(obj="triangle")
+    w.run(10)
+    state = w.snapshot()
+    again = WorldState.from_arrays(state.to_arrays())
+    assert again.equals(state)
+    w2 = TorsoWorld(obj="triangle")
+    w2.restore(again)
+    np.testing.assert_array_equal(w2.body_poses(), w.body_poses())
+
+
+def test_restore_rejects_foreign_states():
+    w = TorsoWorld(obj="box")
+    other = TorsoWorld(obj=None).snapshot()
+    with pytest.raises(ValueError, match="shapes"):
+        w.restore(other)
+    with pytest.raises(TypeError, match="WorldState"):
+        w.restore("state")
+
+
+def test_pickle_world():
+    w = TorsoWorld(obj="circle")
+    w.set_motor_speeds(np.ones(6))
+    w.run(30)
+    clone = pickle.loads(pickle.dumps(w))
+    np.testing.assert_array_equal(clone.body_poses(), w.body_poses())
+    clone.run(10)
+    w.run(10)
+    np.testing.assert_array_equal(clone.body_poses(), w.body_poses())
+
+
+def test_custom_bodies():
+    assert BODIES["long_forearm"][1] == pytest.approx(1.5 * HUMAN_LENGTHS[1])
+    w = TorsoWorld(arms=[human_arm("left", lengths=(0.5, 0.5, 0.5, 0.5)), human_arm("right", (1.0, 1.0))])
+    assert w.n_joints == 6
+    assert [a.n_joints for a in w.arms] == [4, 2]
+    ends = w.link_ends()
+    np.testing.assert_allclose(ends.shape, (6, 2))
+
+
+def test_object_pose_teleport_and_bad_input():
+    w = TorsoWorld(obj="box")
+    w.set_object_pose((0.5, 2.0, 0.3))
+    np.testing.assert_allclose(w.object_pose(), [0.5, 2.0, 0.3])
+    before = w.object_pose()
+    with pytest.raises(ValueError, match="'pose' parameter"):
+        w.set_object_pose((np.nan, 1.0, 0.0))
+    with pytest.raises(ValueError, match="inside the arena"):
+        w.set_object_pose((10.0, 1.0, 0.0))
+    with pytest.raises(ValueError, match="shape"):
+        w.set_object_pose((1.0, 1.0))
+    np.testing.assert_array_equal(w.object_pose(), before)
+    with pytest.raises(RuntimeError, match="no object"):
+        TorsoWorld().set_object_pose((0, 1, 0))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(obj="sphere"), "'object' parameter"),
+    (dict(dt=-1.0), "'dt' parameter"),
+    (dict(iterations=0), "'iterations' parameter"),
+    (dict(link_damping=(1.0,)), "'link_damping' parameter"),
+    (dict(initial_angles=[0.0] * 5), "'initial_angles' parameter"),
+    (dict(arms=["left"]), "'arms' parameter"),
+])
+def test_bad_world_parameters(kwargs, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        TorsoWorld(**kwargs)
+
+
+def test_arm_spec_validation():
+    with pytest.raises(ValueError, match="one entry per link"):
+        ArmSpec(base=(0, 0), lengths=(1.0, 1.0), joint_mins=(0.0,), joint_maxs=(1.0, 1.0))
+    with pytest.raises(ValueError, match="joint_mins < joint_maxs"):
+        ArmSpec(base=(0, 0), lengths=(1.0,), joint_mins=(1.0,), joint_maxs=(0.0,))
+    with pytest.raises(ValueError, match="object_size"):
+        make_object("box", size=-1)
+
+
+def test_pusher_world_drives_and_pushes():
+    w = PusherWorld(obj="box", start=(0.0, 0.3))
+    w.set_velocity((0.0, 2.0))
+    w.run(400)
+    assert w.pusher_position()[1] > 0.6
+    assert w.object_pose()[1] > 1.3 + 0.05  # pushed up
+    w.stop()
+    w.run(200)
+    p = w.pusher_position()
+    w.run(50)
+    np.testing.assert_allclose(w.pusher_position(), p, atol=1e-3)

@@ -1,0 +1,251 @@
+"""The robots: the original's controllers, sensing of pushes, events, snapshots, bad input."""
+
+import numpy as np
+import pytest
+
+from explauto_bimanual.environments import BimanualTorso, ControlConfig, MobilePusher
+from tests.environments._helpers import ik, place_hand
+
+
+def test_sip_order_and_names():
+    r = BimanualTorso(obj="box")
+    assert r.sip_labels == ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
+    assert r.sip_names[:3] == ("left_end_effector", "left_wrist", "left_elbow")
+    assert r.sip_names[6:] == ("object_centre", "object_marker")
+    pos = r.observe().positions
+    # at rest the left end-effector is far left, the right far right; the box corner is its bottom-left
+    assert pos[0, 0] < -2 and pos[3, 0] > 2
+    np.testing.assert_allclose(pos[6], [0.0, 1.3], atol=1e-6)
+    np.testing.assert_allclose(pos[7], [-0.35, 0.95], atol=1e-6)
+
+
+def test_circle_marker_is_a_world_axes_lateral_point():
+    r = BimanualTorso(obj="circle", object_pose=(0.0, 1.5, 1.0))
+    np.testing.assert_allclose(r.observe().positions[7], [-0.45, 1.5], atol=1e-9)
+
+
+def test_goto_reaches_targets():
+    r = BimanualTorso()
+    target = np.array([0.6, -0.8, -0.5, -0.6, 0.8, 0.5])
+    res = r.goto(target)
+    assert res.reason in ("converged", "stalled")
+    assert res.steps <= 500
+    np.testing.assert_allclose(r.joint_angles(), target, atol=0.06)
+
+
+def test_goto_one_arm_keeps_the_other_still():
+    r = BimanualTorso()
+    before = r.joint_angles()
+    r.goto([0.5, -0.5, -0.3], arm="left")
+    after = r.joint_angles()
+    np.testing.assert_allclose(after[3:], before[3:], atol=1e-3)
+    np.testing.assert_allclose(after[:3], [0.5, -0.5, -0.3], atol=0.06)
+
+
+def test_goto_max_steps_and_sequential_mode():
+    r = BimanualTorso(control_config=ControlConfig(goto_max_steps=30))
+    res = r.goto([-1.0, -2.0, -2.0, 1.0, 2.0, 2.0])
+    assert res.steps == 30 and res.reason == "max_steps"
+    s = BimanualTorso(control_config=ControlConfig(goto_sequential=True))
+    res = s.goto([0.6, -0.8, -0.5, -0.6, 0.8, 0.5])
+    np.testing.assert_allclose(s.joint_angles(), [0.6, -0.8, -0.5, -0.6, 0.8, 0.5], atol=0.06)
+
+
+def test_goto_clips_targets_to_joint_limits():
+    r = BimanualTorso()
+    r.goto([5.0, 5.0, 5.0, -5.0, -5.0, -5.0])
+    a = r.joint_angles()
+    assert np.all(a <= r.joint_maxs + 0.02) and np.all(a >= r.joint_mins - 0.02)
+
+
+def test_delta_command_excursion():
+    r = BimanualTorso()
+    r.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    before = r.joint_angles()
+    steps = r.world.steps
+    r.delta([0.5, 0.5, 0.5, -0.5, -0.5, -0.5])
+    assert r.world.steps - steps == 25
+    moved = (r.joint_angles() - before) * np.array([1, 1, 1, -1, -1, -1])
+    # 12 * 0.5 rad/s for 10 steps of 2 ms: 0.12 rad per joint (at most 0.24 for |dm| = 1). The
+    # 40-iteration solver reaches 80-100 % of it through the heavily damped chain.
+    assert np.all(moved > 0.75 * 0.12) and np.all(moved <= 0.12 + 1e-3)
+    np.testing.assert_allclose(r.world.motor_speeds(), 0.0)
+    precise = BimanualTorso(iterations=400)
+    precise.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    before = precise.joint_angles()
+    precise.delta([0.5, 0.5, 0.5, -0.5, -0.5, -0.5])
+    moved = (precise.joint_angles() - before) * np.array([1, 1, 1, -1, -1, -1])
+    np.testing.assert_allclose(moved, 0.12, atol=0.005)
+
+
+def test_delta_is_clipped():
+    a, b = BimanualTorso(), BimanualTorso()
+    for r in (a, b):
+        r.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    a.delta([5.0] * 6)
+    b.delta([1.0] * 6)
+    np.testing.assert_array_equal(a.joint_angles(), b.joint_angles())
+
+
+def test_rest_exact_and_driven():
+    r = BimanualTorso()
+    r.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    r.rest()
+    np.testing.assert_allclose(r.joint_angles(), r.rest_angles(), atol=1e-12)
+    r.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    res = r.rest(exact=False)
+    np.testing.assert_allclose(r.joint_angles(), r.rest_angles(), atol=0.06)
+    assert res.steps > 0
+
+
+def push_setup(obj="box"):
+    r = BimanualTorso(obj=obj, object_pose=(0.0, 1.3, 0.0))
+    place_hand(r, 1, (0.75, 1.3))
+    r.reset_sensing()
+    return r
+
+
+def test_a_push_moves_the_object_and_raises_the_pushing_haptic():
+    r = push_setup()
+    start = r.object_pose()
+    q = r.joint_angles()
+    for x in np.linspace(0.7, 0.0, 8):
+        q[3:] = ik(r, 1, (x, 1.3), q[3:])
+        r.goto(q)
+    moved = r.object_pose() - start
+    assert moved[0] < -0.1  # pushed to the left
+    obs = r.observe()
+    assert obs.haptics[3] > 0.5  # right end-effector (s3) touches
+    assert obs.haptics[6] > 0.0  # the object centre feels the contact too
+    assert obs.haptics[0] == 0.0  # the left hand is far away
+    assert r.world.max_penetration() < 0.02
+
+
+def test_events_fire_on_push_onset_and_stop():
+    p = MobilePusher(obj="box", start=(0.0, 0.3))
+    p.push((0.0, 4.0), 120)  # drive up into the box for 0.24 s
+    p.push((0.0, 0.0), 120)
+    traj_events = p.events
+    p2 = MobilePusher(obj="box", start=(0.0, 0.3))
+    p2.max_pending_steps = 1  # sense after every block: same events
+    got = []
+    p2.add_listener(lambda traj: got.extend(traj.events))
+    p2.push((0.0, 4.0), 120)
+    p2.push((0.0, 0.0), 120)
+    obj_events = [e for e in got if e.sip == 1]
+    kinds = [e.kind for e in obj_events]
+    assert "speed_up" in kinds and "speed_down" in kinds
+    assert kinds.index("speed_up") < kinds.index("speed_down")
+    onset = obj_events[kinds.index("speed_up")]
+    assert 0 in onset.context  # the pusher (moving, touching) caused it
+    assert onset.haptics[0] > 0
+    # touch/release events of the pusher
+    assert "touch" in [e.kind for e in got if e.sip == 0]
+    assert len(traj_events) > 0  # last command (the stop) has the offset events
+    assert all(e.step > 120 for e in traj_events)
+
+
+def test_same_seed_same_trajectory_and_lazy_sensing_is_exact():
+    rng = np.random.default_rng(3)
+    cmds = rng.uniform(-1, 1, (30, 6))
+    runs = []
+    for pending in (10**9, 1):
+        r = BimanualTorso(obj="box")
+        r.max_pending_steps = pending
+        got = []
+        r.add_listener(lambda traj, got=got: got.extend(traj.events)) if pending == 1 else None
+        r.goto([0.3, -1.0, -1.0, -0.3, 1.0, 1.0])
+        for c in cmds:
+            r.delta(c)
+        obs = r.observe()
+        runs.append((r.world.body_poses(), obs.positions, obs.velocities, obs.haptics))
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_snapshot_commands_restore_commands_is_bit_identical():
+    r = BimanualTorso(obj="triangle")
+    r.goto([0.3, -1.0, -1.0, -0.3, 1.0, 1.0])
+    state = r.snapshot()
+    cmds = np.random.default_rng(1).uniform(-1, 1, (15, 6))
+
+    def play():
+        for c in cmds:
+            r.delta(c)
+        r.goto([0.0, -0.5, -0.5, 0.0, 0.5, 0.5])
+        return r.snapshot(), r.observe()
+
+    s1, o1 = play()
+    r.restore(state)
+    s2, o2 = play()
+    assert s1.equals(s2)
+    for name in ("positions", "velocities", "haptics"):
+        np.testing.assert_array_equal(getattr(o1, name), getattr(o2, name))
+    assert [(e.step, e.sip, e.kind) for e in o1.events] == [(e.step, e.sip, e.kind) for e in o2.events]
+
+
+def test_robot_state_array_round_trip():
+    from explauto_bimanual.environments import RobotState
+
+    r = BimanualTorso(obj="box")
+    r.delta([0.2] * 6)
+    st = r.snapshot()
+    again = RobotState.from_arrays(st.to_arrays())
+    assert again.equals(st)
+
+
+def test_observation_does_not_alias():
+    r = BimanualTorso(obj="box")
+    r.delta([0.5] * 6)
+    o = r.observe()
+    o.positions[:] = 99.0
+    o.haptics[:] = 99.0
+    o2 = r.observe()
+    assert not np.any(o2.positions == 99.0) and not np.any(o2.haptics == 99.0)
+
+
+@pytest.mark.parametrize("bad, exc", [
+    ([np.nan] * 6, ValueError), ([np.inf] + [0.0] * 5, ValueError), ([0.0] * 5, ValueError),
+    ("abcdef", TypeError), (["a"] * 6, TypeError), ([[0.0] * 6], ValueError),
+])
+def test_bad_commands_leave_the_robot_unchanged(bad, exc):
+    r = BimanualTorso(obj="box")
+    r.delta([0.3] * 6)
+    before = r.snapshot()
+    with pytest.raises(exc, match="'(dm|targets)' parameter"):
+        r.delta(bad)
+    with pytest.raises(exc, match="'(dm|targets)' parameter"):
+        r.goto(bad)
+    assert r.snapshot().equals(before)
+
+
+def test_bad_robot_parameters():
+    with pytest.raises(ValueError, match="'body' parameter"):
+        BimanualTorso("robot")
+    with pytest.raises(ValueError, match="'obj' parameter"):
+        BimanualTorso(obj="cube")
+    with pytest.raises(ValueError, match="'arm' parameter"):
+        BimanualTorso().delta([0.0] * 3, arm="middle")
+    with pytest.raises(TypeError, match="'listener'"):
+        BimanualTorso().add_listener(3)
+
+
+def test_long_forearm_body():
+    r = BimanualTorso("long_forearm")
+    h = BimanualTorso("human")
+    assert r.world.arms[0].lengths[1] == pytest.approx(1.5 * h.world.arms[0].lengths[1])
+    q = np.array([0.0, -0.5, -0.5, 0.0, 0.5, 0.5])
+    r.set_joint_angles(q)
+    h.set_joint_angles(q)
+    assert np.linalg.norm(r.end_effectors()[0]) > np.linalg.norm(h.end_effectors()[0])
+
+
+def test_pusher_goto_and_delta():
+    p = MobilePusher(obj="box", start=(0.0, 0.3))
+    res = p.goto((-1.5, 2.0))
+    assert res.reason == "converged"
+    np.testing.assert_allclose(p.position(), [-1.5, 2.0], atol=0.02)
+    before = p.position()
+    p.delta((1.0, 0.0))
+    assert p.position()[0] - before[0] == pytest.approx(5.0 * 10 * 0.002, abs=0.02)
+    assert p.sip_labels == ("p0", "s1", "s2")

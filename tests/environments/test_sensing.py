@@ -1,0 +1,156 @@
+"""Sensing on synthetic trajectories: velocity formula, clipping, haptics, events, causal context."""
+
+import numpy as np
+import pytest
+
+from explauto_bimanual.environments.sensing import SensorConfig, SIPSensor, SIPSpec
+
+
+def sensor(n=2, **cfg):
+    sips = [SIPSpec("a", 0, (0.0, 0.0)), SIPSpec("b", 1, (0.0, 0.0))][:n]
+    return SIPSensor(sips, SensorConfig(**cfg))
+
+
+def poses_line(T, v_per_step, start=(0.0, 0.0), n_bodies=2):
+    poses = np.zeros((T, n_bodies, 3))
+    t = np.arange(1, T + 1)
+    poses[:, 0, 0] = start[0] + v_per_step * t
+    poses[:, 0, 1] = start[1]
+    poses[:, 1, 0] = 5.0
+    return poses
+
+
+def run(s, poses, contacts=None, start_step=1):
+    T = len(poses)
+    steps = np.arange(start_step, start_step + T)
+    return s.process(steps, poses, contacts if contacts is not None else [np.zeros((0, 2))] * T)
+
+
+def test_velocity_formula_and_warmup():
+    s = sensor()
+    traj = run(s, poses_line(20, 0.004))
+    v = traj.velocities[:, 0, 0]
+    assert np.all(v[:7] == 0.0)  # fewer than 8 samples since reset
+    np.testing.assert_allclose(v[7:], 5 * 7 * 0.004)  # gain 5, lag 7 steps: 0.14
+    assert np.all(traj.velocities[:, 1] == 0.0)
+
+
+def test_speed_is_clipped_to_one():
+    s = sensor()
+    traj = run(s, poses_line(20, 0.1))
+    speeds = np.linalg.norm(traj.velocities[:, 0], axis=1)
+    assert speeds.max() == pytest.approx(1.0)
+    np.testing.assert_allclose(traj.velocities[10, 0], [1.0, 0.0])
+
+
+def test_velocity_continues_across_blocks():
+    a, b = sensor(), sensor()
+    poses = poses_line(30, 0.003)
+    whole = run(a, poses)
+    run(b, poses[:11], start_step=1)
+    part = run(b, poses[11:], start_step=12)
+    np.testing.assert_allclose(part.velocities, whole.velocities[11:])
+
+
+def test_rotating_and_world_axes_offsets():
+    sips = [SIPSpec("corner", 0, (1.0, 0.0), True), SIPSpec("lateral", 0, (1.0, 0.0), False)]
+    s = SIPSensor(sips)
+    poses = np.array([[[0.0, 0.0, np.pi / 2]]])
+    pos = s.sip_positions(poses)[0]
+    np.testing.assert_allclose(pos[0], [0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(pos[1], [1.0, 0.0], atol=1e-12)
+
+
+def test_haptic_contact_and_decay():
+    s = sensor()
+    T = 12
+    poses = np.zeros((T, 2, 3))
+    poses[:, 1, 0] = 5.0
+    contacts = [np.zeros((0, 2))] * T
+    contacts[2] = np.array([[0.1, 0.0], [0.3, 0.0]])  # nearest at 0.1 from SIP a
+    traj = run(s, poses, contacts)
+    h = traj.haptics[:, 0]
+    assert h[0] == 0 and h[1] == 0
+    assert h[2] == pytest.approx(1 - 0.1 / 0.5)
+    np.testing.assert_allclose(h[3:6], 0.8 / 1.3 ** np.arange(1, 4))
+    assert np.all(traj.haptics[:, 1] == 0)  # b is 5 away
+    assert np.all((traj.haptics >= 0) & (traj.haptics <= 1))
+
+
+def test_speed_events_onset_and_stop_with_context():
+    s = sensor()
+    T = 60
+    poses = np.zeros((T, 2, 3))
+    poses[:, 1, 0] = 5.0
+    x = np.zeros(T)
+    x[20:40] = np.cumsum(np.full(20, 0.01))  # moves 0.01/step for 20 steps: |v| = 0.35
+    x[40:] = x[39]
+    poses[:, 0, 0] = x
+    # b moves slowly all along: it is in a's causal context (|v| > 0.01) but never fires.
+    poses[:, 1, 1] = np.arange(T) * 0.001
+    traj = run(s, poses)
+    kinds = [(e.sip, e.kind) for e in traj.events]
+    assert kinds == [(0, "speed_up"), (0, "speed_down")]
+    up, down = traj.events
+    assert up.step == 1 + 23  # first index with |v| >= 0.2: x[23] - x[16] = 0.04
+    assert up.context == (1,)
+    np.testing.assert_allclose(up.positions, traj.positions[23])
+    assert down.step > up.step
+    assert not up.positions.flags.writeable
+
+
+def test_haptic_events_hysteresis():
+    s = sensor()
+    T = 30
+    poses = np.zeros((T, 2, 3))
+    poses[:, 1, 0] = 5.0
+    contacts = [np.zeros((0, 2))] * T
+    for t in range(5, 10):
+        contacts[t] = np.array([[0.05, 0.0]])  # h = 0.9
+    traj = run(s, poses, contacts)
+    assert [(e.sip, e.kind) for e in traj.events] == [(0, "touch"), (0, "release")]
+    touch, release = traj.events
+    assert touch.step == 6
+    # decays 0.9 / 1.3^k below 0.1 after 9 steps
+    assert release.step == 6 + 4 + 9
+
+
+def test_original_configuration_fires_onsets_only():
+    s = SIPSensor([SIPSpec("a", 0), SIPSpec("b", 1)], SensorConfig.original(arm_sips=(1,)))
+    T = 60
+    poses = np.zeros((T, 2, 3))
+    x = np.zeros(T)
+    x[20:40] = np.cumsum(np.full(20, 0.01))
+    x[40:] = x[39]
+    poses[:, 0, 0] = x
+    poses[:, 1, 0] = 0.2
+    contacts = [np.array([[0.2, 0.05]])] * T  # b touches (h = 0.9 > 0.3)
+    traj = run(s, poses, contacts)
+    events = [e for e in traj.events if e.sip == 0]
+    assert [e.kind for e in events] == ["speed_up"]
+    assert events[0].context == (1,)
+
+
+def test_reset_and_state_round_trip():
+    s = sensor()
+    run(s, poses_line(15, 0.004))
+    state = s.get_state()
+    a = run(s, poses_line(10, 0.004, start=(0.06, 0.0)), start_step=16)
+    s.set_state(state)
+    b = run(s, poses_line(10, 0.004, start=(0.06, 0.0)), start_step=16)
+    np.testing.assert_array_equal(a.velocities, b.velocities)
+    s.reset()
+    c = run(s, poses_line(10, 0.004))
+    assert np.all(c.velocities[:7] == 0)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(velocity_lag=0), "velocity_lag"),
+    (dict(haptic_decay=0.5), "haptic_decay"),
+    (dict(speed_off=0.5), "speed_off"),
+    (dict(event_kinds=("jump",)), "event_kinds"),
+    (dict(haptic_on=2.0), "haptic_on"),
+])
+def test_bad_sensor_config(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SensorConfig(**kwargs)
