@@ -31,12 +31,15 @@ def _fmt(value, limit=120):
 def check_random_state(random_state, name="random_state", owner=None):
     """Turn ``None``, an int or a ``numpy.random.Generator`` into a Generator.
 
-    ``None`` gives a fresh generator seeded from the OS; an int (>= 0) a
-    ``PCG64`` generator seeded with ``SeedSequence(int)``; a Generator is
-    returned as is (shared, not copied).
+    An int (>= 0) gives a ``PCG64`` generator seeded with ``SeedSequence(int)``;
+    a Generator is returned as is (shared, not copied). ``None`` gives a new
+    generator seeded by one draw from numpy's global generator, so that, as
+    with explauto's stock models, ``numpy.random.seed(...)`` at the top of a
+    script makes a study built through explauto's registries reproducible;
+    afterwards the object draws only from its own generator.
     """
     if random_state is None:
-        return np.random.default_rng()
+        return np.random.Generator(np.random.PCG64(np.random.randint(0, 2**31 - 1)))
     if isinstance(random_state, np.random.Generator):
         return random_state
     if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):

@@ -39,7 +39,9 @@ ENVIRONMENTS: dict[str, tuple[str, str, str, str]] = {
                       "PUSHER_CONFIGURATIONS", "pusher_testcases"),
 }
 #: name -> (module path, class name, configurations attribute)
-SENSORIMOTOR_MODELS: dict[str, tuple[str, str, str]] = {}
+SENSORIMOTOR_MODELS: dict[str, tuple[str, str, str]] = {
+    "context_nn": ("explauto_bimanual.sensorimotor_models.context_nn", "ContextNearestNeighbor", "CONFIGURATIONS"),
+}
 #: name -> (module path, class name, configurations attribute)
 INTEREST_MODELS: dict[str, tuple[str, str, str]] = {}
 

@@ -1,0 +1,400 @@
+"""``ContextNearestNeighbor``: explauto's nearest-neighbour model for any query, exact and fast.
+
+Registered in explauto as ``'context_nn'``::
+
+    from explauto import SensorimotorModel
+    sm = SensorimotorModel.from_configuration(env.conf, 'context_nn', 'default')
+
+It answers the same queries as explauto's ``nearest_neighbor`` (forward
+``m -> s``, inverse ``s -> m``, the ``mdmsds`` context query ``dm <- (m, s, ds)``)
+and *any* other split of the sensorimotor dims into inputs and outputs, all
+through :class:`~.nn_store.NNStore` (no kd-tree rebuilt per query).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from explauto.exceptions import ExplautoBootstrapError
+from explauto.sensorimotor_model.sensorimotor_model import SensorimotorModel
+from explauto.utils.config import make_configuration
+
+from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
+
+from .nn_store import NNStore
+
+__all__ = ["CONFIGURATIONS", "ContextNearestNeighbor"]
+
+_FORMAT = "explauto-bimanual/context-nn"
+_VERSION = 1
+
+
+class ContextNearestNeighbor(SensorimotorModel):
+    """Nearest-neighbour sensorimotor model answering forward, inverse and context queries.
+
+    Every ``update(m, s)`` stores the tuple ``(m, s)``. A query names input
+    dims and output dims (indices into the sensorimotor space, motor dims
+    first as in explauto's configuration) and returns the output values of the
+    stored tuple nearest to the input (the mean of the ``k`` nearest for
+    ``k > 1``).
+
+    Parameters
+    ----------
+    conf : explauto Configuration
+        Bounds of the motor and sensory spaces (``env.conf``).
+    sigma_explo_ratio : float, default=0.1
+        In ``mode == 'explore'`` motor outputs get Gaussian noise of standard
+        deviation ``sigma_explo_ratio * (m_maxs - m_mins)`` and are clipped to
+        the bounds (explauto's behaviour). ``mode = 'exploit'`` adds none.
+    normalize : bool, default=False
+        Scale every dimension by ``1 / (max - min)`` before computing distances
+        (explauto uses raw distances).
+    k : int, default=1
+        Neighbours averaged per query.
+    update_threshold : float or None, default=None
+        When set, :meth:`update` stores a tuple only if the forward prediction
+        error ``|f(m) - s|`` (normalised like the distances) exceeds it.
+    random_state : None, int or numpy.random.Generator
+        Source of the exploration noise and of bootstrap random outputs.
+    tail_size : int, default=512
+        See :class:`~.nn_store.NNStore`.
+    bootstrap_random : bool, default=True
+        explauto's rule: until two distinct sensory vectors were stored, motor
+        outputs are uniform random.
+
+    Attributes
+    ----------
+    mode : {'explore', 'exploit'}
+    t : int
+        Number of stored tuples.
+    bootstrapped_s : bool
+        True once two distinct sensory vectors were stored; before that,
+        queries with motor outputs return random motor values (explauto's rule).
+
+    Examples
+    --------
+    >>> from explauto.utils.config import make_configuration
+    >>> conf = make_configuration([-1, -1], [1, 1], [-2, -2], [2, 2])
+    >>> sm = ContextNearestNeighbor(conf, sigma_explo_ratio=0.0, random_state=0)
+    >>> sm.update([0.5, 0.0], [1.0, 0.0]); sm.update([0.0, 0.5], [0.0, 1.0])
+    True
+    True
+    >>> sm.forward_prediction([0.4, 0.1]).tolist()
+    [1.0, 0.0]
+    >>> sm.infer([0, 3], [1], [0.0, 0.9]).tolist()    # m1 given (m0, s1): a context query
+    [0.5]
+    """
+
+    def __init__(self, conf, sigma_explo_ratio=0.1, normalize=False, k=1, update_threshold=None,
+                 random_state=None, tail_size=512, bootstrap_random=True):
+        SensorimotorModel.__init__(self, conf)
+        owner = "ContextNearestNeighbor"
+        self.sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
+        self.normalize = bool(normalize)
+        self.k = check_int(k, "k", low=1, high=10**6, owner=owner)
+        self.update_threshold = None if update_threshold is None else check_real(
+            update_threshold, "update_threshold", low=0.0, owner=owner)
+        self.random_state = random_state
+        self._rng = check_random_state(random_state, owner=owner)
+        self.tail_size = tail_size
+        self.bootstrap_random = bool(bootstrap_random)
+        self.mode = "explore"
+        ranges = np.asarray(conf.ranges, dtype=float)
+        if np.any(~np.isfinite(ranges)) or np.any(ranges <= 0):
+            raise ValueError("The 'conf' parameter of %s must have finite bounds with mins < maxs. Got ranges %r."
+                             % (owner, ranges))
+        self._ranges = ranges
+        self._mins = np.asarray(conf.mins, dtype=float)
+        self._maxs = np.asarray(conf.maxs, dtype=float)
+        self._m_dims = set(conf.m_dims)
+        self._store = NNStore(conf.ndims, tail_size=tail_size)
+        self._plans = {}
+        self.t = 0
+        self.bootstrapped_s = False
+        self._first_s = None
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def store(self):
+        """The underlying :class:`~.nn_store.NNStore` (rows = concatenated (m, s))."""
+        return self._store
+
+    @property
+    def rng(self):
+        return self._rng
+
+    def size(self):
+        """Number of stored tuples."""
+        return self.t
+
+    def _check_dim_list(self, d, name, owner):
+        nd = self.conf.ndims
+        try:
+            vals = [int(v) for v in d]
+            ok = all(float(v) == int(v) for v in d)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise TypeError("The %r parameter of %s must be a sequence of ints. Got %r instead." % (name, owner, d))
+        if not vals:
+            raise ValueError("The %r parameter of %s must not be empty." % (name, owner))
+        if len(set(vals)) != len(vals) or min(vals) < 0 or max(vals) >= nd:
+            raise ValueError("The %r parameter of %s must be distinct dims in [0, %d). Got %r instead."
+                             % (name, owner, nd, list(d)))
+        return vals
+
+    def _check_dims(self, in_dims, out_dims, owner):
+        a = self._check_dim_list(in_dims, "in_dims", owner)
+        b = self._check_dim_list(out_dims, "out_dims", owner)
+        if set(a) & set(b):
+            raise ValueError("The 'in_dims' and 'out_dims' parameters of %s must not overlap. Got %r and %r instead."
+                             % (owner, list(in_dims), list(out_dims)))
+        return a, b
+
+    def _weights(self, dims):
+        return 1.0 / self._ranges[dims] if self.normalize else None
+
+    # ------------------------------------------------------------------ queries
+    def infer(self, in_dims, out_dims, x):
+        """Values on ``out_dims`` of the stored tuple nearest to ``x`` on ``in_dims``.
+
+        Raises ``ExplautoBootstrapError`` before the first tuple. Motor outputs
+        are random until two distinct sensory values were seen, and get
+        exploration noise in ``'explore'`` mode.
+        """
+        plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor.infer")
+        xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer")
+        if self.t == 0:
+            raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
+        if self.k == 1:
+            i, _ = self._store.nearest(plan.handle, xv)
+            out = self._store._data[i, plan.out_dims]
+            return self._finish(plan, out[None, :])[0]
+        return self._infer(list(plan.in_dims), list(plan.out_dims), xv[None, :])[0]
+
+    def _plan(self, in_dims, out_dims, owner):
+        """Validated, cached description of a query shape."""
+        try:
+            key = (tuple(in_dims), tuple(out_dims))
+            plan = self._plans.get(key)
+        except TypeError:
+            plan, key = None, None
+        if plan is None:
+            a, b = self._check_dims(in_dims, out_dims, owner)
+            plan = _Plan(self, a, b)
+            if key is not None:
+                self._plans[key] = plan
+        return plan
+
+    def _finish(self, plan, out):
+        """Bootstrap randomisation and exploration noise of motor outputs (in place)."""
+        motor_out = plan.motor_out
+        if not plan.any_motor:
+            return out
+        lo, hi = plan.lo, plan.hi
+        if not self.bootstrapped_s and self.bootstrap_random:
+            # explauto: while only one sensory value was seen, motor outputs are random
+            rnd = lo + (hi - lo) * self._rng.random(out.shape)
+            out[:, motor_out] = rnd[:, motor_out]
+        elif self.mode == "explore" and self.sigma_explo_ratio > 0:
+            sigma = plan.sigma
+            noise = self._rng.normal(0.0, 1.0, (len(out), len(sigma))) * sigma
+            out[:, motor_out] = np.clip(out[:, motor_out] + noise, lo[motor_out], hi[motor_out])
+        return out
+
+    def infer_batch(self, in_dims, out_dims, X):
+        """:meth:`infer` for the rows of ``X`` (n_queries, len(in_dims)) -> (n_queries, len(out_dims))."""
+        in_dims, out_dims = self._check_dims(in_dims, out_dims, "ContextNearestNeighbor.infer_batch")
+        Xv = check_array(X, "X", shape=(None, len(in_dims)), owner="ContextNearestNeighbor.infer_batch")
+        return self._infer(in_dims, out_dims, Xv)
+
+    def _infer(self, in_dims, out_dims, X):
+        if self.t == 0:
+            raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
+        plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor._infer")
+        k = min(self.k, self.t)
+        idx, _ = self._store.knn(X, in_dims, k=k, weights=self._weights(in_dims))
+        out = self._store._data[idx][:, :, out_dims].mean(axis=1)
+        return self._finish(plan, out)
+
+    def certainty(self, in_dims, x, normalized=True):
+        """Distance from ``x`` (on ``in_dims``) to the nearest stored input: small = certain.
+
+        ``normalized=True`` scales every dim by ``1 / (max - min)`` (the paper's
+        "normalized distance to the nearest point"); ``False`` gives the raw
+        Euclidean distance (the original code's). Accepts one query or a batch.
+        """
+        owner = "ContextNearestNeighbor.certainty"
+        in_dims = self._check_dim_list(in_dims, "in_dims", owner)
+        xv = check_array(x, "x", owner=owner)
+        if xv.shape[-1:] != (len(in_dims),) or xv.ndim > 2:
+            raise ValueError("The 'x' parameter of %s must have %d values per query. Got shape %s instead."
+                             % (owner, len(in_dims), xv.shape))
+        if self.t == 0:
+            raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
+        w = 1.0 / self._ranges[in_dims] if normalized else None
+        _, d = self._store.knn(xv, in_dims, k=1, weights=w)
+        return d[..., 0]
+
+    def nearest(self, in_dims, x, k=1):
+        """Indices and (model-metric) distances of the ``k`` stored tuples nearest to ``x`` on ``in_dims``."""
+        owner = "ContextNearestNeighbor.nearest"
+        in_dims = self._check_dim_list(in_dims, "in_dims", owner)
+        xv = check_array(x, "x", owner=owner)
+        if self.t == 0:
+            raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
+        return self._store.knn(xv, in_dims, k=k, weights=self._weights(in_dims))
+
+    def tuples(self):
+        """All stored tuples as ``(m, s)`` arrays (copies)."""
+        data = self._store.data
+        return data[:, self.conf.m_dims].copy(), data[:, self.conf.s_dims].copy()
+
+    # ------------------------------------------------------------------ learning
+    def prediction_error(self, m, s):
+        """|forward(m) - s| (normalised like the distances); inf while empty."""
+        mv = check_array(m, "m", shape=(self.conf.m_ndims,), owner="ContextNearestNeighbor.prediction_error")
+        sv = check_array(s, "s", shape=(self.conf.s_ndims,), owner="ContextNearestNeighbor.prediction_error")
+        if self.t == 0:
+            return np.inf
+        mode, self.mode = self.mode, "exploit"
+        try:
+            pred = self._infer(self.conf.m_dims, self.conf.s_dims, mv[None, :])[0]
+        finally:
+            self.mode = mode
+        err = pred - sv
+        if self.normalize:
+            err = err / self._ranges[self.conf.s_dims]
+        return float(np.sqrt(err @ err))
+
+    def update(self, m, s, threshold=None):
+        """Store ``(m, s)``; with a threshold only if the prediction error exceeds it.
+
+        Returns True when the tuple was stored.
+        """
+        owner = "ContextNearestNeighbor.update"
+        mv = _fast_vector(m, self.conf.m_ndims, "m", owner)
+        sv = _fast_vector(s, self.conf.s_ndims, "s", owner)
+        th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0, owner=owner)
+        if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
+            return False
+        self._store.append_unchecked(np.concatenate([mv, sv]))
+        self.t += 1
+        if not self.bootstrapped_s:
+            if self._first_s is None:
+                self._first_s = sv.copy()
+            elif not np.array_equal(sv, self._first_s):
+                self.bootstrapped_s = True
+        return True
+
+    def update_batch(self, m_list, s_list):
+        """Store many tuples at once (no threshold)."""
+        owner = "ContextNearestNeighbor.update_batch"
+        M = check_array(m_list, "m_list", shape=(None, self.conf.m_ndims), owner=owner)
+        S = check_array(s_list, "s_list", shape=(len(M), self.conf.s_ndims), owner=owner)
+        if not len(M):
+            return
+        self._store.extend(np.hstack([M, S]))
+        self.t += len(M)
+        if not self.bootstrapped_s:
+            first = S[0] if self._first_s is None else self._first_s
+            self._first_s = first.copy()
+            if np.any(np.any(S != first, axis=1)):
+                self.bootstrapped_s = True
+
+    # ------------------------------------------------------------------ persistence
+    def get_params(self):
+        return dict(sigma_explo_ratio=self.sigma_explo_ratio, normalize=self.normalize, k=self.k,
+                    update_threshold=self.update_threshold, tail_size=self.tail_size,
+                    bootstrap_random=self.bootstrap_random)
+
+    def get_state(self):
+        """Arrays and JSON-able metadata describing the whole model."""
+        arrays = {"rows": self._store._data[: self.t].copy(),
+                  "first_s": np.zeros(0) if self._first_s is None else self._first_s}
+        meta = {"params": self.get_params(), "mode": self.mode, "bootstrapped_s": self.bootstrapped_s,
+                "conf": {k: np.asarray(getattr(self.conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins",
+                                                                                "s_maxs")},
+                "rng": _rng_state(self._rng)}
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        rows = np.array(arrays["rows"], dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != self.conf.ndims:
+            raise ValueError("ContextNearestNeighbor.set_state: rows of width %d expected, got shape %s"
+                             % (self.conf.ndims, rows.shape))
+        self._store.set_state({"rows": rows})
+        self.t = len(rows)
+        fs = np.array(arrays["first_s"], dtype=float)
+        self._first_s = fs if fs.size else None
+        self.bootstrapped_s = bool(meta["bootstrapped_s"])
+        self.mode = check_choice(meta["mode"], "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
+        _set_rng_state(self._rng, meta["rng"])
+
+    def save(self, path):
+        """Write the model to ``path`` (npz + JSON metadata, atomic; see :mod:`explauto_bimanual._io`)."""
+        arrays, meta = self.get_state()
+        save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
+
+    @classmethod
+    def load(cls, path, random_state=None):
+        """Read a model written by :meth:`save` (never unpickles anything)."""
+        arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
+        c = meta["conf"]
+        conf = make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
+        model = cls(conf, random_state=random_state, **meta["params"])
+        model.set_state(arrays, meta)
+        return model
+
+
+def _fast_vector(value, n, name, owner):
+    """A float vector of length ``n``, validated (fast path first, full messages on failure)."""
+    if not isinstance(value, (str, bytes)):
+        try:
+            v = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is not None and v.shape == (n,) and np.isfinite(v).all():
+            return v
+    return check_array(value, name, shape=(n,), owner=owner)
+
+
+class _Plan:
+    """A validated query shape: dims, motor-output mask, bounds, noise scale and store handle."""
+
+    __slots__ = ("in_dims", "out_dims", "n_in", "motor_out", "any_motor", "lo", "hi", "sigma", "handle")
+
+    def __init__(self, model, in_dims, out_dims):
+        self.in_dims = np.array(in_dims)
+        self.out_dims = np.array(out_dims)
+        self.n_in = len(in_dims)
+        self.motor_out = np.array([d in model._m_dims for d in out_dims])
+        self.any_motor = bool(self.motor_out.any())
+        self.lo = model._mins[self.out_dims]
+        self.hi = model._maxs[self.out_dims]
+        self.sigma = (model.sigma_explo_ratio * (self.hi - self.lo))[self.motor_out]
+        self.handle = model._store.index(in_dims, model._weights(in_dims))
+
+
+def _rng_state(rng):
+    state = rng.bit_generator.state
+    return json.loads(json.dumps(state, default=int))
+
+
+def _set_rng_state(rng, state):
+    if state is None:
+        return
+    if state.get("bit_generator") != type(rng.bit_generator).__name__:
+        raise ValueError("random state of a %s generator cannot be loaded into a %s generator"
+                         % (state.get("bit_generator"), type(rng.bit_generator).__name__))
+    rng.bit_generator.state = state
+
+
+#: Registered configurations of ``'context_nn'``.
+CONFIGURATIONS = {
+    "default": {"sigma_explo_ratio": 0.1, "normalize": False},
+    "exact": {"sigma_explo_ratio": 0.0, "normalize": False},
+    "normalized": {"sigma_explo_ratio": 0.0, "normalize": True},
+}

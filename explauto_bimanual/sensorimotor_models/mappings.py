@@ -1,0 +1,509 @@
+"""The paper's mappings, with named inputs and outputs (§2.1, §2.3, §3.3).
+
+Each mapping wraps a :class:`~.context_nn.ContextNearestNeighbor` whose
+sensorimotor vector is laid out in named blocks, and offers ``predict``
+(forward), ``inverse`` and ``certainty`` in those terms:
+
+===========================  ======================================================  ==============================
+mapping                      paper                                                   layout (motor side | sensory)
+===========================  ======================================================  ==============================
+:class:`AbsoluteMap`         f^abs(m) = s_i; g^abs(s_i) = m                           m | s
+:class:`DeltaMotorMap`       f^Δm(m, Δm) = <m, s_i, Δs_i>; g^Δm(m, s_i, Δs_i) = Δm    m, Δm | s, Δs
+:func:`TwoSIPMap`            f_ij(s_j, Δs_j, s_i) = <s_i, Δs_i>                       p_j, v_j | p_i, v_i
+:func:`ThreeSIPMap`          f_ijk(s_j, s_k, Δs_j, Δs_k, s_i) = <s_i, Δs_i>           p_j, p_k, v_j, v_k | p_i, v_i
+:func:`TwoPointMap`          f_{6,7,j}(s_j, Δs_j, s6, s7) = <s6, s7, Δs6, Δs7>        p_j, v_j | p6, p7, v6, v7
+:func:`BimanualMap`          f(Δs_0, Δs_3, s_6) = <s_6, Δs_6, α>                      v_0, v_3 | p_6, v_6, α
+===========================  ======================================================  ==============================
+
+``p`` are SIP positions, ``v`` SIP velocities (the sensing's ``|v| <= 1``
+signal), ``Δs`` of the delta motor map is the displacement of the SIPs during
+the delta command (as in the authors' code), ``α`` the object's rotation.
+Context (the position of the SIP acted on) sits on the sensory side, as in
+explauto's ``mdmsds`` convention, so the same tuple answers forward and
+inverse queries.
+
+Examples
+--------
+>>> f = TwoSIPMap(6, 0, random_state=0)
+>>> f.update(actuator_pos=[[0.5, 1.0]], actuator_vel=[[-0.3, 0.0]], target_pos=[[0.0, 1.0]], target_vel=[[-0.2, 0.0]])
+True
+>>> velocity, alpha = f.predict(actuator_pos=[[0.5, 1.1]], actuator_vel=[[-0.3, 0.0]], target_pos=[[0.0, 1.0]])
+>>> velocity.tolist(), alpha
+([[-0.2, 0.0]], None)
+>>> f.inverse(target_pos=[[0.0, 1.0]], target_vel=[[-0.2, 0.0]])[1].tolist()  # (positions, velocities) of s_0
+[[-0.3, 0.0]]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from explauto.utils.config import make_configuration
+
+from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._validation import check_array, check_int, check_real
+
+from .context_nn import ContextNearestNeighbor
+
+__all__ = [
+    "AbsoluteMap",
+    "BimanualMap",
+    "DeltaMotorMap",
+    "Layout",
+    "SensoryMap",
+    "ThreeSIPMap",
+    "TwoPointMap",
+    "TwoSIPMap",
+    "POSITION_BOUNDS",
+]
+
+#: Default bounds of SIP positions: the original's x_lim, y_lim.
+POSITION_BOUNDS = ((-4.0, -1.5), (4.0, 5.5))
+#: Default bound of SIP velocities used for the model's bounds (the original's v_lim).
+V_LIM = 0.3
+#: Bound of the object rotation during one action (the original's ±pi/4).
+ALPHA_LIM = np.pi / 4
+
+_FORMAT = "explauto-bimanual/sensorimotor-map"
+_VERSION = 1
+
+
+class Layout:
+    """Named blocks of a sensorimotor vector: ``[(name, width, lo, hi), ...]`` for each side."""
+
+    def __init__(self, motor, sensory):
+        self.motor = [(n, int(w), np.broadcast_to(np.asarray(lo, float), (int(w),)).copy(),
+                       np.broadcast_to(np.asarray(hi, float), (int(w),)).copy()) for n, w, lo, hi in motor]
+        self.sensory = [(n, int(w), np.broadcast_to(np.asarray(lo, float), (int(w),)).copy(),
+                         np.broadcast_to(np.asarray(hi, float), (int(w),)).copy()) for n, w, lo, hi in sensory]
+        self.dims = {}
+        start = 0
+        for name, w, _, _ in self.motor + self.sensory:
+            if name in self.dims:
+                raise ValueError("duplicate block name %r" % name)
+            self.dims[name] = list(range(start, start + w))
+            start += w
+        self.n_motor = sum(w for _, w, _, _ in self.motor)
+        self.n_sensory = sum(w for _, w, _, _ in self.sensory)
+
+    def conf(self):
+        m_lo = np.concatenate([lo for _, _, lo, _ in self.motor])
+        m_hi = np.concatenate([hi for _, _, _, hi in self.motor])
+        s_lo = np.concatenate([lo for _, _, lo, _ in self.sensory])
+        s_hi = np.concatenate([hi for _, _, _, hi in self.sensory])
+        return make_configuration(m_lo, m_hi, s_lo, s_hi)
+
+    def of(self, *names):
+        return [d for n in names for d in self.dims[n]]
+
+    def width(self, name):
+        return len(self.dims[name])
+
+
+class _Map:
+    """Common machinery of the named mappings."""
+
+    layout: Layout
+
+    def _init_model(self, sigma_explo_ratio, normalize, update_threshold, random_state, k):
+        self.sigma_explo_ratio = sigma_explo_ratio
+        self.normalize = normalize
+        self.update_threshold = update_threshold
+        self.random_state = random_state
+        # No random bootstrap outputs: a mapping answers from its first tuple on.
+        self.model = ContextNearestNeighbor(self.layout.conf(), sigma_explo_ratio=sigma_explo_ratio,
+                                            normalize=normalize, k=k, update_threshold=update_threshold,
+                                            random_state=random_state, bootstrap_random=False)
+
+    # the explauto model's conf describes the layout
+    @property
+    def conf(self):
+        return self.model.conf
+
+    def size(self):
+        return self.model.size()
+
+    def __len__(self):
+        return self.model.size()
+
+    @property
+    def mode(self):
+        return self.model.mode
+
+    @mode.setter
+    def mode(self, value):
+        self.model.mode = value
+
+    def _query(self, in_names, in_values, out_names):
+        in_dims = self.layout.of(*in_names)
+        X = _stack_batch(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)
+        single = X.ndim == 1
+        out = self.model.infer_batch(in_dims, self.layout.of(*out_names), X[None] if single else X)
+        return out[0] if single else out
+
+    def _certainty(self, in_names, in_values, normalized=True):
+        X = _stack_batch(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)
+        return self.model.certainty(self.layout.of(*in_names), X, normalized=normalized)
+
+    def _update(self, values, threshold):
+        vals = _stack_batch(values, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
+                            type(self).__name__)
+        if vals.ndim != 1:
+            raise ValueError("%s.update stores one tuple at a time" % type(self).__name__)
+        return self.model.update(vals[: self.layout.n_motor], vals[self.layout.n_motor:], threshold=threshold)
+
+    def tuples(self):
+        """The stored tuples as a dict of named arrays (n, width)."""
+        data = self.model.store.data
+        return {name: data[:, dims].copy() for name, dims in self.layout.dims.items()}
+
+    def save(self, path):
+        arrays, meta = self.model.get_state()
+        meta["map"] = {"class": type(self).__name__, "init": self._init_args()}
+        save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
+
+    @classmethod
+    def load(cls, path):
+        arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
+        info = meta["map"]
+        classes = {c.__name__: c for c in (AbsoluteMap, DeltaMotorMap, SensoryMap)}
+        if info["class"] not in classes:
+            raise ValueError("%r holds an unknown mapping class %r" % (path, info["class"]))
+        obj = classes[info["class"]](**_json_to_init(info["init"]))
+        if cls is not _Map and not isinstance(obj, cls):
+            raise ValueError("%r holds a %s, not a %s" % (path, info["class"], cls.__name__))
+        obj.model.set_state(arrays, meta)
+        return obj
+
+    def _common_init(self):
+        return dict(sigma_explo_ratio=self.sigma_explo_ratio, normalize=self.normalize,
+                    update_threshold=self.update_threshold, k=self.model.k)
+
+
+def _json_to_init(init):
+    out = {}
+    for k, v in init.items():
+        if isinstance(v, list):
+            out[k] = [tuple(x) if isinstance(x, list) else x for x in v]
+        else:
+            out[k] = v
+    return out
+
+
+def _stack_batch(values, widths, owner):
+    """Concatenate named blocks into one input vector (D,) or a batch (Q, D).
+
+    A block of ``w`` values is single when it holds exactly ``w`` numbers (any
+    shape, e.g. (n_sips, 2)), batched when its trailing axes hold ``w``
+    (shape (Q, ...)); single blocks are broadcast over the batch.
+    """
+    parts = []
+    batch = None
+    for v, w in zip(values, widths):
+        a = check_array(v, "inputs", owner=owner)
+        if a.size == w:
+            parts.append(a.reshape(w))
+        elif a.ndim >= 2 and int(np.prod(a.shape[1:])) == w:
+            if batch is not None and batch != a.shape[0]:
+                raise ValueError("%s: inputs have different batch sizes (%d and %d)" % (owner, batch, a.shape[0]))
+            batch = a.shape[0]
+            parts.append(a.reshape(batch, w))
+        else:
+            raise ValueError("%s: an input block has shape %s; expected %d values (or a batch of them)"
+                             % (owner, a.shape, w))
+    if batch is None:
+        return np.concatenate(parts)
+    return np.hstack([p if p.ndim == 2 else np.broadcast_to(p, (batch, p.shape[0])) for p in parts])
+
+
+class AbsoluteMap(_Map):
+    """f^abs(m) = <s_i>: joint angles to SIP positions (and its inverse g^abs).
+
+    Parameters
+    ----------
+    m_mins, m_maxs : array-like
+        Joint bounds (e.g. ``env.conf.m_mins``).
+    n_sips : int
+        Number of SIP positions in ``s`` (2 values each).
+    position_bounds : ((x_lo, y_lo), (x_hi, y_hi))
+    sigma_explo_ratio, normalize, update_threshold, random_state, k
+        See :class:`~.context_nn.ContextNearestNeighbor`.
+    """
+
+    def __init__(self, m_mins, m_maxs, n_sips=2, *, position_bounds=POSITION_BOUNDS, sigma_explo_ratio=0.0,
+                 normalize=False, update_threshold=None, random_state=None, k=1):
+        lo = check_array(m_mins, "m_mins", shape=(None,), owner="AbsoluteMap")
+        hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="AbsoluteMap")
+        self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="AbsoluteMap")
+        self.position_bounds = tuple(tuple(float(v) for v in b) for b in position_bounds)
+        (xl, yl), (xh, yh) = self.position_bounds
+        self.layout = Layout([("m", len(lo), lo, hi)],
+                             [("s", 2 * self.n_sips, np.tile([xl, yl], self.n_sips), np.tile([xh, yh], self.n_sips))])
+        self._m = (lo.tolist(), hi.tolist())
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+
+    def _init_args(self):
+        return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips,
+                    position_bounds=[list(b) for b in self.position_bounds], **self._common_init())
+
+    def predict(self, m):
+        """SIP positions (flattened) predicted for joint angles ``m`` (one or a batch)."""
+        return self._query(["m"], [m], ["s"])
+
+    def inverse(self, s_goal):
+        """Joint angles whose stored outcome is nearest to ``s_goal``."""
+        return self._query(["s"], [s_goal], ["m"])
+
+    def certainty(self, m=None, s=None, normalized=True):
+        """Distance of ``m`` (forward) or ``s`` (inverse query) to the nearest stored one."""
+        if (m is None) == (s is None):
+            raise ValueError("AbsoluteMap.certainty needs exactly one of 'm' and 's'")
+        return self._certainty(["m"], [m], normalized) if m is not None else self._certainty(["s"], [s], normalized)
+
+    def update(self, m, s, threshold=None):
+        return self._update([m, s], threshold)
+
+
+class DeltaMotorMap(_Map):
+    """f^Δm(m, Δm) = <m, s, Δs> and g^Δm(m, s, Δs) = Δm (paper eq. 2).
+
+    Tuples are ``(m, dm | s, ds)``: joint angles and delta command, SIP
+    positions before the command and their displacement during it.
+
+    Parameters
+    ----------
+    m_mins, m_maxs : array-like
+        Joint bounds.
+    n_sips : int
+        SIPs in ``s`` (2 values each), e.g. 2 for <s0, s3>.
+    dm_limit, ds_limit : float
+        Bounds of ``dm`` (1) and ``ds`` (1).
+    """
+
+    def __init__(self, m_mins, m_maxs, n_sips=2, *, dm_limit=1.0, ds_limit=1.0, position_bounds=POSITION_BOUNDS,
+                 sigma_explo_ratio=0.0, normalize=False, update_threshold=None, random_state=None, k=1):
+        lo = check_array(m_mins, "m_mins", shape=(None,), owner="DeltaMotorMap")
+        hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="DeltaMotorMap")
+        self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="DeltaMotorMap")
+        self.dm_limit = check_real(dm_limit, "dm_limit", low=0, low_inclusive=False, owner="DeltaMotorMap")
+        self.ds_limit = check_real(ds_limit, "ds_limit", low=0, low_inclusive=False, owner="DeltaMotorMap")
+        self.position_bounds = tuple(tuple(float(v) for v in b) for b in position_bounds)
+        (xl, yl), (xh, yh) = self.position_bounds
+        n = len(lo)
+        ns = 2 * self.n_sips
+        self.layout = Layout([("m", n, lo, hi), ("dm", n, -self.dm_limit, self.dm_limit)],
+                             [("s", ns, np.tile([xl, yl], self.n_sips), np.tile([xh, yh], self.n_sips)),
+                              ("ds", ns, -self.ds_limit, self.ds_limit)])
+        self._m = (lo.tolist(), hi.tolist())
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+
+    def _init_args(self):
+        return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips, dm_limit=self.dm_limit,
+                    ds_limit=self.ds_limit, position_bounds=[list(b) for b in self.position_bounds],
+                    **self._common_init())
+
+    @property
+    def n_joints(self):
+        return self.layout.width("m")
+
+    def predict(self, m, dm):
+        """(s, ds) predicted for applying ``dm`` at joint angles ``m`` (forward f^Δm)."""
+        out = self._query(["m", "dm"], [m, dm], ["s", "ds"])
+        ns = 2 * self.n_sips
+        return out[..., :ns], out[..., ns:]
+
+    def inverse(self, m, s, ds_goal):
+        """Δm to apply at ``m`` (SIPs at ``s``) to move them by ``ds_goal`` (g^Δm)."""
+        return self._query(["m", "s", "ds"], [m, s, ds_goal], ["dm"])
+
+    def inverse_from_sensory(self, s, ds_goal):
+        """(m, Δm) of the stored tuple nearest to ``(s, ds_goal)``: where to be and what to do."""
+        out = self._query(["s", "ds"], [s, ds_goal], ["m", "dm"])
+        n = self.n_joints
+        return out[..., :n], out[..., n:]
+
+    def certainty(self, m, s=None, ds=None, dm=None, normalized=True):
+        """Distance to the nearest stored input of the forward (``m, dm``) or inverse (``m, s, ds``) query."""
+        if dm is not None:
+            return self._certainty(["m", "dm"], [m, dm], normalized)
+        if s is None or ds is None:
+            raise ValueError("DeltaMotorMap.certainty needs 'dm' (forward) or 's' and 'ds' (inverse)")
+        return self._certainty(["m", "s", "ds"], [m, s, ds], normalized)
+
+    def update(self, m, dm, s, ds, threshold=None):
+        return self._update([m, dm, s, ds], threshold)
+
+
+class SensoryMap(_Map):
+    """A purely sensory mapping between actuator SIPs and target SIPs (paper eqs. 3-4, §3.3).
+
+    Tuples are ``(actuator positions, actuator velocities | target positions,
+    target velocities[, alpha])``: how the target SIPs (e.g. the object's s6,
+    s7) move when the actuator SIPs (e.g. end-effectors s0, s3) move while at
+    given positions.
+
+    Parameters
+    ----------
+    actuators : sequence of int
+        SIP indices of the actuators (``j``, ``k``).
+    targets : sequence of int
+        SIP indices of the targets (``i``; the object's centre and corner for a
+        two-point map).
+    actuator_positions : bool, default=True
+        Include the actuators' positions as inputs (False for the simplified
+        bimanual mapping f(Δs_0, Δs_3, s_6)).
+    rotation : bool, default=False
+        Add the object rotation α as a sensory output.
+    v_limit, alpha_limit : float
+        Model bounds of velocities (0.3, the original's v_lim) and of α (π/4).
+    """
+
+    def __init__(self, actuators, targets, *, actuator_positions=True, rotation=False,
+                 position_bounds=POSITION_BOUNDS, v_limit=V_LIM, alpha_limit=ALPHA_LIM, sigma_explo_ratio=0.0,
+                 normalize=False, update_threshold=None, random_state=None, k=1):
+        owner = "SensoryMap"
+        self.actuators = tuple(check_int(a, "actuators", low=0, high=10**6, owner=owner) for a in actuators)
+        self.targets = tuple(check_int(t, "targets", low=0, high=10**6, owner=owner) for t in targets)
+        if not self.actuators or not self.targets:
+            raise ValueError("The 'actuators' and 'targets' parameters of SensoryMap must not be empty.")
+        if set(self.actuators) & set(self.targets) or len(set(self.actuators)) != len(self.actuators) or \
+                len(set(self.targets)) != len(self.targets):
+            raise ValueError("SensoryMap actuators %r and targets %r must be distinct SIPs"
+                             % (self.actuators, self.targets))
+        self.actuator_positions = bool(actuator_positions)
+        self.rotation = bool(rotation)
+        self.position_bounds = tuple(tuple(float(v) for v in b) for b in position_bounds)
+        self.v_limit = check_real(v_limit, "v_limit", low=0, low_inclusive=False, owner=owner)
+        self.alpha_limit = check_real(alpha_limit, "alpha_limit", low=0, low_inclusive=False, owner=owner)
+        (xl, yl), (xh, yh) = self.position_bounds
+        na, nt = len(self.actuators), len(self.targets)
+        motor = []
+        if self.actuator_positions:
+            motor.append(("actuator_pos", 2 * na, np.tile([xl, yl], na), np.tile([xh, yh], na)))
+        motor.append(("actuator_vel", 2 * na, -self.v_limit, self.v_limit))
+        sensory = [("target_pos", 2 * nt, np.tile([xl, yl], nt), np.tile([xh, yh], nt)),
+                   ("target_vel", 2 * nt, -self.v_limit, self.v_limit)]
+        if self.rotation:
+            sensory.append(("alpha", 1, -self.alpha_limit, self.alpha_limit))
+        self.layout = Layout(motor, sensory)
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+
+    def _init_args(self):
+        return dict(actuators=list(self.actuators), targets=list(self.targets),
+                    actuator_positions=self.actuator_positions, rotation=self.rotation,
+                    position_bounds=[list(b) for b in self.position_bounds], v_limit=self.v_limit,
+                    alpha_limit=self.alpha_limit, **self._common_init())
+
+    def _in_forward(self, actuator_pos, actuator_vel, target_pos):
+        names, vals = [], []
+        if self.actuator_positions:
+            if actuator_pos is None:
+                raise ValueError("%s needs 'actuator_pos'" % type(self).__name__)
+            names.append("actuator_pos")
+            vals.append(actuator_pos)
+        names += ["actuator_vel", "target_pos"]
+        vals += [actuator_vel, target_pos]
+        return names, vals
+
+    def predict(self, actuator_vel, target_pos, actuator_pos=None):
+        """Target velocities (and α) predicted for actuator velocities at given positions (forward).
+
+        Returns ``(target_vel, alpha)`` with ``alpha`` None without rotation;
+        ``target_vel`` has shape (n_targets, 2) (or a batch of them).
+        """
+        names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
+        outs = ["target_vel"] + (["alpha"] if self.rotation else [])
+        out = self._query(names, vals, outs)
+        nt = len(self.targets)
+        vel = out[..., : 2 * nt].reshape(out.shape[:-1] + (nt, 2))
+        return vel, (out[..., 2 * nt] if self.rotation else None)
+
+    def inverse(self, target_pos, target_vel, alpha=None, actuator_pos=None):
+        """Actuator movement that makes the targets move with ``target_vel`` (and rotate by ``alpha``).
+
+        With ``actuator_pos`` given (and part of the inputs) only velocities
+        are inferred; otherwise both where to act and how.
+
+        Returns ``(actuator_pos, actuator_vel)``, each (n_actuators, 2) (or
+        batched); ``actuator_pos`` is the given one when provided, None when
+        positions are not part of this mapping.
+        """
+        names = ["target_pos", "target_vel"]
+        vals = [target_pos, target_vel]
+        if self.rotation:
+            if alpha is None:
+                raise ValueError("%s.inverse needs 'alpha' (the wanted rotation)" % type(self).__name__)
+            names.append("alpha")
+            vals.append(np.asarray(alpha, dtype=float)[..., None] if np.ndim(alpha) else [alpha])
+        outs = ["actuator_vel"]
+        given_pos = actuator_pos is not None and self.actuator_positions
+        if given_pos:
+            names.append("actuator_pos")
+            vals.append(actuator_pos)
+        elif self.actuator_positions:
+            outs = ["actuator_pos", "actuator_vel"]
+        out = self._query(names, vals, outs)
+        na = len(self.actuators)
+        shape = out.shape[:-1] + (na, 2)
+        if outs[0] == "actuator_pos":
+            return out[..., : 2 * na].reshape(shape), out[..., 2 * na:].reshape(shape)
+        vel = out.reshape(shape)
+        return (np.asarray(actuator_pos, dtype=float) if given_pos else None), vel
+
+    def certainty(self, actuator_vel, target_pos, actuator_pos=None, normalized=True):
+        """Distance of a forward query's input to the nearest stored input (small = certain)."""
+        names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
+        return self._certainty(names, vals, normalized)
+
+    def inverse_certainty(self, target_pos, target_vel, alpha=None, normalized=True):
+        names = ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
+        vals = [target_pos, target_vel] + ([np.asarray(alpha, dtype=float)[..., None] if np.ndim(alpha) else [alpha]]
+                                           if self.rotation else [])
+        return self._certainty(names, vals, normalized)
+
+    def update(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None, threshold=None):
+        """Store one observed tuple (optionally only above a prediction-error ``threshold``)."""
+        vals = []
+        if self.actuator_positions:
+            if actuator_pos is None:
+                raise ValueError("%s.update needs 'actuator_pos'" % type(self).__name__)
+            vals.append(actuator_pos)
+        vals += [actuator_vel, target_pos, target_vel]
+        if self.rotation:
+            if alpha is None:
+                raise ValueError("%s.update needs 'alpha'" % type(self).__name__)
+            vals.append([alpha])
+        return self._update(vals, threshold)
+
+    def prediction_error(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None):
+        """|forward prediction - observed| over the sensory side, inf while empty."""
+        vals = []
+        if self.actuator_positions:
+            vals.append(actuator_pos)
+        vals += [actuator_vel, target_pos, target_vel]
+        if self.rotation:
+            vals.append([alpha])
+        v = _stack_batch(vals, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
+                         type(self).__name__)
+        return self.model.prediction_error(v[: self.layout.n_motor], v[self.layout.n_motor:])
+
+
+def TwoSIPMap(i, j, **kwargs):
+    """f_ij(s_j, Δs_j, s_i) = <s_i, Δs_i>: how SIP ``i`` moves when SIP ``j`` moves (paper eq. 3)."""
+    return SensoryMap([j], [i], **kwargs)
+
+
+def ThreeSIPMap(i, j, k, **kwargs):
+    """f_ijk(s_j, s_k, Δs_j, Δs_k, s_i) = <s_i, Δs_i>: two actuators ``j``, ``k`` act on ``i`` (eq. 4)."""
+    return SensoryMap([j, k], [i], **kwargs)
+
+
+def TwoPointMap(j, targets=(6, 7), **kwargs):
+    """f_{6,7,j}(s_j, Δs_j, s6, s7) = <s6, s7, Δs6, Δs7>: two object points, so rotations show (Fig. 6)."""
+    return SensoryMap([j], list(targets), **kwargs)
+
+
+def BimanualMap(left=0, right=3, target=6, **kwargs):
+    """The simplified bimanual mapping f(Δs_0, Δs_3, s_6) = <s_6, Δs_6, α> (§3.3)."""
+    kwargs.setdefault("rotation", True)
+    kwargs.setdefault("actuator_positions", False)
+    return SensoryMap([left, right], [target], **kwargs)

@@ -1,0 +1,133 @@
+"""NNStore: exact against brute force (hypothesis), incremental, validated."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from explauto_bimanual.sensorimotor_models.nn_store import NNStore, brute_force_knn
+
+coords = st.floats(-10, 10, allow_nan=False, width=64)
+
+
+@st.composite
+def problems(draw):
+    n_dims = draw(st.integers(1, 7))
+    n = draw(st.integers(1, 120))
+    # coarse grids make many ties; fine values make none
+    grid = draw(st.sampled_from([None, 0.5, 1.0]))
+    data = draw(hnp.arrays(np.float64, (n, n_dims), elements=coords))
+    if grid:
+        data = np.round(data / grid) * grid
+    dims = draw(st.lists(st.integers(0, n_dims - 1), min_size=1, max_size=n_dims, unique=True))
+    k = draw(st.integers(1, n))
+    weights = draw(st.one_of(st.none(), hnp.arrays(np.float64, (len(dims),), elements=st.floats(0.1, 5.0))))
+    queries = draw(hnp.arrays(np.float64, (draw(st.integers(1, 4)), len(dims)), elements=coords))
+    if grid:
+        queries = np.round(queries / grid) * grid
+    tail = draw(st.integers(1, 40))
+    split = draw(st.integers(0, n))
+    return data, dims, k, weights, queries, tail, split
+
+
+@settings(max_examples=300, deadline=None)
+@given(problems())
+def test_knn_equals_brute_force(problem):
+    data, dims, k, weights, queries, tail, split = problem
+    store = NNStore(data.shape[1], tail_size=tail)
+    store.extend(data[:split])
+    if split:
+        store.knn(queries[0], dims, k=min(k, split), weights=weights)  # builds an index mid-way
+    for row in data[split:]:
+        store.append(row)
+    idx, dist = store.knn(queries, dims, k=k, weights=weights)
+    for q, i, d in zip(queries, idx, dist):
+        bi, bd = brute_force_knn(data, q, dims, k, weights)
+        np.testing.assert_array_equal(i, bi)  # the same neighbours, ties by lowest index
+        np.testing.assert_allclose(d, bd, rtol=1e-12, atol=1e-15)  # distances up to rounding
+
+
+@settings(max_examples=200, deadline=None)
+@given(problems())
+def test_fast_nearest_equals_brute_force(problem):
+    data, dims, _, weights, queries, tail, split = problem
+    store = NNStore(data.shape[1], tail_size=tail)
+    store.extend(data[:split])
+    handle = store.index(dims, weights)
+    if split:
+        store.nearest(handle, queries[0])
+    for row in data[split:]:
+        store.append(row)
+    for q in queries:
+        i, d = store.nearest(handle, q)
+        bi, bd = brute_force_knn(data, q, dims, 1, weights)
+        assert i == bi[0]
+        assert d == pytest.approx(bd[0], rel=1e-12, abs=1e-15)
+
+
+def test_ties_broken_by_lowest_index():
+    store = NNStore(2, tail_size=3)
+    for _ in range(10):
+        store.append([1.0, 1.0])
+    store.append([0.0, 0.0])
+    idx, dist = store.knn([1.0, 1.0], [0, 1], k=4)
+    assert idx.tolist() == [0, 1, 2, 3]
+    idx, dist = store.knn([0.5, 0.5], [0, 1], k=2)
+    assert idx.tolist() == [0, 1]  # all equidistant: lowest indices
+
+
+def test_single_and_batch_shapes_and_weights():
+    rng = np.random.default_rng(0)
+    data = rng.random((500, 5))
+    store = NNStore(5, tail_size=64)
+    store.extend(data)
+    i, d = store.knn(data[10, [3, 1]], [3, 1])
+    assert i.shape == (1,) and i[0] == 10 and d[0] == 0
+    i, d = store.knn(data[:7][:, [0, 2, 4]], [0, 2, 4], k=3)
+    assert i.shape == (7, 3) and np.all(i[:, 0] == np.arange(7))
+    w = np.array([100.0, 1.0])
+    i, _ = store.knn([0.5, 0.5], [0, 1], weights=w)
+    bi, _ = brute_force_knn(data, np.array([0.5, 0.5]), [0, 1], 1, w)
+    assert i[0] == bi[0]
+
+
+def test_growth_and_memory():
+    store = NNStore(8)
+    rng = np.random.default_rng(1)
+    for _ in range(3000):
+        store.append(rng.random(8))
+    store.knn(rng.random(4), [0, 1, 2, 3])
+    store.knn(rng.random(4), [4, 5, 6, 7])
+    raw = 3000 * 8 * 8
+    assert store.nbytes() <= 3 * raw
+    assert len(store) == 3000
+    np.testing.assert_array_equal(store.data.shape, (3000, 8))
+    with pytest.raises(ValueError):
+        store.data[0, 0] = 1.0  # read-only view
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda s: s.append([1.0]), "'row' parameter"),
+    (lambda s: s.append([np.nan, 0, 0]), "'row' parameter"),
+    (lambda s: s.knn([0.0], [5]), "'dims' parameter"),
+    (lambda s: s.knn([0.0, 0.0], [1, 1]), "'dims' parameter"),
+    (lambda s: s.knn([0.0], [0], k=0), "'k' parameter"),
+    (lambda s: s.knn([0.0], [0], k=10), "'k' parameter"),
+    (lambda s: s.knn([0.0, 1.0], [0]), "'query' parameter"),
+    (lambda s: s.knn([np.inf], [0]), "'query' parameter"),
+    (lambda s: s.knn([0.0], [0], weights=[-1.0]), "'weights' parameter"),
+    (lambda s: s.knn([0.0], ["a"]), "'dims' parameter"),
+    (lambda s: s.extend([[0.0, 0.0, 0.0], [1.0, np.nan, 0.0]]), "'rows' parameter"),
+])
+def test_bad_input_leaves_store_unchanged(call, match):
+    store = NNStore(3)
+    store.extend(np.eye(3))
+    with pytest.raises((ValueError, TypeError), match=match):
+        call(store)
+    assert len(store) == 3
+
+
+def test_empty_store():
+    with pytest.raises(ValueError, match="empty"):
+        NNStore(2).knn([0.0], [0])
