@@ -43,7 +43,10 @@ SENSORIMOTOR_MODELS: dict[str, tuple[str, str, str]] = {
     "context_nn": ("explauto_bimanual.sensorimotor_models.context_nn", "ContextNearestNeighbor", "CONFIGURATIONS"),
 }
 #: name -> (module path, class name, configurations attribute)
-INTEREST_MODELS: dict[str, tuple[str, str, str]] = {}
+INTEREST_MODELS: dict[str, tuple[str, str, str]] = {
+    "context_discretized_progress": ("explauto_bimanual.interest_models.context_progress",
+                                     "ContextDiscretizedProgress", "CONFIGURATIONS"),
+}
 
 
 class RegistryConflictError(ValueError):

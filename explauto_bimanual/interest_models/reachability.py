@@ -1,0 +1,233 @@
+"""Reachability (occupancy) maps of SIPs (paper Fig. 3): where each SIP has been seen, as sampleable goals.
+
+A :class:`ReachabilityMap` is a 2-D occupancy grid over one consistent extent
+(default x in [-5, 5], y in [-1.5, 6], cells of 1/64 unit: 640 x 480, the
+extent the authors' stored maps fit). :meth:`ReachabilityMap.add` sums a
+Gaussian kernel (32 x 32 cells, FWHM 5 cells, peak 1) at a point and caps every
+cell at 100; :meth:`ReachabilityMap.sample` draws goals with probability
+proportional to occupancy, exactly (an inverse-CDF draw over the cells, then a
+uniform point inside the cell), never on an empty cell.
+
+:class:`ReachabilityMaps` holds one map per SIP.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
+
+__all__ = ["ReachabilityMap", "ReachabilityMaps", "gaussian_kernel"]
+
+_FORMAT = "explauto-bimanual/reachability-maps"
+_VERSION = 1
+
+
+def gaussian_kernel(size=32, fwhm=5.0):
+    """A ``size`` x ``size`` Gaussian with peak 1 at index ``size // 2`` (the original's kernel)."""
+    sigma = fwhm / (2.0 * np.sqrt(2.0 * np.log(2.0)))
+    r = np.arange(size) - size // 2
+    g = np.exp(-(r**2) / (2 * sigma**2))
+    return np.outer(g, g)
+
+
+class ReachabilityMap:
+    """An occupancy grid of one SIP, with Gaussian deposits and exact sampling.
+
+    Parameters
+    ----------
+    extent : (x_min, x_max, y_min, y_max)
+    cell : float
+        Cell side (1/64).
+    kernel_size, fwhm : int, float
+        Gaussian kernel (32 cells, FWHM 5 cells).
+    cap : float
+        Maximal value of a cell (100).
+    outside : {'raise', 'clip'}
+        Points outside the extent raise ``ValueError`` or are clipped to it.
+    random_state : None, int or numpy.random.Generator
+    """
+
+    def __init__(self, extent=(-5.0, 5.0, -1.5, 6.0), cell=1 / 64, kernel_size=32, fwhm=5.0, cap=100.0,
+                 outside="raise", random_state=None):
+        owner = "ReachabilityMap"
+        ext = check_array(extent, "extent", shape=(4,), owner=owner)
+        if not (ext[0] < ext[1] and ext[2] < ext[3]):
+            raise ValueError("The 'extent' parameter of %s must be (x_min, x_max, y_min, y_max) with min < max. "
+                             "Got %r instead." % (owner, tuple(ext)))
+        self.extent = tuple(float(v) for v in ext)
+        self.cell = check_real(cell, "cell", low=0.0, low_inclusive=False, owner=owner)
+        self.kernel_size = check_int(kernel_size, "kernel_size", low=1, high=10**4, owner=owner)
+        self.fwhm = check_real(fwhm, "fwhm", low=0.0, low_inclusive=False, owner=owner)
+        self.cap = check_real(cap, "cap", low=0.0, low_inclusive=False, owner=owner)
+        self.outside = check_choice(outside, "outside", ("raise", "clip"), owner=owner)
+        self.random_state = random_state
+        self._rng = check_random_state(random_state, owner=owner)
+        self.shape = (int(round((ext[1] - ext[0]) / self.cell)), int(round((ext[3] - ext[2]) / self.cell)))
+        self.grid = np.zeros(self.shape)  # [i, j]: x = x_min + (i + 0.5) cell, y = y_min + (j + 0.5) cell
+        self._kernel = gaussian_kernel(self.kernel_size, self.fwhm)
+        self._cdf = None
+        self.n_added = 0
+
+    # ------------------------------------------------------------------ geometry
+    def cell_of(self, point):
+        """Grid indices (i, j) of ``point`` (x, y), after the ``outside`` policy."""
+        p = check_array(point, "point", shape=(2,), owner="ReachabilityMap")
+        x0, x1, y0, y1 = self.extent
+        if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
+            if self.outside == "raise":
+                raise ValueError("The 'point' parameter of ReachabilityMap must lie in the extent x in [%g, %g], "
+                                 "y in [%g, %g]. Got %r instead (use outside='clip' to clip)."
+                                 % (x0, x1, y0, y1, tuple(p)))
+            p = np.array([np.clip(p[0], x0, x1), np.clip(p[1], y0, y1)])
+        i = min(int((p[0] - x0) / self.cell), self.shape[0] - 1)
+        j = min(int((p[1] - y0) / self.cell), self.shape[1] - 1)
+        return i, j
+
+    def cell_centre(self, i, j):
+        return np.array([self.extent[0] + (i + 0.5) * self.cell, self.extent[2] + (j + 0.5) * self.cell])
+
+    # ------------------------------------------------------------------ updates
+    def add(self, point, weight=1.0):
+        """Add the Gaussian kernel (times ``weight``) centred on ``point``'s cell; cells are capped."""
+        w = check_real(weight, "weight", low=0.0, owner="ReachabilityMap.add")
+        i, j = self.cell_of(point)
+        h = self.kernel_size // 2
+        i0, i1 = i - h, i - h + self.kernel_size
+        j0, j1 = j - h, j - h + self.kernel_size
+        gi0, gi1 = max(i0, 0), min(i1, self.shape[0])
+        gj0, gj1 = max(j0, 0), min(j1, self.shape[1])
+        patch = self.grid[gi0:gi1, gj0:gj1]
+        patch += w * self._kernel[gi0 - i0:gi1 - i0, gj0 - j0:gj1 - j0]
+        np.minimum(patch, self.cap, out=patch)
+        self._cdf = None
+        self.n_added += 1
+
+    def add_many(self, points, weight=1.0):
+        pts = check_array(points, "points", shape=(None, 2), owner="ReachabilityMap.add_many")
+        for p in pts:
+            self.add(p, weight)
+
+    # ------------------------------------------------------------------ read-outs
+    def occupancy(self, point):
+        """Grid value at ``point``."""
+        i, j = self.cell_of(point)
+        return float(self.grid[i, j])
+
+    @property
+    def empty(self):
+        return not self.grid.any()
+
+    def sample(self, n=1):
+        """``n`` goals (n, 2), each cell drawn with probability proportional to its occupancy.
+
+        A goal is a uniform point inside the drawn cell, so it never lies on
+        an empty cell. Raises ``ValueError`` on an empty map.
+        """
+        n = check_int(n, "n", low=1, high=10**8, owner="ReachabilityMap.sample")
+        if self.empty:
+            raise ValueError("ReachabilityMap.sample: the map is empty (add points first).")
+        if self._cdf is None:
+            self._cdf = np.cumsum(self.grid.ravel())
+        cdf = self._cdf
+        flat = np.searchsorted(cdf, self._rng.random(n) * cdf[-1], side="right")
+        flat = np.minimum(flat, len(cdf) - 1)
+        i, j = np.unravel_index(flat, self.shape)
+        u = self._rng.random((n, 2))
+        return np.stack([self.extent[0] + (i + u[:, 0]) * self.cell, self.extent[2] + (j + u[:, 1]) * self.cell], 1)
+
+    def image(self):
+        """The grid oriented for ``imshow(..., origin='lower', extent=map.extent)`` (y rows, x columns)."""
+        return self.grid.T
+
+    def plot(self, ax, cmap="viridis", **kwargs):
+        """Draw the map like the paper's Fig. 3."""
+        kwargs.setdefault("interpolation", "nearest")
+        kwargs.setdefault("vmax", float(self.grid.max()) or 1.0)
+        im = ax.imshow(self.image(), origin="lower", extent=self.extent, cmap=cmap, vmin=0.0, **kwargs)
+        ax.set_aspect("equal")
+        return im
+
+    def get_state(self):
+        return {"grid": self.grid.copy()}
+
+
+class ReachabilityMaps:
+    """One :class:`ReachabilityMap` per SIP, with joint sampling and persistence.
+
+    Parameters
+    ----------
+    sips : sequence of int
+        SIP indices (e.g. 0..7).
+    random_state : None, int or numpy.random.Generator
+        Shared by the maps.
+    **map_kwargs
+        Passed to every :class:`ReachabilityMap`.
+    """
+
+    def __init__(self, sips=range(8), random_state=None, **map_kwargs):
+        self.sips = tuple(check_int(s, "sips", low=0, high=10**6, owner="ReachabilityMaps") for s in sips)
+        if not self.sips or len(set(self.sips)) != len(self.sips):
+            raise ValueError("The 'sips' parameter of ReachabilityMaps must be distinct SIP indices. Got %r instead."
+                             % (self.sips,))
+        self.random_state = random_state
+        self._rng = check_random_state(random_state, owner="ReachabilityMaps")
+        self.map_kwargs = dict(map_kwargs)
+        self.maps = {s: ReachabilityMap(random_state=self._rng, **map_kwargs) for s in self.sips}
+
+    def __getitem__(self, sip):
+        if sip not in self.maps:
+            raise KeyError("no reachability map for SIP %r (maps: %s)" % (sip, list(self.maps)))
+        return self.maps[sip]
+
+    def add(self, sip, point, weight=1.0):
+        self[sip].add(point, weight)
+
+    def sample(self, sips, n=1):
+        """Goals for several SIPs at once: (n, 2 * len(sips)), each SIP's part from its own map."""
+        return np.hstack([self[s].sample(n) for s in sips])
+
+    def save(self, path):
+        """Write every map (npz, atomic)."""
+        arrays = {"grid_%d" % s: m.grid for s, m in self.maps.items()}
+        meta = {"sips": list(self.sips), "map_kwargs": self.map_kwargs,
+                "n_added": {str(s): m.n_added for s, m in self.maps.items()}}
+        save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
+
+    @classmethod
+    def load(cls, path, random_state=None):
+        arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
+        kwargs = dict(meta["map_kwargs"])
+        if "extent" in kwargs:
+            kwargs["extent"] = tuple(kwargs["extent"])
+        maps = cls(meta["sips"], random_state=random_state, **kwargs)
+        for s, m in maps.maps.items():
+            grid = np.array(arrays["grid_%d" % s], dtype=float)
+            if grid.shape != m.shape:
+                raise ValueError("%r: map of SIP %d has shape %s, expected %s" % (path, s, grid.shape, m.shape))
+            m.grid = grid
+            m.n_added = int(meta["n_added"][str(s)])
+        return maps
+
+    def plot(self, axes=None, pairs=((0, 3), (1, 4), (2, 5), (6,), (7,)), titles=None):
+        """The paper's Fig. 3: one panel per group of SIPs (pairs overlaid in two colours)."""
+        import matplotlib.pyplot as plt
+
+        groups = [tuple(s for s in g if s in self.maps) for g in pairs]
+        groups = [g for g in groups if g]
+        if axes is None:
+            fig, axes = plt.subplots(1, len(groups), figsize=(3.2 * len(groups), 3.4))
+        axes = np.atleast_1d(axes)
+        cmaps = ["Blues", "Oranges"]
+        for ax, g in zip(axes, groups):
+            for k, s in enumerate(g):
+                m = self.maps[s]
+                img = np.ma.masked_less_equal(m.image(), 0.0)
+                top = float(m.grid.max()) or 1.0
+                ax.imshow(img, origin="lower", extent=m.extent, cmap=cmaps[k % 2], vmin=-0.15 * top, vmax=top,
+                          alpha=0.75 if k else 1.0, interpolation="nearest")
+            ax.set_title(titles.get(g, ", ".join("s%d" % s for s in g)) if titles else
+                         ", ".join("s%d" % s for s in g), fontsize=9)
+            ax.set_aspect("equal")
+        return axes
