@@ -63,7 +63,8 @@ def test_fast_nearest_equals_brute_force(problem):
         i, d = store.nearest(handle, q)
         bi, bd = brute_force_knn(data, q, dims, 1, weights)
         assert i == bi[0]
-        assert d == pytest.approx(bd[0], rel=1e-12, abs=1e-15)
+        scale = np.abs(q * (1 if weights is None else weights)).max() + np.abs(data).max() + 1
+        assert d == pytest.approx(bd[0], rel=1e-12, abs=1e-13 * scale)  # rounding of scaled coordinates
 
 
 def test_ties_broken_by_lowest_index():
