@@ -459,6 +459,29 @@ class BimanualTorso(_Robot):
         reason = "max_steps" if "max_steps" in rs else "stalled" if "stalled" in rs else "converged"
         return GotoResult(n, float(final), reason)
 
+    def track(self, targets, n_steps, arm=None):
+        """Proportional position control toward ``targets`` for exactly ``n_steps`` steps (no settling test).
+
+        The building block of online behaviours (reflexes) that change their
+        targets every few steps. Returns the number of steps taken.
+        """
+        owner = "BimanualTorso.track"
+        joints = self._joints_for(arm, owner)
+        tgt = check_array(targets, "targets", shape=(len(joints),), owner=owner)
+        n = check_int(n_steps, "n_steps", low=0, high=10**7, owner=owner)
+        tgt = np.clip(tgt, self.world.joint_mins[joints], self.world.joint_maxs[joints])
+        world = self.world
+        neg_gains = -world.p_gains[joints]
+
+        def control(t):
+            world.set_motor_speeds(neg_gains * (world.joint_angles()[joints] - tgt), joints)
+            return False
+
+        self._begin_command()
+        steps = self._run(n, control) if n else 0
+        world.stop()
+        return steps
+
     def delta(self, dm, arm=None):
         """Delta motor command: joint speeds ``gain * dm`` for ``hold`` steps, then braked.
 

@@ -17,6 +17,7 @@ runs stock explauto goal babbling on the paper's robot.
 from __future__ import annotations
 
 import functools
+import json
 
 import numpy as np
 from explauto import Environment
@@ -259,6 +260,20 @@ class BimanualTorsoEnvironment(Environment):
 
         return draw_robot(ax, self.robot, **kwargs)
 
+    # ------------------------------------------------------------------ state
+    def get_state(self):
+        """Arrays + JSON metadata of the dynamic state (robot, generator), for checkpoints."""
+        arrays = self.robot.snapshot().to_arrays()
+        meta = {"rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        from .robots import RobotState
+
+        self.robot.restore(RobotState.from_arrays(arrays))
+        self._rng.bit_generator.state = meta["rng"]
+        self._sync_current()
+
     # ------------------------------------------------------------------ pickling
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -428,6 +443,8 @@ class MobilePusherEnvironment(Environment):
 
         return draw_robot(ax, self.robot, **kwargs)
 
+    get_state = BimanualTorsoEnvironment.get_state
+    set_state = BimanualTorsoEnvironment.set_state
     __getstate__ = BimanualTorsoEnvironment.__getstate__
     __setstate__ = BimanualTorsoEnvironment.__setstate__
 

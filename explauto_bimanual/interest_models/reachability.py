@@ -13,6 +13,8 @@ uniform point inside the cell), never on an empty cell.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from explauto_bimanual._io import load_npz, save_npz
@@ -187,6 +189,22 @@ class ReachabilityMaps:
     def sample(self, sips, n=1):
         """Goals for several SIPs at once: (n, 2 * len(sips)), each SIP's part from its own map."""
         return np.hstack([self[s].sample(n) for s in sips])
+
+    def get_state(self):
+        arrays = {"grid_%d" % s: m.grid.copy() for s, m in self.maps.items()}
+        meta = {"n_added": {str(s): m.n_added for s, m in self.maps.items()},
+                "rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        for s, m in self.maps.items():
+            grid = np.array(arrays["grid_%d" % s], dtype=float)
+            if grid.shape != m.shape:
+                raise ValueError("reachability map of SIP %d has shape %s, expected %s" % (s, grid.shape, m.shape))
+            m.grid = grid
+            m._cdf = None
+            m.n_added = int(meta["n_added"][str(s)])
+        self._rng.bit_generator.state = meta["rng"]
 
     def save(self, path):
         """Write every map (npz, atomic)."""

@@ -156,6 +156,12 @@ class _Map:
         data = self.model.store.data
         return {name: data[:, dims].copy() for name, dims in self.layout.dims.items()}
 
+    def get_state(self):
+        return self.model.get_state()
+
+    def set_state(self, arrays, meta):
+        self.model.set_state(arrays, meta)
+
     def save(self, path):
         arrays, meta = self.model.get_state()
         meta["map"] = {"class": type(self).__name__, "init": self._init_args()}
@@ -176,7 +182,7 @@ class _Map:
 
     def _common_init(self):
         return dict(sigma_explo_ratio=self.sigma_explo_ratio, normalize=self.normalize,
-                    update_threshold=self.update_threshold, k=self.model.k)
+                    update_threshold=self.update_threshold, n_neighbors=self.model.k)
 
 
 def _json_to_init(init):
@@ -225,12 +231,14 @@ class AbsoluteMap(_Map):
     n_sips : int
         Number of SIP positions in ``s`` (2 values each).
     position_bounds : ((x_lo, y_lo), (x_hi, y_hi))
-    sigma_explo_ratio, normalize, update_threshold, random_state, k
+    sigma_explo_ratio, normalize, update_threshold, random_state
         See :class:`~.context_nn.ContextNearestNeighbor`.
+    n_neighbors : int, default=1
+        Neighbours averaged per query (the model's ``k``).
     """
 
     def __init__(self, m_mins, m_maxs, n_sips=2, *, position_bounds=POSITION_BOUNDS, sigma_explo_ratio=0.0,
-                 normalize=False, update_threshold=None, random_state=None, k=1):
+                 normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
         lo = check_array(m_mins, "m_mins", shape=(None,), owner="AbsoluteMap")
         hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="AbsoluteMap")
         self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="AbsoluteMap")
@@ -239,7 +247,7 @@ class AbsoluteMap(_Map):
         self.layout = Layout([("m", len(lo), lo, hi)],
                              [("s", 2 * self.n_sips, np.tile([xl, yl], self.n_sips), np.tile([xh, yh], self.n_sips))])
         self._m = (lo.tolist(), hi.tolist())
-        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
     def _init_args(self):
         return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips,
@@ -280,7 +288,7 @@ class DeltaMotorMap(_Map):
     """
 
     def __init__(self, m_mins, m_maxs, n_sips=2, *, dm_limit=1.0, ds_limit=1.0, position_bounds=POSITION_BOUNDS,
-                 sigma_explo_ratio=0.0, normalize=False, update_threshold=None, random_state=None, k=1):
+                 sigma_explo_ratio=0.0, normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
         lo = check_array(m_mins, "m_mins", shape=(None,), owner="DeltaMotorMap")
         hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="DeltaMotorMap")
         self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="DeltaMotorMap")
@@ -294,7 +302,7 @@ class DeltaMotorMap(_Map):
                              [("s", ns, np.tile([xl, yl], self.n_sips), np.tile([xh, yh], self.n_sips)),
                               ("ds", ns, -self.ds_limit, self.ds_limit)])
         self._m = (lo.tolist(), hi.tolist())
-        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
     def _init_args(self):
         return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips, dm_limit=self.dm_limit,
@@ -359,7 +367,7 @@ class SensoryMap(_Map):
 
     def __init__(self, actuators, targets, *, actuator_positions=True, rotation=False,
                  position_bounds=POSITION_BOUNDS, v_limit=V_LIM, alpha_limit=ALPHA_LIM, sigma_explo_ratio=0.0,
-                 normalize=False, update_threshold=None, random_state=None, k=1):
+                 normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
         owner = "SensoryMap"
         self.actuators = tuple(check_int(a, "actuators", low=0, high=10**6, owner=owner) for a in actuators)
         self.targets = tuple(check_int(t, "targets", low=0, high=10**6, owner=owner) for t in targets)
@@ -385,7 +393,7 @@ class SensoryMap(_Map):
         if self.rotation:
             sensory.append(("alpha", 1, -self.alpha_limit, self.alpha_limit))
         self.layout = Layout(motor, sensory)
-        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, k)
+        self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
     def _init_args(self):
         return dict(actuators=list(self.actuators), targets=list(self.targets),
@@ -461,7 +469,12 @@ class SensoryMap(_Map):
         return self._certainty(names, vals, normalized)
 
     def update(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None, threshold=None):
-        """Store one observed tuple (optionally only above a prediction-error ``threshold``)."""
+        """Store one observed tuple; with a ``threshold`` (or ``update_threshold``) only when
+        :meth:`prediction_error` exceeds it. Returns True when stored."""
+        th = self.update_threshold if threshold is None else threshold
+        if th is not None and self.size() > 0 and \
+                self.prediction_error(actuator_vel, target_pos, target_vel, actuator_pos, alpha) <= th:
+            return False
         vals = []
         if self.actuator_positions:
             if actuator_pos is None:
@@ -472,19 +485,39 @@ class SensoryMap(_Map):
             if alpha is None:
                 raise ValueError("%s.update needs 'alpha'" % type(self).__name__)
             vals.append([alpha])
-        return self._update(vals, threshold)
-
-    def prediction_error(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None):
-        """|forward prediction - observed| over the sensory side, inf while empty."""
-        vals = []
-        if self.actuator_positions:
-            vals.append(actuator_pos)
-        vals += [actuator_vel, target_pos, target_vel]
-        if self.rotation:
-            vals.append([alpha])
         v = _stack_batch(vals, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
                          type(self).__name__)
-        return self.model.prediction_error(v[: self.layout.n_motor], v[self.layout.n_motor:])
+        return self.model.update(v[: self.layout.n_motor], v[self.layout.n_motor:], threshold=None) \
+            if th is None else self._store_unchecked(v)
+
+    def _store_unchecked(self, v):
+        # the threshold was applied above with the paper's error; store unconditionally here
+        saved, self.model.update_threshold = self.model.update_threshold, None
+        try:
+            return self.model.update(v[: self.layout.n_motor], v[self.layout.n_motor:])
+        finally:
+            self.model.update_threshold = saved
+
+    def prediction_error(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None):
+        """The paper's error |<s_i, Δs_i> - f(s_j, Δs_j, s_i)| of one observation (inf while empty).
+
+        The forward query uses the actuators and the target positions; the
+        error compares the stored (target positions, velocities[, α]) of the
+        nearest tuple with the observed ones.
+        """
+        if self.size() == 0:
+            return np.inf
+        names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
+        outs = ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
+        x = _stack_batch(vals, [self.layout.width(n) for n in names], type(self).__name__)
+        idx, _ = self.model.nearest(self.layout.of(*names), x)
+        pred = self.model.store.data[int(np.ravel(idx)[0]), self.layout.of(*outs)]
+        obs = [target_pos, target_vel] + ([[alpha]] if self.rotation else [])
+        o = _stack_batch(obs, [self.layout.width(n) for n in outs], type(self).__name__)
+        diff = pred - o
+        if self.normalize:
+            diff = diff / self.model._ranges[self.layout.of(*outs)]
+        return float(np.sqrt(diff @ diff))
 
 
 def TwoSIPMap(i, j, **kwargs):

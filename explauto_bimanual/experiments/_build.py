@@ -1,0 +1,55 @@
+"""Building registered explauto components by name, with this package's seeding."""
+
+from __future__ import annotations
+
+import inspect
+
+from explauto.environment import environments
+from explauto.interest_model import interest_models
+from explauto.sensorimotor_model import sensorimotor_models
+
+from .base import ExperimentConfigError
+
+__all__ = ["build_environment", "build_interest_model", "build_sensorimotor_model"]
+
+
+def _accepts(cls, name):
+    try:
+        return name in inspect.signature(cls.__init__).parameters
+    except (TypeError, ValueError):  # pragma: no cover
+        return False
+
+
+def _lookup(registry, kind, name, config):
+    if name not in registry:
+        raise ExperimentConfigError("unknown %s %r; registered: %s" % (kind, name, sorted(registry)))
+    entry = registry[name]
+    confs = entry[1]
+    if config not in confs:
+        raise ExperimentConfigError("unknown configuration %r of %s %r; available: %s"
+                                    % (config, kind, name, sorted(confs)))
+    return entry[0], dict(confs[config])
+
+
+def build_environment(name, config, seed=None, **overrides):
+    cls, kwargs = _lookup(environments, "environment", name, config)
+    kwargs.update(overrides)
+    if seed is not None and _accepts(cls, "random_state"):
+        kwargs["random_state"] = seed
+    return cls(**kwargs)
+
+
+def build_sensorimotor_model(conf, name, config, seed=None, **overrides):
+    cls, kwargs = _lookup(sensorimotor_models, "sensorimotor model", name, config)
+    kwargs.update(overrides)
+    if seed is not None and _accepts(cls, "random_state"):
+        kwargs["random_state"] = seed
+    return cls(conf, **kwargs)
+
+
+def build_interest_model(conf, expl_dims, name, config, seed=None, **overrides):
+    cls, kwargs = _lookup(interest_models, "interest model", name, config)
+    kwargs.update(overrides)
+    if seed is not None and _accepts(cls, "random_state"):
+        kwargs["random_state"] = seed
+    return cls(conf, expl_dims, **kwargs)

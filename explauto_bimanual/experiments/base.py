@@ -1,0 +1,364 @@
+"""Machinery shared by the learning algorithms: an explauto ``Experiment`` with our own step.
+
+:class:`BimanualExperiment` subclasses ``explauto.experiment.Experiment`` so
+that an ``ExperimentLog`` is filled on explauto's standard topics
+(``choice``, ``inference``, ``perception``, ``motor``, ``sensori``) and
+explauto's ``scatter_plot`` / ``plot_learning_curve`` work on it. On top it
+provides:
+
+* ``run(n_iter)`` with a tqdm progress bar (off when not a TTY, or with
+  ``progress=False``) and an optional stop once the evaluation error falls
+  under ``th_error``;
+* one ``numpy.random.Generator`` (``random_state``) from which every
+  component gets its own independent stream;
+* checkpoints to a directory and exact resume: :meth:`checkpoint` writes every
+  component's state (npz + JSON, atomically, never pickle) every
+  ``checkpoint_every`` iterations; :meth:`resume` rebuilds the experiment from
+  the directory's ``config.json`` and continues. The world is canonicalised at
+  every checkpoint (see ``PhysicsWorld.snapshot``), so an interrupted and
+  resumed run gives the same models and logs as an uninterrupted one.
+
+Subclasses implement ``_iteration()`` (one step of the algorithm),
+``_evaluate()`` (a list of per-test errors) and ``_components()`` (the
+stateful parts), and keep their constructor arguments JSON-serialisable.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+import threading
+
+import numpy as np
+from explauto.agent.agent import Agent
+from explauto.experiment.experiment import Experiment
+from explauto.experiment.log import ExperimentLog
+
+from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
+from explauto_bimanual._validation import check_int, check_random_state, check_real
+
+__all__ = ["BimanualExperiment", "CheckpointError", "ExperimentConfigError"]
+
+_FORMAT = "explauto-bimanual/checkpoint"
+_VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint directory cannot be used (another configuration, or it would overwrite a run)."""
+
+
+class ExperimentConfigError(ValueError):
+    """Inconsistent experiment configuration (dims, names, thresholds)."""
+
+
+def check_seed(random_state, owner):
+    """Experiments are reproducible from an int seed (None: a fresh seed from numpy's global generator)."""
+    if random_state is not None and (isinstance(random_state, bool) or not isinstance(random_state, (int, np.integer))
+                                     or random_state < 0):
+        raise TypeError("The 'random_state' parameter of %s must be a non-negative int or None (experiments are "
+                        "reproducible from their seed). Got %r instead." % (owner, random_state))
+    return random_state
+
+
+def _spawn(rng, n):
+    """``n`` independent child seeds from a generator (deterministic)."""
+    return [int(s) for s in rng.integers(0, 2**63 - 1, size=n)]
+
+
+class BimanualExperiment(Experiment):
+    """Base class of this package's experiments (see the module docstring).
+
+    Parameters (common to every subclass)
+    --------------------------------------
+    random_state : int, optional
+        Seed of the experiment; every component draws from its own stream
+        derived from it. Required for checkpointing (it must be reproducible).
+    progress : bool or None, default=None
+        tqdm bar: None = only on a TTY.
+    checkpoint_dir : str, optional
+        Where checkpoints go; with ``resume=False`` it must be empty or absent.
+    checkpoint_every : int, default=0
+        Iterations between checkpoints (0 = never).
+    th_error : float, optional
+        Stop ``run`` once the mean evaluation error falls below it (the paper's
+        ``while error > th_error``).
+    """
+
+    #: Name of the experiment kind in ``config.json``.
+    kind = "base"
+
+    def _setup_common(self, config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
+                      th_error):
+        owner = type(self).__name__
+        if random_state is not None and not isinstance(random_state, (int, np.integer)):
+            raise TypeError("The 'random_state' parameter of %s must be an int or None (experiments are "
+                            "reproducible from their seed). Got %r instead." % (owner, random_state))
+        self.config = dict(config)
+        self.random_state = random_state
+        self.rng = check_random_state(random_state, owner=owner)
+        self.progress = progress
+        self.checkpoint_every = check_int(checkpoint_every, "checkpoint_every", low=0, high=10**9, owner=owner)
+        self.th_error = None if th_error is None else check_real(th_error, "th_error", low=0.0, owner=owner)
+        self.checkpoint_dir = None if checkpoint_dir is None else os.fspath(checkpoint_dir)
+        Experiment.__init__(self, env, agent)
+        self.evaluation = None
+        self._eval_plan = set()
+        self.current_step = 0
+        self.stopped_reason = None
+        if self.checkpoint_dir is not None and self.checkpoint_every and random_state is None:
+            raise ExperimentConfigError("%s: checkpointing needs an int 'random_state' (resume must replay the run)"
+                                        % owner)
+
+    # ------------------------------------------------------------------ explauto API
+    def evaluate_at(self, eval_at, testcases=None, mode=None):
+        """Evaluate before the iterations in ``eval_at`` (explauto's convention).
+
+        ``testcases`` may override the experiment's own fixed test set.
+        """
+        eval_at = sorted(int(t) for t in eval_at)
+        self.eval_at = eval_at
+        self._eval_plan = set(eval_at)
+        self.log.eval_at = []  # the steps actually evaluated (for explauto's plot_learning_curve)
+        if testcases is not None:
+            self._set_testcases(testcases)
+        self.evaluation = self  # explauto checks `evaluation is not None`
+        for t in self._testcases_for_log():
+            self.log.add("testcases", t)
+
+    def evaluate(self):
+        """Run the evaluation now; returns the list of per-test errors (also logged)."""
+        errors = [float(e) for e in self._evaluate()]
+        return errors
+
+    def run(self, n_iter=-1, bg=False):
+        """Run until ``n_iter`` iterations in total have been done (resumed runs continue).
+
+        With ``n_iter=-1``, runs to the last evaluation point. Stops early when
+        ``th_error`` is set and the last evaluation's mean error is below it.
+        """
+        if n_iter == -1:
+            if not self.eval_at:
+                raise ValueError("Set n_iter or define evaluate_at.")
+            n_iter = self.eval_at[-1]
+        n_iter = check_int(n_iter, "n_iter", low=0, high=10**9, owner="%s.run" % type(self).__name__)
+        self._running.set()
+        if bg:
+            self._t = threading.Thread(target=lambda: self._run(n_iter))
+            self._t.start()
+        else:
+            self._run(n_iter)
+        return self
+
+    def _run(self, n_iter):
+        from tqdm import tqdm
+
+        self._prepare_checkpoint_dir()
+        disable = (not sys.stderr.isatty()) if self.progress is None else (not self.progress)
+        with tqdm(total=n_iter, initial=min(self.current_step, n_iter), desc=type(self).__name__, unit="it",
+                  disable=disable, leave=False) as bar:
+            while self.current_step < n_iter and self._running.is_set():
+                self._step()
+                bar.update(1)
+                if self.log.eval_errors:
+                    bar.set_postfix(error="%.3f" % np.mean(self.log.eval_errors[-1]), refresh=False)
+                if self.checkpoint_dir and self.checkpoint_every and self.current_step % self.checkpoint_every == 0:
+                    self.checkpoint()
+                if self.th_error is not None and self.log.eval_errors and \
+                        np.mean(self.log.eval_errors[-1]) < self.th_error:
+                    self.stopped_reason = "th_error"
+                    break
+        self._running.clear()
+
+    def _due_for_evaluation(self, step):
+        every = getattr(self, "eval_every", 0)
+        return step in self._eval_plan or bool(every and (step - 1) % every == 0)
+
+    def _step(self):
+        self.current_step += 1
+        if self.evaluation is not None and self._due_for_evaluation(self.current_step):
+            self.log.eval_errors.append(self.evaluate())
+            self.log.eval_at.append(self.current_step)
+        self.notifications.queue.clear()
+        self._iteration()
+        self._update_logs()
+
+    # ------------------------------------------------------------------ to implement
+    def _iteration(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _evaluate(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _components(self):
+        """name -> object with ``get_state() -> (arrays, meta)`` and ``set_state(arrays, meta)``."""
+        return {}
+
+    def _set_testcases(self, testcases):
+        raise ExperimentConfigError("%s builds its own test set; custom testcases are not supported"
+                                    % type(self).__name__)
+
+    def _testcases_for_log(self):
+        return []
+
+    # ------------------------------------------------------------------ logging helpers
+    def _emit(self, choice, inference, perception, motor, sensori):
+        """Log one iteration on explauto's standard topics."""
+        ag, env = self.ag, self.env
+        ag.emit("choice", np.array(choice, dtype=float))
+        ag.emit("inference", np.array(inference, dtype=float))
+        ag.emit("perception", np.array(perception, dtype=float))
+        env.emit("motor", np.array(motor, dtype=float))
+        env.emit("sensori", np.array(sensori, dtype=float))
+
+    # ------------------------------------------------------------------ checkpoints
+    def _config_document(self):
+        return {"kind": self.kind, "class": type(self).__name__, "config": self.config}
+
+    def _prepare_checkpoint_dir(self):
+        d = self.checkpoint_dir
+        if d is None:
+            return
+        os.makedirs(d, exist_ok=True)
+        path = os.path.join(d, "config.json")
+        doc = self._config_document()
+        if os.path.exists(path):
+            with open(path) as f:
+                existing = json.load(f)
+            if existing != json.loads(json.dumps(doc)):
+                raise CheckpointError("checkpoint directory %r holds another configuration (%s %s); refusing to "
+                                      "write there" % (d, existing.get("class"), existing.get("config")))
+            if self.current_step == 0 and self._checkpoints():
+                raise CheckpointError("checkpoint directory %r already holds checkpoints of this configuration; "
+                                      "use %s.resume(%r) to continue, or another directory"
+                                      % (d, type(self).__name__, d))
+        else:
+            atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=True))
+
+    def _checkpoints(self):
+        return sorted(glob.glob(os.path.join(self.checkpoint_dir, "ckpt-*.npz")))
+
+    def get_state(self):
+        """Every component's state plus the experiment's counters, generator and log."""
+        arrays, meta = {}, {"components": {}}
+        for name, comp in self._components().items():
+            a, m = comp.get_state()
+            for k, v in a.items():
+                arrays["%s/%s" % (name, k)] = v
+            meta["components"][name] = m
+        meta["current_step"] = self.current_step
+        meta["rng"] = json.loads(json.dumps(self.rng.bit_generator.state, default=int))
+        meta["extra"] = self._extra_state()
+        log_arrays, log_meta = _log_state(self.log)
+        arrays.update({"log/" + k: v for k, v in log_arrays.items()})
+        meta["log"] = log_meta
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        for name, comp in self._components().items():
+            prefix = name + "/"
+            comp.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)},
+                           meta["components"][name])
+        self.current_step = int(meta["current_step"])
+        self.rng.bit_generator.state = meta["rng"]
+        self._load_extra_state(meta["extra"])
+        _load_log(self.log, {k[4:]: v for k, v in arrays.items() if k.startswith("log/")}, meta["log"])
+
+    def _extra_state(self):
+        return {}
+
+    def _load_extra_state(self, extra):
+        pass
+
+    def checkpoint(self, directory=None):
+        """Write a checkpoint now (to ``directory`` or ``checkpoint_dir``); returns its path.
+
+        The world is canonicalised first (the run continues from exactly the
+        saved state). The two most recent checkpoints are kept.
+        """
+        if directory is not None:
+            self.checkpoint_dir = os.fspath(directory)
+        if self.checkpoint_dir is None:
+            raise CheckpointError("no checkpoint directory: pass checkpoint_dir= or directory=")
+        self._prepare_checkpoint_dir()
+        arrays, meta = self.get_state()
+        path = os.path.join(self.checkpoint_dir, "ckpt-%09d.npz" % self.current_step)
+        save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
+        atomic_write_text(os.path.join(self.checkpoint_dir, "latest.json"),
+                          json.dumps({"checkpoint": os.path.basename(path), "step": self.current_step}))
+        for old in self._checkpoints()[:-2]:
+            os.unlink(old)
+        return path
+
+    @classmethod
+    def resume(cls, checkpoint_dir, progress=None):
+        """Rebuild an experiment from ``checkpoint_dir`` and its latest checkpoint, ready to ``run`` on."""
+        d = os.fspath(checkpoint_dir)
+        cfg_path = os.path.join(d, "config.json")
+        if not os.path.exists(cfg_path):
+            raise CheckpointError("%r is not a checkpoint directory (no config.json)" % d)
+        with open(cfg_path) as f:
+            doc = json.load(f)
+        target = _EXPERIMENTS.get(doc.get("class"))
+        if target is None or (cls is not BimanualExperiment and not issubclass(target, cls)):
+            raise CheckpointError("%r holds a %s experiment, not a %s" % (d, doc.get("class"), cls.__name__))
+        config = dict(doc["config"])
+        config["checkpoint_dir"] = d
+        config["progress"] = progress
+        xp = target(**config)
+        latest = os.path.join(d, "latest.json")
+        if os.path.exists(latest):
+            with open(latest) as f:
+                name = json.load(f)["checkpoint"]
+            arrays, meta = load_npz(os.path.join(d, name), fmt=_FORMAT, version=_VERSION)
+            xp.set_state(arrays, meta)
+        return xp
+
+
+_EXPERIMENTS = {}
+
+
+def register_experiment(cls):
+    """Make ``cls`` resumable by name from a checkpoint directory."""
+    _EXPERIMENTS[cls.__name__] = cls
+    return cls
+
+
+def make_agent(conf, sm_model, im_model):
+    """An explauto Agent holding the experiment's main models (for explauto's logs and tools)."""
+    return Agent(conf, sm_model, im_model)
+
+
+def _log_state(log):
+    arrays, ragged = {}, {}
+    for topic, messages in log._logs.items():
+        try:
+            arr = np.asarray(messages, dtype=float)
+            if arr.dtype == object:
+                raise ValueError
+            arrays["topic:" + topic] = arr
+        except (ValueError, TypeError):
+            ragged[topic] = [np.asarray(m, dtype=float).tolist() for m in messages]
+    meta = {"counts": {k: int(v) for k, v in log.counts.items()},
+            "eval_errors": [[float(e) for e in errs] for errs in log.eval_errors],
+            "eval_at": [int(t) for t in getattr(log, "eval_at", [])],
+            "topics": sorted(log._logs), "ragged": ragged}
+    return arrays, meta
+
+
+def _load_log(log, arrays, meta):
+    log._logs.clear()
+    for topic in meta["topics"]:
+        if topic in meta["ragged"]:
+            log._logs[topic] = [np.asarray(m) for m in meta["ragged"][topic]]
+        else:
+            log._logs[topic] = list(arrays["topic:" + topic])
+    log.counts.clear()
+    log.counts.update(meta["counts"])
+    log.eval_errors = [list(e) for e in meta["eval_errors"]]
+    log.eval_at = list(meta["eval_at"])
+
+
+def new_log(conf, expl_dims, inf_dims):
+    return ExperimentLog(conf, expl_dims, inf_dims)

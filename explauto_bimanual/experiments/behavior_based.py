@@ -1,0 +1,365 @@
+"""Behavior-Based Babbling (paper Algorithm 3): learning the bimanual map while a reflex holds the object.
+
+Each iteration is one action::
+
+    <s_l, s_r, s_obj> <- ReactiveBehaviorLoop()          # line 11: grasp reflex, both hands on the object
+    <Δs_obj, α>_goal <- interest model given s_obj       # line 12
+    <Δs_l, Δs_r> <- g^Δs(s_obj, Δs_obj, α)              # line 13: the bimanual map's inverse
+    Δm <- g_l^Δm(m_l, s_l, Δs_l) ∪ g_r^Δm(m_r, s_r, Δs_r)  # line 14 (IndividualArmMode)
+          or g^Δm(m, s_l, s_r, Δs_l, Δs_r)               # line 15 (joint mode)
+    execute Δm, observe <Δs_l, Δs_r, Δs_obj, α>          # line 16
+    update f^Δs with <Δs_l, Δs_r, s_obj> -> <s_obj, Δs_obj, α>   # line 17 (only the sensory map)
+    update the interest model                             # line 18
+
+Δs are displacements over the 25-step delta command, so the bimanual map's
+hand movements are what the delta motor maps (g^Δm) take as goals. The delta
+motor maps come from Context Goal Babbling: saved maps are loaded
+(``delta_maps=``) or, by default, learned first with
+:class:`~.goal_babbling.ContextGoalBabbling` (``pretrain_iterations``).
+
+Evaluation: the 16 fixed directions of the authors' code (object displacement
+of ``eval_magnitude`` at angles k π/8, α = 0) from one fixed grasp: the squared
+error of <Δs_obj, α> (``eval_errors``) and the angle between the goal and the
+observed object motion (``'eval_angle'``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual.environments import BimanualTorso
+from explauto_bimanual.interest_models import ReachabilityMaps
+from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
+
+from ._build import build_interest_model
+from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .behaviors import GraspReflex, arm_reacher
+from .event_based import _NullModel
+from .goal_babbling import ContextGoalBabbling
+
+__all__ = ["BehaviorBasedBabbling", "GRASP_DISTANCE"]
+
+#: Reflex hand distance from the object centre per object (half width at the centre's height).
+GRASP_DISTANCE = {"box": 0.35, "circle": 0.45, "triangle": 0.225}
+
+
+@register_experiment
+class BehaviorBasedBabbling(BimanualExperiment):
+    """Behavior-Based Babbling of the bimanual map f(Δs_0, Δs_3, s_6) = <s_6, Δs_6, α>.
+
+    Parameters
+    ----------
+    obj : {'box', 'circle', 'triangle'}, default='box'
+    arm_mode : {'individual', 'joint'}, default='individual'
+        IndividualArmMode (per-arm g^Δm, line 14) or the two-arm g^Δm (line 15).
+    hand_control : {'delta', 'absolute'}, default='delta'
+        'delta': the paper (hand movements turned into Δm by g^Δm);
+        'absolute': the authors' code (each hand driven by its absolute inverse
+        model towards its position + ``absolute_gain`` Δs for 18 control frames).
+    context : {'pre', 'post'}, default='pre'
+        Object position stored as context: before the action (paper) or after (code).
+    delta_maps : dict, optional
+        Saved :class:`~explauto_bimanual.sensorimotor_models.ContextNearestNeighbor`
+        files of the delta maps: ``{'left': path, 'right': path}`` (individual)
+        or ``{'both': path}`` (joint). Default: learned first.
+    pretrain_iterations : int, default=600
+        Context Goal Babbling iterations per delta map when ``delta_maps`` is not given.
+    trials_per_episode : int, default=11
+        Actions between resets of the object (the code's 11).
+    goal_limit, alpha_limit : float
+        Bounds of the object displacement (0.3) and rotation (π/8) goals.
+    eval_magnitude : float, default=0.1
+        Object displacement of the 16 evaluation goals.
+    update_threshold : float, optional
+        Update the bimanual map only above this prediction error (code: 0.01).
+    interest_model : (name, config)
+    eval_every, random_state, progress, checkpoint_dir, checkpoint_every, th_error
+        See :class:`~.base.BimanualExperiment`.
+    """
+
+    kind = "behavior_based_babbling"
+
+    def __init__(self, obj="box", *, arm_mode="individual", hand_control="delta", context="pre", delta_maps=None,
+                 pretrain_iterations=600, trials_per_episode=11, goal_limit=0.3, alpha_limit=np.pi / 8,
+                 eval_magnitude=0.1, update_threshold=None, interest_model=("context_discretized_progress", "default"),
+                 reacher_samples=6000, eval_every=20, random_state=0, progress=None, checkpoint_dir=None,
+                 checkpoint_every=0, th_error=None):
+        owner = "BehaviorBasedBabbling"
+        check_seed(random_state, owner)
+        self.obj = check_choice(obj, "obj", tuple(GRASP_DISTANCE), owner=owner)
+        self.arm_mode = check_choice(arm_mode, "arm_mode", ("individual", "joint"), owner=owner)
+        self.hand_control = check_choice(hand_control, "hand_control", ("delta", "absolute"), owner=owner)
+        self.context = check_choice(context, "context", ("pre", "post"), owner=owner)
+        self.pretrain_iterations = check_int(pretrain_iterations, "pretrain_iterations", low=0, high=10**7,
+                                             owner=owner)
+        self.trials_per_episode = check_int(trials_per_episode, "trials_per_episode", low=1, high=10**6, owner=owner)
+        self.goal_limit = check_real(goal_limit, "goal_limit", low=0.0, low_inclusive=False, owner=owner)
+        self.alpha_limit = check_real(alpha_limit, "alpha_limit", low=0.0, low_inclusive=False, owner=owner)
+        self.eval_magnitude = check_real(eval_magnitude, "eval_magnitude", low=0.0, low_inclusive=False, owner=owner)
+        self.update_threshold = None if update_threshold is None else check_real(
+            update_threshold, "update_threshold", low=0.0, owner=owner)
+        self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
+        if delta_maps is not None:
+            if not isinstance(delta_maps, dict):
+                raise ExperimentConfigError("The 'delta_maps' parameter of %s must be a dict of paths. Got %r instead."
+                                            % (owner, delta_maps))
+            needed = {"left", "right"} if self.arm_mode == "individual" else {"both"}
+            if set(delta_maps) != needed:
+                raise ExperimentConfigError("%s in %r arm mode needs delta_maps for %s. Got %s."
+                                            % (owner, self.arm_mode, sorted(needed), sorted(delta_maps)))
+        im_name, im_conf = tuple(interest_model)
+        config = dict(obj=obj, arm_mode=arm_mode, hand_control=hand_control, context=context,
+                      delta_maps=delta_maps, pretrain_iterations=pretrain_iterations,
+                      trials_per_episode=trials_per_episode, goal_limit=goal_limit, alpha_limit=alpha_limit,
+                      eval_magnitude=eval_magnitude, update_threshold=update_threshold,
+                      interest_model=[im_name, im_conf], reacher_samples=reacher_samples, eval_every=eval_every,
+                      random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
+        seeds = _spawn(np.random.default_rng(random_state), 10)
+        robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
+        self._robot = robot
+        self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[0] % 2**31),
+                         arm_reacher(robot, "right", reacher_samples, seeds[1] % 2**31))
+        self.reflex = GraspReflex(robot, self.reachers, ini_far=GRASP_DISTANCE[obj])
+        self.bimanual = BimanualMap(position_bounds=((-2.0, 0.0), (2.0, 3.0)), v_limit=self.goal_limit,
+                                    alpha_limit=self.alpha_limit, update_threshold=self.update_threshold,
+                                    random_state=seeds[2])
+        conf = self.bimanual.conf
+        # goal space of the interest model: (object position = context, displacement, rotation)
+        expl = self.bimanual.layout.of("target_pos", "target_vel", "alpha")
+        self.im = build_interest_model(conf, expl, im_name, im_conf, seeds[3])
+        self.delta_models = self._delta_models(delta_maps, seeds[4])
+        agent = make_agent(conf, _NullModel(conf), self.im)
+        env = _BimanualLogEnvironment(conf, robot)
+        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self.rng = np.random.default_rng(seeds[5])
+        self._trial = 0
+        self._eval_state = self._fixed_grasp(seeds[6])
+        if self.eval_every:
+            self.evaluate_at([])
+
+    @property
+    def robot(self):
+        return self._robot
+
+    # ------------------------------------------------------------------ delta motor maps
+    def _delta_models(self, paths, seed):
+        if paths is not None:
+            return {k: ContextNearestNeighbor.load(p) for k, p in paths.items()}
+        maps, postures = self._grasp_region(seed)
+        models = {}
+        if self.arm_mode == "individual":
+            for k, (name, cfg) in enumerate((("left", "delta_left"), ("right", "delta_right"))):
+                region = ReachabilityMaps(sips=[0], random_state=0, outside="clip")
+                region[0].grid = maps[k].grid.copy()
+                cgb = ContextGoalBabbling(cfg, eval_every=0, random_state=int(seed + k) % 2**31, progress=False,
+                                          n_bootstrap=0, initial_absolute_map=self.reachers[k],
+                                          initial_reachability=region)
+                cgb.run(self.pretrain_iterations)
+                models[name] = cgb.sm
+        else:
+            both = AbsoluteMap(self.robot.joint_mins, self.robot.joint_maxs, n_sips=2)
+            for q, s in postures:
+                both.update(q, s)
+            region = ReachabilityMaps(sips=[0, 1], random_state=0, outside="clip")
+            region[0].grid, region[1].grid = maps[0].grid.copy(), maps[1].grid.copy()
+            cgb = ContextGoalBabbling("delta", eval_every=0, random_state=int(seed) % 2**31, progress=False,
+                                      n_bootstrap=0, initial_absolute_map=both, initial_reachability=region)
+            cgb.run(self.pretrain_iterations)
+            models["both"] = cgb.sm
+        for m in models.values():
+            m.mode = "explore"
+        return models
+
+    def _grasp_region(self, seed, n_episodes=12):
+        """Hand positions and postures of reflex grasps at random object positions (where actions start)."""
+        rng = np.random.default_rng(seed)
+        maps = ReachabilityMaps(sips=[0, 1], random_state=0, outside="clip")
+        postures = []
+        state = self.robot.snapshot()
+        for _ in range(n_episodes):
+            self._reset_episode(rng)
+            for _ in range(3):
+                q = self.robot.joint_angles().copy()
+                s_l, s_r = self._hands()
+                maps.add(0, s_l)
+                maps.add(1, s_r)
+                postures.append((q, np.concatenate([s_l, s_r])))
+                self.robot.delta(rng.uniform(-0.5, 0.5, 6))
+                self.reflex.run(max_frames=40)
+        self.robot.restore(state)
+        return maps, postures
+
+    # ------------------------------------------------------------------ behaviour
+    def _reset_episode(self, rng):
+        robot = self.robot
+        robot.rest()
+        offset = rng.uniform(-0.1, 0.1, 2)
+        robot.set_object_pose((0.0 - 2 * offset[0], 1.2 - 2 * offset[1], 0.0))
+        frames, _ = self.reflex.run(max_frames=240)
+        return frames
+
+    def _fixed_grasp(self, seed):
+        """The evaluation's start: object at (0, 1.2), grasped by the reflex."""
+        state = self.robot.snapshot()
+        self.robot.rest()
+        self.robot.set_object_pose((0.0, 1.2, 0.0))
+        self.reflex.run(max_frames=240)
+        grasp = self.robot.snapshot()
+        self.robot.restore(state)
+        return grasp
+
+    def _hands(self):
+        pos = self.robot.sip_positions()
+        return pos[0].copy(), pos[3].copy()
+
+    def _delta_command(self, ds_l, ds_r):
+        """Δm for wanted hand displacements through the delta motor maps (lines 14-15)."""
+        robot = self.robot
+        q = robot.joint_angles()
+        s_l, s_r = self._hands()
+        if self.arm_mode == "individual":
+            dm = []
+            for k, (name, s, ds) in enumerate((("left", s_l, ds_l), ("right", s_r, ds_r))):
+                sm = self.delta_models[name]
+                sl = robot.world.arm_slices[k]
+                n = sl.stop - sl.start
+                in_dims = list(range(n)) + list(range(2 * n, 2 * n + 4))
+                dm.append(sm.infer(in_dims, list(range(n, 2 * n)), np.concatenate([q[sl], s, ds])))
+            return np.clip(np.concatenate(dm), -1, 1)
+        sm = self.delta_models["both"]
+        in_dims = list(range(6)) + list(range(12, 20))
+        return np.clip(sm.infer(in_dims, list(range(6, 12)), np.concatenate([q, s_l, s_r, ds_l, ds_r])), -1, 1)
+
+    def _act(self, ds_l, ds_r):
+        """Execute wanted hand displacements; returns observed (Δs_l, Δs_r, Δs_obj, α)."""
+        robot = self.robot
+        s_l, s_r = self._hands()
+        pose0 = robot.object_pose()
+        if self.hand_control == "delta":
+            robot.delta(self._delta_command(ds_l, ds_r))
+        else:
+            q = robot.joint_angles().copy()
+            for k, (s, ds) in enumerate(((s_l, ds_l), (s_r, ds_r))):
+                sl = robot.world.arm_slices[k]
+                q[sl] = self.reachers[k].inverse(s + 3.0 * np.asarray(ds))
+            for _ in range(18):
+                robot.track(q, self.reflex.control_period)
+        e_l, e_r = self._hands()
+        pose1 = robot.object_pose()
+        return e_l - s_l, e_r - s_r, pose1[:2] - pose0[:2], float(pose1[2] - pose0[2])
+
+    # ------------------------------------------------------------------ algorithm
+    def _iteration(self):
+        robot = self.robot
+        if self._trial % self.trials_per_episode == 0:
+            self._reset_episode(self.rng)
+        else:
+            self.reflex.run(max_frames=90)  # line 11: (re)grasp
+        self._trial += 1
+        p_obj = robot.object_pose()[:2].copy()
+        goal = np.asarray(self.im.sample_given_context(p_obj, [0, 1]), dtype=float)  # (Δs_obj, α)
+        ds_goal, a_goal = goal[:2], float(goal[2])
+        if self.bimanual.size() == 0:
+            hands = self.rng.uniform(-self.goal_limit, self.goal_limit, (2, 2))
+        else:
+            _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=ds_goal, alpha=a_goal)
+            hands = np.asarray(hands).reshape(2, 2)
+        d_l, d_r, d_obj, alpha = self._act(hands[0], hands[1])
+        ctx = p_obj if self.context == "pre" else robot.object_pose()[:2].copy()
+        stored = self.bimanual.update(actuator_vel=[d_l, d_r], target_pos=ctx, target_vel=d_obj, alpha=alpha)
+        xy = np.concatenate([hands.ravel(), p_obj, ds_goal, [a_goal]])
+        ms = np.concatenate([d_l, d_r, ctx, d_obj, [alpha]])
+        self.im.update(xy, ms)
+        self.log.add("goal_error", float(np.sum((d_obj - ds_goal) ** 2) + (alpha - a_goal) ** 2))
+        self.log.add("tuples", self.bimanual.size())
+        self.log.add("stored", float(stored))
+        self.ag.emit("choice", np.concatenate([p_obj, ds_goal, [a_goal]]))
+        self.ag.emit("inference", hands.ravel())
+        self.ag.emit("perception", np.concatenate([ctx, d_obj, [alpha]]))
+        self.env.emit("motor", np.concatenate([d_l, d_r]))
+        self.env.emit("sensori", np.concatenate([ctx, d_obj, [alpha]]))
+        # release: the reflex pulls the hands back a little (the code's 12 steps at ini_far 0.6)
+        self.reflex.run(max_frames=6, ini_far=0.6, until_grasp=False)
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluation_goals(self):
+        """The 16 fixed goals: displacement ``eval_magnitude`` at angles k π / 8, α = 0."""
+        a = np.arange(16) * np.pi / 8
+        return self.eval_magnitude * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+    def _evaluate(self):
+        robot = self.robot
+        saved = robot.snapshot()
+        errors, angles = [], []
+        eval_rng = np.random.default_rng(999)
+        try:
+            for g in self.evaluation_goals():
+                robot.restore(self._eval_state)
+                p_obj = robot.object_pose()[:2]
+                if self.bimanual.size() == 0:
+                    hands = eval_rng.uniform(-self.goal_limit, self.goal_limit, (2, 2))
+                else:
+                    mode, self.bimanual.mode = self.bimanual.mode, "exploit"
+                    _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=g, alpha=0.0)
+                    self.bimanual.mode = mode
+                    hands = np.asarray(hands).reshape(2, 2)
+                modes = {k: m.mode for k, m in self.delta_models.items()}
+                for m in self.delta_models.values():
+                    m.mode = "exploit"
+                try:
+                    _, _, d_obj, alpha = self._act(hands[0], hands[1])
+                finally:
+                    for k, m in self.delta_models.items():
+                        m.mode = modes[k]
+                errors.append(float(np.sum((d_obj - g) ** 2) + alpha**2))
+                norm = np.linalg.norm(d_obj)
+                angles.append(float(np.arccos(np.clip(d_obj @ g / (norm * np.linalg.norm(g)), -1, 1)))
+                              if norm > 1e-9 else float(np.pi))
+        finally:
+            robot.restore(saved)
+        self.log.add("eval_angle", np.array(angles))
+        return errors
+
+    # ------------------------------------------------------------------ state
+    def _components(self):
+        comps = {"robot": _RobotComponent(self.robot), "bimanual": self.bimanual, "im": self.im}
+        comps.update({"delta_%s" % k: m for k, m in self.delta_models.items()})
+        return comps
+
+    def _extra_state(self):
+        return {"trial": self._trial}
+
+    def _load_extra_state(self, extra):
+        self._trial = int(extra["trial"])
+
+
+class _RobotComponent:
+    def __init__(self, robot):
+        self.robot = robot
+
+    def get_state(self):
+        return self.robot.snapshot().to_arrays(), {}
+
+    def set_state(self, arrays, meta):
+        from explauto_bimanual.environments import RobotState
+
+        self.robot.restore(RobotState.from_arrays(arrays))
+
+
+class _BimanualLogEnvironment:
+    """Observable stand-in environment for explauto's log topics ('motor', 'sensori')."""
+
+    def __init__(self, conf, robot):
+        from explauto.utils.observer import Observable
+
+        Observable.__init__(self)
+        self.conf = conf
+        self.robot = robot
+
+    def subscribe(self, topic, subscriber):
+        self.subscribers[topic].append(subscriber)
+
+    def emit(self, topic, message):
+        for s in self.subscribers[topic]:
+            s._wrapped_handle_notification(topic, message)

@@ -1,0 +1,120 @@
+"""Pre-wired behaviours (the reactive layer): arm reaching and the bimanual grasp reflex.
+
+* :func:`arm_reacher` -- a per-arm absolute inverse model g^abs (end-effector
+  position -> joint angles) as an :class:`~explauto_bimanual.sensorimotor_models.AbsoluteMap`,
+  either learned elsewhere or built from the arm's forward kinematics (an
+  innate body schema, used by the play and reflex behaviours);
+* :class:`GraspReflex` -- the ReactiveBehaviorLoop of Behavior-Based Babbling
+  (paper Algorithm 3, line 11; the authors' grasp reflex): both hands approach
+  the object from the sides and keep light haptic contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from explauto_bimanual._validation import check_int, check_real
+from explauto_bimanual.sensorimotor_models import AbsoluteMap
+
+__all__ = ["GraspReflex", "arm_reacher"]
+
+
+def arm_reacher(robot, arm, n_samples=6000, seed=0):
+    """An AbsoluteMap from arm ``arm``'s joint angles to its end-effector, sampled from forward kinematics.
+
+    Joint configurations are uniform within the limits; those folding the
+    end-effector back onto the arm's own links are kept (they are valid
+    configurations). Queries return the stored configuration whose end-effector
+    is nearest to the goal.
+    """
+    k = 0 if arm in ("left", 0) else 1
+    sl = robot.world.arm_slices[k]
+    lo, hi = robot.joint_mins[sl], robot.joint_maxs[sl]
+    rng = np.random.default_rng(seed)
+    reacher = AbsoluteMap(lo, hi, n_sips=1, random_state=seed)
+    q_full = robot.rest_angles()
+    ee = robot.arm_sip_slices[k].start
+    samples = lo + (hi - lo) * rng.random((check_int(n_samples, "n_samples", low=1, high=10**7,
+                                                     owner="arm_reacher"), len(lo)))
+    for q in samples:
+        q_full[sl] = q
+        reacher.update(q, robot.forward_kinematics(q_full)[ee])
+    reacher.mode = "exploit"
+    return reacher
+
+
+class GraspReflex:
+    """Both hands to the object's sides, keeping light contact (the authors' reflex).
+
+    Every ``control_period`` steps, for each arm (left sign -1, right +1)::
+
+        ini = ini_far; d = min(|ee - (c + sign (ini_far, 0))|, 2) / 1.9
+        if h_ee > 0.9:             ini *= 2.5       # strong contact: back off
+        if d < 0.1 and h_ee < 0.05: ini -= 2 d       # close but not touching: squeeze
+        target = (c_x + sign (ini + d), c_y)          # c: object centre
+
+    and the arm is driven (proportional control) to ``reacher.inverse(target)``.
+
+    Parameters
+    ----------
+    robot : BimanualTorso
+    reachers : (AbsoluteMap, AbsoluteMap)
+        Left and right g^abs (see :func:`arm_reacher`).
+    ini_far : float
+        Target distance of the hands from the object centre (0.35: the box's half side).
+    control_period : int
+        Physics steps between target updates (the original: 1; 2 by default).
+    grasp_haptic : float
+        Both end-effector haptics must reach this for a grasp (0.85; the original 0.9 cannot be reached
+        here: the contact point lies on the side of the link, 0.055 from its end-effector SIP).
+    """
+
+    def __init__(self, robot, reachers, ini_far=0.35, control_period=2, grasp_haptic=0.85, min_frames=10):
+        self.robot = robot
+        self.reachers = tuple(reachers)
+        self.ini_far = check_real(ini_far, "ini_far", low=0.0, owner="GraspReflex")
+        self.control_period = check_int(control_period, "control_period", low=1, high=1000, owner="GraspReflex")
+        self.grasp_haptic = check_real(grasp_haptic, "grasp_haptic", low=0.0, high=1.0, owner="GraspReflex")
+        self.min_frames = check_int(min_frames, "min_frames", low=0, high=10**6, owner="GraspReflex")
+        self.left_ee = robot.arm_sip_slices[0].start
+        self.right_ee = robot.arm_sip_slices[1].start
+
+    def targets(self, obs, ini_far):
+        """Joint targets (6,) of both arms for an observation."""
+        c = obs.object_pose[:2]
+        q = self.robot.joint_angles().copy()
+        for k, (ee, sign) in enumerate(((self.left_ee, -1.0), (self.right_ee, 1.0))):
+            p = obs.positions[ee]
+            h = obs.haptics[ee]
+            g = c + np.array([sign * ini_far, 0.0])
+            d = min(float(np.linalg.norm(p - g)), 2.0) / 1.9
+            ini = ini_far
+            if h > 0.9:
+                ini *= 2.5
+            if d < 0.1 and h < 0.05:
+                ini -= 2 * d
+            target = np.array([c[0] + sign * (ini + d), c[1]])
+            sl = self.robot.world.arm_slices[k]
+            q[sl] = self.reachers[k].inverse(target)
+        return q
+
+    def grasped(self, obs):
+        return bool(obs.haptics[self.left_ee] >= self.grasp_haptic and obs.haptics[self.right_ee] >= self.grasp_haptic)
+
+    def run(self, max_frames=90, ini_far=None, until_grasp=True):
+        """Run the reflex; returns ``(frames, grasped)`` (a frame = ``control_period`` steps).
+
+        Stops at a grasp (both hands touching after ``min_frames``) when
+        ``until_grasp``, or after ``max_frames``.
+        """
+        ini = self.ini_far if ini_far is None else float(ini_far)
+        robot = self.robot
+        frames = 0
+        obs = robot.observe()
+        while frames < max_frames:
+            robot.track(self.targets(obs, ini), self.control_period)
+            frames += 1
+            obs = robot.observe()
+            if until_grasp and frames > self.min_frames and self.grasped(obs):
+                return frames, True
+        return frames, self.grasped(obs)

@@ -1,0 +1,389 @@
+"""Event-Based Learning (paper Algorithm 2): sensory maps learned from sensory events.
+
+For every event (a speed or haptic change) of a SIP s_i with causal context
+C = {s_j : j != i, h_j > 0 or |v_j| > 0}::
+
+    for s_j in C:                 error  = |<s_i, Δs_i> - f_ij(s_j, Δs_j, s_i)|, update f_ij if > th_error
+    for s_j, s_k in C (j < k):    error2 = |<s_i, Δs_i> - f_ijk(s_j, s_k, Δs_j, Δs_k, s_i)|, update if > th_error
+
+and a Gaussian goes to the reachability map of each SIP involved in an update
+(the paper's "map of the involved interest point, causing the movement"; the
+code's rule -- the event SIP, at its own position -- is ``map_policy='event'``).
+Every causal pair is updated independently (the code's short-circuit, which
+stopped after the first successful update, is not reproduced).
+
+:class:`EventLearner` is the learning core; attach it to any robot
+(``learner.attach(robot)``) to learn from another experiment's motion.
+:class:`EventBasedLearning` is an explauto Experiment running the authors'
+object-play behaviour: the object is put at a random pose and the hands reach
+towards it from random directions.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual.interest_models import ReachabilityMaps
+from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoSIPMap
+
+from ._build import build_environment
+from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .behaviors import arm_reacher
+
+__all__ = ["EventBasedLearning", "EventLearner"]
+
+
+class EventLearner:
+    """Learns the two- and three-SIP sensory maps from a robot's events.
+
+    Parameters
+    ----------
+    n_sips : int
+        Number of SIPs of the robot (8 for the torso with an object).
+    targets : sequence of int, optional
+        SIPs whose events train maps (default: every SIP).
+    actuators : sequence of int, optional
+        SIPs allowed as causes j, k (default: every SIP).
+    triples_for : sequence of int, optional
+        Targets for which three-SIP maps f_ijk are learned (default: none;
+        e.g. the object SIPs (6, 7)).
+    th_error : float, default=0.01
+        Update a map only when its prediction error exceeds this (the code's
+        0.01 for sensory maps).
+    event_kinds : sequence of str, optional
+        Event kinds that trigger learning (default: all the sensor reports).
+    map_policy : {'causal', 'event', 'both', 'none'}, default='causal'
+    n_neighbors : int, default=1
+        Neighbours averaged by the maps' predictions (1: the paper's nearest neighbour).
+    reachability : ReachabilityMaps, optional
+        Maps to deposit into (created over all SIPs by default).
+    random_state : int or Generator
+    """
+
+    def __init__(self, n_sips, *, targets=None, actuators=None, triples_for=(), th_error=0.01, event_kinds=None,
+                 map_policy="causal", reachability=None, n_neighbors=1, random_state=0):
+        owner = "EventLearner"
+        self.n_sips = check_int(n_sips, "n_sips", low=2, high=1000, owner=owner)
+        rng = range(self.n_sips)
+        self.targets = tuple(rng) if targets is None else tuple(check_int(t, "targets", low=0, high=self.n_sips - 1,
+                                                                          owner=owner) for t in targets)
+        self.actuators = tuple(rng) if actuators is None else tuple(
+            check_int(a, "actuators", low=0, high=self.n_sips - 1, owner=owner) for a in actuators)
+        self.triples_for = tuple(check_int(t, "triples_for", low=0, high=self.n_sips - 1, owner=owner)
+                                 for t in triples_for)
+        self.th_error = check_real(th_error, "th_error", low=0.0, owner=owner)
+        self.event_kinds = None if event_kinds is None else frozenset(event_kinds)
+        self.map_policy = check_choice(map_policy, "map_policy", ("causal", "event", "both", "none"), owner=owner)
+        self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner)
+        self.random_state = random_state
+        self.reach = reachability if reachability is not None else ReachabilityMaps(
+            sips=rng, random_state=random_state, outside="clip")
+        self.pairs = {}  # (i, j) -> SensoryMap
+        self.triples = {}  # (i, j, k) -> SensoryMap
+        self.n_events = 0
+        self.n_updates = 0
+        self.errors = []  # prequential squared velocity errors of f_ij, one per (event, j) with a map
+        self._robot = None
+
+    # ------------------------------------------------------------------ observing
+    def attach(self, robot):
+        """Learn from every event ``robot`` senses from now on."""
+        self.detach()
+        robot.add_listener(self)
+        self._robot = robot
+        return self
+
+    def detach(self):
+        if self._robot is not None:
+            self._robot.remove_listener(self)
+            self._robot = None
+
+    def __call__(self, trajectory):
+        for e in trajectory.events:
+            self.learn_event(e)
+
+    # ------------------------------------------------------------------ learning
+    def pair_map(self, i, j):
+        key = (int(i), int(j))
+        if key not in self.pairs:
+            self.pairs[key] = TwoSIPMap(i, j, random_state=0, n_neighbors=self.n_neighbors)
+        return self.pairs[key]
+
+    def triple_map(self, i, j, k):
+        key = (int(i),) + tuple(sorted((int(j), int(k))))
+        if key not in self.triples:
+            self.triples[key] = ThreeSIPMap(key[0], key[1], key[2], random_state=0, n_neighbors=self.n_neighbors)
+        return self.triples[key]
+
+    def learn_event(self, event):
+        """Apply Algorithm 2 to one :class:`~explauto_bimanual.environments.Event`; returns the updates made."""
+        i = event.sip
+        if i not in self.targets or (self.event_kinds is not None and event.kind not in self.event_kinds):
+            return 0
+        self.n_events += 1
+        p, v = event.positions, event.velocities
+        context = [j for j in event.context if j in self.actuators and j != i]
+        updated = []
+        for j in context:
+            f = self.pair_map(i, j)
+            if f.size():
+                # prequential error: the map's prediction of this event before learning it
+                pred, _ = f.predict(actuator_vel=v[j], target_pos=p[i], actuator_pos=p[j])
+                self.errors.append(float(np.sum((np.asarray(pred).ravel() - v[i]) ** 2)))
+            if f.update(actuator_pos=p[j], actuator_vel=v[j], target_pos=p[i], target_vel=v[i],
+                        threshold=self.th_error):
+                updated.append(j)
+        n = len(updated)
+        if i in self.triples_for:
+            for j, k in itertools.combinations(sorted(context), 2):
+                g = self.triple_map(i, j, k)
+                if g.update(actuator_pos=[p[j], p[k]], actuator_vel=[v[j], v[k]], target_pos=p[i], target_vel=v[i],
+                            threshold=self.th_error):
+                    n += 1
+                    updated.extend((j, k))
+        if n:
+            self.n_updates += n
+            if self.map_policy in ("causal", "both"):
+                for j in sorted(set(updated)):
+                    if j in self.reach.maps:
+                        self.reach.add(j, p[j])
+            if self.map_policy in ("event", "both") and i in self.reach.maps:
+                self.reach.add(i, p[i])
+        return n
+
+    # ------------------------------------------------------------------ read-outs
+    def sizes(self):
+        """Tuples per map: {'f_i_j': n, 'f_i_j_k': n}."""
+        out = {"f_%d_%d" % k: m.size() for k, m in sorted(self.pairs.items())}
+        out.update({"f_%d_%d_%d" % k: m.size() for k, m in sorted(self.triples.items())})
+        return out
+
+    def prediction_errors(self, tests):
+        """Squared velocity-prediction error of f_ij for test tuples ``(i, j, p_j, v_j, p_i, v_i)``."""
+        errors = []
+        for i, j, pj, vj, pi, vi in tests:
+            f = self.pairs.get((int(i), int(j)))
+            if f is None or f.size() == 0:
+                errors.append(float(np.sum(np.asarray(vi) ** 2)))  # no map: predicts no motion
+                continue
+            pred, _ = f.predict(actuator_vel=vj, target_pos=pi, actuator_pos=pj)
+            errors.append(float(np.sum((np.asarray(pred).ravel() - vi) ** 2)))
+        return errors
+
+    # ------------------------------------------------------------------ state
+    def get_state(self):
+        arrays, meta = {}, {"pairs": [], "triples": [], "n_events": self.n_events, "n_updates": self.n_updates}
+        arrays["errors"] = np.array(self.errors, dtype=float)
+        for kind, maps in (("pairs", self.pairs), ("triples", self.triples)):
+            for key, m in sorted(maps.items()):
+                a, mm = m.get_state()
+                name = "%s_%s" % (kind, "_".join(map(str, key)))
+                for k, val in a.items():
+                    arrays["%s/%s" % (name, k)] = val
+                meta[kind].append({"key": list(key), "meta": mm})
+        a, mm = self.reach.get_state()
+        arrays.update({"reach/" + k: v for k, v in a.items()})
+        meta["reach"] = mm
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        self.pairs, self.triples = {}, {}
+        for kind, make in (("pairs", self.pair_map), ("triples", self.triple_map)):
+            for entry in meta[kind]:
+                key = tuple(entry["key"])
+                m = make(*key)
+                name = "%s_%s/" % (kind, "_".join(map(str, key)))
+                m.set_state({k[len(name):]: v for k, v in arrays.items() if k.startswith(name)}, entry["meta"])
+        self.reach.set_state({k[6:]: v for k, v in arrays.items() if k.startswith("reach/")}, meta["reach"])
+        self.n_events = int(meta["n_events"])
+        self.n_updates = int(meta["n_updates"])
+        self.errors = [float(e) for e in np.asarray(arrays.get("errors", np.zeros(0)))]
+
+
+def _random_object_pose(robot, rng, centre=(0.0, 1.3), spread=0.65, tries=50):
+    """A random pose around ``centre`` that does not overlap the arms."""
+    for _ in range(tries):
+        pose = np.array([centre[0] + rng.uniform(-spread, spread), centre[1] + rng.uniform(-spread, spread),
+                         rng.uniform(-np.pi, np.pi)])
+        robot.world.set_object_pose(pose)
+        if robot.world.max_penetration(("object",)) == 0.0:
+            return pose
+    robot.world.set_object_pose((centre[0], centre[1], 0.0))
+    return np.array([centre[0], centre[1], 0.0])
+
+
+@register_experiment
+class EventBasedLearning(BimanualExperiment):
+    """Event-Based Learning during the authors' object play (Algorithm 2, Fig. 3, Fig. 5).
+
+    Each iteration is one reach: the active arm (alternating) goes, with the
+    original's position control, to the joint angles that put its hand at the
+    object centre plus ``reach_offset`` times a random unit vector (through an
+    inverse model of the arm). Every ``reaches_per_pose`` reaches the arms rest
+    and the object is put at a new random pose (centre (0, 1.3) +- 0.65,
+    angle uniform). The :class:`EventLearner` learns from every event.
+
+    Evaluation: the squared error of the f_ij velocity predictions on a fixed
+    set of held-out events (from a separate play session).
+
+    Parameters
+    ----------
+    obj : {'box', 'circle', 'triangle'}
+    body : {'human', 'long_forearm'}
+    reaches_per_pose : int, default=4
+    reach_offset : float, default=0.3
+    targets, actuators, triples_for, th_error, map_policy
+        See :class:`EventLearner` (default targets: the object SIPs 6, 7;
+        actuators: every SIP; triples for the object centre).
+    n_tests : int, default=200
+        Held-out test tuples.
+    eval_every : int, default=20
+    reacher_samples : int, default=6000
+        Size of the arms' inverse models (forward-kinematics samples).
+    random_state, progress, checkpoint_dir, checkpoint_every, th_error_stop
+    """
+
+    kind = "event_based_learning"
+
+    def __init__(self, obj="box", body="human", *, reaches_per_pose=4, reach_offset=0.3, targets=(6, 7),
+                 actuators=None, triples_for=(6,), th_error=0.01, map_policy="causal", event_kinds=None, n_tests=200,
+                 eval_every=20, reacher_samples=6000, n_neighbors=1, random_state=0, progress=None, checkpoint_dir=None,
+                 checkpoint_every=0, th_error_stop=None):
+        owner = "EventBasedLearning"
+        check_seed(random_state, owner)
+        check_choice(obj, "obj", ("box", "circle", "triangle"), owner=owner)
+        config = dict(obj=obj, body=body, reaches_per_pose=reaches_per_pose, reach_offset=reach_offset,
+                      targets=None if targets is None else list(targets),
+                      actuators=None if actuators is None else list(actuators), triples_for=list(triples_for),
+                      th_error=th_error, map_policy=map_policy,
+                      event_kinds=None if event_kinds is None else list(event_kinds), n_tests=n_tests,
+                      eval_every=eval_every, reacher_samples=reacher_samples, n_neighbors=n_neighbors,
+                      random_state=random_state,
+                      checkpoint_every=checkpoint_every, th_error_stop=th_error_stop)
+        self.reaches_per_pose = check_int(reaches_per_pose, "reaches_per_pose", low=1, high=10**6, owner=owner)
+        self.reach_offset = check_real(reach_offset, "reach_offset", low=0.0, owner=owner)
+        self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**6, owner=owner)
+        self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
+        seeds = _spawn(np.random.default_rng(random_state), 6)
+        env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
+        robot = env.robot
+        self.learner = EventLearner(robot.sensor.n_sips, targets=targets, actuators=actuators, triples_for=triples_for,
+                                    th_error=th_error, event_kinds=event_kinds, map_policy=map_policy,
+                                    n_neighbors=n_neighbors, random_state=seeds[1])
+        self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[2] % 2**31),
+                         arm_reacher(robot, "right", reacher_samples, seeds[3] % 2**31))
+        agent = make_agent(env.conf, _NullModel(env.conf), _NullInterest(env.conf.s_dims))
+        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
+                           th_error_stop)
+        self.rng = np.random.default_rng(seeds[4])
+        self._arm = 0
+        self._tests = self._make_tests(seeds[5])
+        self.learner.attach(robot)
+        if self.eval_every:
+            self.evaluate_at([])
+
+    @property
+    def robot(self):
+        return self.env.robot
+
+    def _play_reach(self, robot, rng, arm):
+        """One play reach of ``arm`` towards the object (shared by the learning run and the test set)."""
+        c = robot.object_pose()[:2]
+        a = rng.uniform(-np.pi, np.pi)
+        target = c + self.reach_offset * np.array([np.cos(a), np.sin(a)])
+        q = robot.joint_angles().copy()
+        sl = robot.world.arm_slices[arm]
+        q[sl] = self.reachers[arm].inverse(target)
+        return q, target
+
+    def _new_pose(self, robot, rng):
+        robot.rest()
+        _random_object_pose(robot, rng)
+        robot.reset_sensing()
+
+    def _make_tests(self, seed):
+        """Held-out (i, j, p_j, v_j, p_i, v_i) tuples from events of a separate play session."""
+        env = build_environment("bimanual_torso", "default", seed, obj=self.config["obj"], body=self.config["body"])
+        robot = env.robot
+        rng = np.random.default_rng(seed)
+        tests = []
+        events = []
+        robot.add_listener(lambda traj: events.extend(traj.events))
+        reach = 0
+        targets = self.learner.targets
+        while len(tests) < self.n_tests and reach < 50 * self.n_tests:
+            if reach % self.reaches_per_pose == 0:
+                self._new_pose(robot, rng)
+            q, _ = self._play_reach(robot, rng, reach % 2)
+            robot.goto(q)
+            reach += 1
+            for e in events:
+                if e.sip in targets:
+                    for j in e.context:
+                        if j in self.learner.actuators:
+                            tests.append((e.sip, j, e.positions[j].copy(), e.velocities[j].copy(),
+                                          e.positions[e.sip].copy(), e.velocities[e.sip].copy()))
+            events.clear()
+        return tests[: self.n_tests]
+
+    def _iteration(self):
+        robot, env = self.robot, self.env
+        if (self.current_step - 1) % self.reaches_per_pose == 0:
+            self._new_pose(robot, self.rng)
+            env._sync_current()
+        q, target = self._play_reach(robot, self.rng, self._arm)
+        goal = env.current_sensori_position.copy()
+        ee = 0 if self._arm == 0 else 1
+        goal[2 * ee:2 * ee + 2] = target
+        s = env.update(q, reset=False)
+        self._arm = 1 - self._arm
+        self.ag.emit("choice", goal)
+        self.ag.emit("inference", q)
+        self.ag.emit("perception", s)
+        self.log.add("tuples", sum(m.size() for m in self.learner.pairs.values()))
+        self.log.add("events", self.learner.n_events)
+
+    def _evaluate(self):
+        return self.learner.prediction_errors(self._tests)
+
+    def _components(self):
+        return {"env": self.env, "learner": self.learner}
+
+    def _extra_state(self):
+        return {"arm": self._arm}
+
+    def _load_extra_state(self, extra):
+        self._arm = int(extra["arm"])
+
+    def set_state(self, arrays, meta):
+        self.learner.detach()
+        super().set_state(arrays, meta)
+        self.learner.attach(self.robot)
+
+
+class _NullModel:
+    """A stand-in sensorimotor model for the explauto Agent of experiments that learn elsewhere."""
+
+    def __init__(self, conf):
+        self.conf = conf
+        self.mode = "exploit"
+
+    def infer(self, in_dims, out_dims, x):  # pragma: no cover - never queried
+        raise ExperimentConfigError("this experiment's agent has no sensorimotor model of its own")
+
+    def update(self, m, s):  # pragma: no cover
+        pass
+
+
+class _NullInterest:
+    def __init__(self, expl_dims):
+        self.expl_dims = list(expl_dims)
+
+    def sample(self):  # pragma: no cover
+        raise ExperimentConfigError("this experiment's agent has no interest model of its own")
+
+    def update(self, xy, ms):  # pragma: no cover
+        pass

@@ -1,0 +1,109 @@
+"""Checkpoints: a run killed mid-way and resumed ends exactly like an uninterrupted one."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from explauto_bimanual.experiments import (
+    BehaviorBasedBabbling,
+    BimanualExperiment,
+    CheckpointError,
+    ContextGoalBabbling,
+    EventBasedLearning,
+)
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+CASES = {
+    "cgb": ("ContextGoalBabbling", dict(random_state=3, eval_every=15, checkpoint_every=20), 100, 70),
+    "ebl": ("EventBasedLearning", dict(obj="box", random_state=4, eval_every=15, checkpoint_every=20, n_tests=40,
+                                       reacher_samples=2000), 80, 50),
+    "bbb": ("BehaviorBasedBabbling", dict(obj="box", random_state=5, eval_every=10, checkpoint_every=10,
+                                          pretrain_iterations=80, reacher_samples=2000), 40, 25),
+}
+
+
+def run_and_kill(cls_name, kwargs, directory, kill_at):
+    """In a child process: run with checkpoints, then SIGKILL itself at iteration ``kill_at``."""
+    code = textwrap.dedent(
+        """
+        import json, os, signal, sys
+        import explauto_bimanual.experiments as E
+        kwargs = json.loads(sys.argv[1])
+        xp = getattr(E, sys.argv[2])(checkpoint_dir=sys.argv[3], progress=False, **kwargs)
+        xp.run(int(sys.argv[4]))
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code, json.dumps(kwargs), cls_name, str(directory), str(kill_at)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+
+
+def model_arrays(xp):
+    arrays, _ = xp.get_state()
+    return {k: v for k, v in arrays.items() if not k.startswith("log/")}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_resume_after_kill_is_exact(case, tmp_path):
+    cls_name, kwargs, n_iter, kill_at = CASES[case]
+    cls = {"ContextGoalBabbling": ContextGoalBabbling, "EventBasedLearning": EventBasedLearning,
+           "BehaviorBasedBabbling": BehaviorBasedBabbling}[cls_name]
+    reference = cls(checkpoint_dir=tmp_path / "uninterrupted", progress=False, **kwargs)
+    reference.run(n_iter)
+    killed_dir = tmp_path / "killed"
+    run_and_kill(cls_name, kwargs, killed_dir, kill_at)
+    resumed = BimanualExperiment.resume(killed_dir)
+    every = kwargs["checkpoint_every"]
+    assert resumed.current_step == (kill_at // every) * every
+    resumed.run(n_iter)
+    a, b = model_arrays(reference), model_arrays(resumed)
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert reference.log.eval_errors == resumed.log.eval_errors
+    assert reference.log.eval_at == resumed.log.eval_at
+    ref_logs, res_logs = reference.log.logs, resumed.log.logs
+    assert ref_logs.keys() == res_logs.keys()
+    for topic in ref_logs:
+        np.testing.assert_array_equal(ref_logs[topic], res_logs[topic], err_msg=topic)
+
+
+def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
+    d = tmp_path / "run"
+    xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
+    xp.run(10)
+    before = sorted(os.listdir(d))
+    stamps = {f: os.path.getmtime(d / f) for f in before}
+    other = ContextGoalBabbling(random_state=1, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
+    with pytest.raises(CheckpointError, match="another configuration"):
+        other.run(10)
+    same = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
+    with pytest.raises(CheckpointError, match="resume"):
+        same.run(10)
+    assert sorted(os.listdir(d)) == before
+    assert {f: os.path.getmtime(d / f) for f in before} == stamps
+    with pytest.raises(CheckpointError, match="not a checkpoint directory"):
+        BimanualExperiment.resume(tmp_path / "nothing")
+    with pytest.raises(CheckpointError, match="not a EventBasedLearning"):
+        EventBasedLearning.resume(d)
+
+
+def test_checkpoints_are_safe_npz_and_pruned(tmp_path):
+    d = tmp_path / "run"
+    xp = ContextGoalBabbling(random_state=0, eval_every=5, checkpoint_dir=d, checkpoint_every=5)
+    xp.run(30)
+    ckpts = sorted(f for f in os.listdir(d) if f.startswith("ckpt-"))
+    assert ckpts == ["ckpt-000000025.npz", "ckpt-000000030.npz"]
+    with np.load(d / ckpts[-1], allow_pickle=False) as data:
+        assert "__meta__" in data.files
+    assert json.loads((d / "latest.json").read_text())["step"] == 30
+    with pytest.raises(Exception, match="random_state"):
+        ContextGoalBabbling(random_state=None, checkpoint_dir=tmp_path / "x", checkpoint_every=5)
