@@ -327,6 +327,20 @@ class BehaviorBasedBabbling(BimanualExperiment):
         comps.update({"delta_%s" % k: m for k, m in self.delta_models.items()})
         return comps
 
+    @classmethod
+    def from_settings(cls, settings, **kwargs):
+        """Build from explauto ``make_settings('bimanual_torso', 'goal', <interest model>, ...,
+        environment_config='box' | 'circle' | 'triangle' | '*_delta')``."""
+        from explauto_bimanual.environments.torso_env import CONFIGURATIONS
+
+        if settings.environment != "bimanual_torso":
+            raise ExperimentConfigError("BehaviorBasedBabbling needs settings for 'bimanual_torso'")
+        cfg = CONFIGURATIONS.get(settings.environment_config)
+        if cfg is None or cfg.get("obj", "none") == "none":
+            raise ExperimentConfigError("BehaviorBasedBabbling needs a bimanual_torso configuration with an object; "
+                                        "got %r" % (settings.environment_config,))
+        return cls(cfg["obj"], interest_model=(settings.interest_model, settings.interest_model_config), **kwargs)
+
     def _extra_state(self):
         return {"trial": self._trial}
 

@@ -363,6 +363,19 @@ class EventBasedLearning(BimanualExperiment):
         super().set_state(arrays, meta)
         self.learner.attach(self.robot)
 
+    @classmethod
+    def from_settings(cls, settings, **kwargs):
+        """Build from explauto ``make_settings('bimanual_torso', ..., environment_config='box' | 'circle' | ...)``."""
+        from explauto_bimanual.environments.torso_env import CONFIGURATIONS
+
+        if settings.environment != "bimanual_torso":
+            raise ExperimentConfigError("EventBasedLearning needs settings for 'bimanual_torso'")
+        cfg = CONFIGURATIONS.get(settings.environment_config)
+        if cfg is None or cfg.get("obj", "none") == "none":
+            raise ExperimentConfigError("EventBasedLearning needs a bimanual_torso configuration with an object; "
+                                        "got %r" % (settings.environment_config,))
+        return cls(cfg["obj"], cfg.get("body", "human"), **kwargs)
+
 
 class _NullModel:
     """A stand-in sensorimotor model for the explauto Agent of experiments that learn elsewhere."""

@@ -81,3 +81,22 @@ def test_event_kinds_and_robot_consistency():
     robot.delta([0.5] * 6)
     assert learner.n_events > 0
     learner.detach()
+
+
+def test_from_settings():
+    from explauto.experiment import make_settings
+
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+    from explauto_bimanual.experiments.base import ExperimentConfigError
+
+    xp = EventBasedLearning.from_settings(make_settings("bimanual_torso", "goal", "random", "context_nn",
+                                                        environment_config="triangle"), random_state=0,
+                                          eval_every=0, reacher_samples=500)
+    assert xp.config["obj"] == "triangle"
+    with pytest.raises(ExperimentConfigError, match="with an object"):
+        EventBasedLearning.from_settings(make_settings("bimanual_torso", "goal", "random", "context_nn"))
+    bbb = BehaviorBasedBabbling.from_settings(
+        make_settings("bimanual_torso", "goal", "context_discretized_progress", "context_nn",
+                      environment_config="circle_delta", interest_model_config="greedy"),
+        random_state=0, eval_every=0, pretrain_iterations=10, reacher_samples=500)
+    assert bbb.obj == "circle" and bbb.im.eps_random == 0.0
