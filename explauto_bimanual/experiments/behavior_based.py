@@ -73,6 +73,12 @@ class BehaviorBasedBabbling(BimanualExperiment):
         Object displacement of the 16 evaluation goals.
     update_threshold : float, optional
         Update the bimanual map only above this prediction error (code: 0.01).
+    normalize : bool, default=True
+        Bimanual-map distances scaled by the bounds. With raw distances (the
+        original) the object position, spread over ~1 unit, outweighs goals of
+        ~0.1 and the inverse ignores the goal.
+    n_neighbors : int, default=1
+        Neighbours averaged by the bimanual map.
     interest_model : (name, config)
     eval_every, random_state, progress, checkpoint_dir, checkpoint_every, th_error
         See :class:`~.base.BimanualExperiment`.
@@ -83,8 +89,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
     def __init__(self, obj="box", *, arm_mode="individual", hand_control="delta", context="pre", delta_maps=None,
                  pretrain_iterations=600, trials_per_episode=11, goal_limit=0.3, alpha_limit=np.pi / 8,
                  eval_magnitude=0.1, update_threshold=None, interest_model=("context_discretized_progress", "default"),
-                 reacher_samples=6000, eval_every=20, random_state=0, progress=None, checkpoint_dir=None,
-                 checkpoint_every=0, th_error=None):
+                 reacher_samples=6000, normalize=True, n_neighbors=1, eval_every=20, random_state=0, progress=None,
+                 checkpoint_dir=None, checkpoint_every=0, th_error=None):
         owner = "BehaviorBasedBabbling"
         check_seed(random_state, owner)
         self.obj = check_choice(obj, "obj", tuple(GRASP_DISTANCE), owner=owner)
@@ -113,7 +119,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
                       delta_maps=delta_maps, pretrain_iterations=pretrain_iterations,
                       trials_per_episode=trials_per_episode, goal_limit=goal_limit, alpha_limit=alpha_limit,
                       eval_magnitude=eval_magnitude, update_threshold=update_threshold,
-                      interest_model=[im_name, im_conf], reacher_samples=reacher_samples, eval_every=eval_every,
+                      interest_model=[im_name, im_conf], reacher_samples=reacher_samples, normalize=bool(normalize),
+                      n_neighbors=n_neighbors, eval_every=eval_every,
                       random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
         seeds = _spawn(np.random.default_rng(random_state), 10)
         robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
@@ -123,7 +130,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.reflex = GraspReflex(robot, self.reachers, ini_far=GRASP_DISTANCE[obj])
         self.bimanual = BimanualMap(position_bounds=((-2.0, 0.0), (2.0, 3.0)), v_limit=self.goal_limit,
                                     alpha_limit=self.alpha_limit, update_threshold=self.update_threshold,
-                                    random_state=seeds[2])
+                                    normalize=bool(normalize), n_neighbors=n_neighbors, random_state=seeds[2])
         conf = self.bimanual.conf
         # goal space of the interest model: (object position = context, displacement, rotation)
         expl = self.bimanual.layout.of("target_pos", "target_vel", "alpha")

@@ -27,13 +27,13 @@ import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
-from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoSIPMap
+from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
 
 from ._build import build_environment
 from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
 from .behaviors import arm_reacher
 
-__all__ = ["EventBasedLearning", "EventLearner"]
+__all__ = ["EventBasedLearning", "EventLearner", "pusher_play"]
 
 
 class EventLearner:
@@ -50,6 +50,9 @@ class EventLearner:
     triples_for : sequence of int, optional
         Targets for which three-SIP maps f_ijk are learned (default: none;
         e.g. the object SIPs (6, 7)).
+    two_point : (int, int), optional
+        The object's two SIPs (6, 7): on events of the first, learn the
+        two-point maps f_{6,7,j}(s_j, Δs_j, s6, s7) = <s6, s7, Δs6, Δs7> (Fig. 6).
     th_error : float, default=0.01
         Update a map only when its prediction error exceeds this (the code's
         0.01 for sensory maps).
@@ -63,8 +66,8 @@ class EventLearner:
     random_state : int or Generator
     """
 
-    def __init__(self, n_sips, *, targets=None, actuators=None, triples_for=(), th_error=0.01, event_kinds=None,
-                 map_policy="causal", reachability=None, n_neighbors=1, random_state=0):
+    def __init__(self, n_sips, *, targets=None, actuators=None, triples_for=(), two_point=None, th_error=0.01,
+                 event_kinds=None, map_policy="causal", reachability=None, n_neighbors=1, random_state=0):
         owner = "EventLearner"
         self.n_sips = check_int(n_sips, "n_sips", low=2, high=1000, owner=owner)
         rng = range(self.n_sips)
@@ -74,6 +77,11 @@ class EventLearner:
             check_int(a, "actuators", low=0, high=self.n_sips - 1, owner=owner) for a in actuators)
         self.triples_for = tuple(check_int(t, "triples_for", low=0, high=self.n_sips - 1, owner=owner)
                                  for t in triples_for)
+        self.two_point = None if two_point is None else tuple(
+            check_int(t, "two_point", low=0, high=self.n_sips - 1, owner=owner) for t in two_point)
+        if self.two_point is not None and len(self.two_point) != 2:
+            raise ValueError("The 'two_point' parameter of %s must be two SIPs (e.g. (6, 7)). Got %r instead."
+                             % (owner, two_point))
         self.th_error = check_real(th_error, "th_error", low=0.0, owner=owner)
         self.event_kinds = None if event_kinds is None else frozenset(event_kinds)
         self.map_policy = check_choice(map_policy, "map_policy", ("causal", "event", "both", "none"), owner=owner)
@@ -83,6 +91,7 @@ class EventLearner:
             sips=rng, random_state=random_state, outside="clip")
         self.pairs = {}  # (i, j) -> SensoryMap
         self.triples = {}  # (i, j, k) -> SensoryMap
+        self.two_points = {}  # j -> SensoryMap f_{6,7,j}
         self.n_events = 0
         self.n_updates = 0
         self.errors = []  # prequential squared velocity errors of f_ij, one per (event, j) with a map
@@ -118,6 +127,13 @@ class EventLearner:
             self.triples[key] = ThreeSIPMap(key[0], key[1], key[2], random_state=0, n_neighbors=self.n_neighbors)
         return self.triples[key]
 
+    def two_point_map(self, j):
+        key = int(j)
+        if key not in self.two_points:
+            self.two_points[key] = TwoPointMap(key, targets=self.two_point, random_state=0,
+                                               n_neighbors=self.n_neighbors)
+        return self.two_points[key]
+
     def learn_event(self, event):
         """Apply Algorithm 2 to one :class:`~explauto_bimanual.environments.Event`; returns the updates made."""
         i = event.sip
@@ -137,6 +153,15 @@ class EventLearner:
                         threshold=self.th_error):
                 updated.append(j)
         n = len(updated)
+        if self.two_point is not None and i == self.two_point[0]:
+            # two object points: how s6 and s7 move together when s_j pushes (rotations, Fig. 6)
+            a, b = self.two_point
+            for j in context:
+                if j == b:
+                    continue
+                if self.two_point_map(j).update(actuator_pos=p[j], actuator_vel=v[j], target_pos=[p[a], p[b]],
+                                                target_vel=[v[a], v[b]], threshold=self.th_error):
+                    n += 1
         if i in self.triples_for:
             for j, k in itertools.combinations(sorted(context), 2):
                 g = self.triple_map(i, j, k)
@@ -159,6 +184,8 @@ class EventLearner:
         """Tuples per map: {'f_i_j': n, 'f_i_j_k': n}."""
         out = {"f_%d_%d" % k: m.size() for k, m in sorted(self.pairs.items())}
         out.update({"f_%d_%d_%d" % k: m.size() for k, m in sorted(self.triples.items())})
+        if self.two_point is not None:
+            out.update({"f_%d_%d__%d" % (self.two_point + (j,)): m.size() for j, m in sorted(self.two_points.items())})
         return out
 
     def prediction_errors(self, tests):
@@ -175,9 +202,11 @@ class EventLearner:
 
     # ------------------------------------------------------------------ state
     def get_state(self):
-        arrays, meta = {}, {"pairs": [], "triples": [], "n_events": self.n_events, "n_updates": self.n_updates}
+        arrays, meta = {}, {"pairs": [], "triples": [], "two_points": [], "n_events": self.n_events,
+                            "n_updates": self.n_updates}
         arrays["errors"] = np.array(self.errors, dtype=float)
-        for kind, maps in (("pairs", self.pairs), ("triples", self.triples)):
+        for kind, maps in (("pairs", self.pairs), ("triples", self.triples),
+                           ("two_points", {(j,): m for j, m in self.two_points.items()})):
             for key, m in sorted(maps.items()):
                 a, mm = m.get_state()
                 name = "%s_%s" % (kind, "_".join(map(str, key)))
@@ -190,9 +219,9 @@ class EventLearner:
         return arrays, meta
 
     def set_state(self, arrays, meta):
-        self.pairs, self.triples = {}, {}
-        for kind, make in (("pairs", self.pair_map), ("triples", self.triple_map)):
-            for entry in meta[kind]:
+        self.pairs, self.triples, self.two_points = {}, {}, {}
+        for kind, make in (("pairs", self.pair_map), ("triples", self.triple_map), ("two_points", self.two_point_map)):
+            for entry in meta.get(kind, []):
                 key = tuple(entry["key"])
                 m = make(*key)
                 name = "%s_%s/" % (kind, "_".join(map(str, key)))
@@ -201,6 +230,33 @@ class EventLearner:
         self.n_events = int(meta["n_events"])
         self.n_updates = int(meta["n_updates"])
         self.errors = [float(e) for e in np.asarray(arrays.get("errors", np.zeros(0)))]
+
+
+def pusher_play(robot, learner, n_pushes, rng, *, centre=(0.0, 1.3), spread=0.3, n_steps=60, speeds=(1.0, 4.0),
+                deviation=np.pi / 6):
+    """Systematic pushes of a :class:`~explauto_bimanual.environments.MobilePusher` (the e-puck of Fig. 2).
+
+    Each push: the object at a random pose around ``centre``, the pusher just
+    outside it in a random direction, pushing towards the centre (within
+    ``deviation``) at a random speed. ``learner`` (an :class:`EventLearner`
+    over the pusher's SIPs) learns from the events.
+    """
+    learner.attach(robot)
+    spec = robot.world.object_spec
+    extent = spec.size if spec.kind == "circle" else spec.size / 2 * np.sqrt(2)
+    try:
+        for _ in range(int(n_pushes)):
+            pose = np.array([centre[0] + rng.uniform(-spread, spread), centre[1] + rng.uniform(-spread, spread),
+                             rng.uniform(-np.pi, np.pi)])
+            robot.set_object_pose(pose)
+            a = rng.uniform(-np.pi, np.pi)
+            u = np.array([np.cos(a), np.sin(a)])
+            robot.set_position(pose[:2] + (extent + robot.world.radius + rng.uniform(0.02, 0.2)) * u)
+            b = a + np.pi + rng.uniform(-deviation, deviation)
+            robot.push(rng.uniform(*speeds) * np.array([np.cos(b), np.sin(b)]), n_steps)
+    finally:
+        learner.detach()
+    return learner
 
 
 def _random_object_pose(robot, rng, centre=(0.0, 1.3), spread=0.65, tries=50):
@@ -249,7 +305,8 @@ class EventBasedLearning(BimanualExperiment):
     kind = "event_based_learning"
 
     def __init__(self, obj="box", body="human", *, reaches_per_pose=4, reach_offset=0.3, targets=(6, 7),
-                 actuators=None, triples_for=(6,), th_error=0.01, map_policy="causal", event_kinds=None, n_tests=200,
+                 actuators=None, triples_for=(6,), two_point=(6, 7), th_error=0.01, map_policy="causal",
+                 event_kinds=None, n_tests=200,
                  eval_every=20, reacher_samples=6000, n_neighbors=1, random_state=0, progress=None, checkpoint_dir=None,
                  checkpoint_every=0, th_error_stop=None):
         owner = "EventBasedLearning"
@@ -258,6 +315,7 @@ class EventBasedLearning(BimanualExperiment):
         config = dict(obj=obj, body=body, reaches_per_pose=reaches_per_pose, reach_offset=reach_offset,
                       targets=None if targets is None else list(targets),
                       actuators=None if actuators is None else list(actuators), triples_for=list(triples_for),
+                      two_point=None if two_point is None else list(two_point),
                       th_error=th_error, map_policy=map_policy,
                       event_kinds=None if event_kinds is None else list(event_kinds), n_tests=n_tests,
                       eval_every=eval_every, reacher_samples=reacher_samples, n_neighbors=n_neighbors,
@@ -271,6 +329,7 @@ class EventBasedLearning(BimanualExperiment):
         env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
         robot = env.robot
         self.learner = EventLearner(robot.sensor.n_sips, targets=targets, actuators=actuators, triples_for=triples_for,
+                                    two_point=two_point,
                                     th_error=th_error, event_kinds=event_kinds, map_policy=map_policy,
                                     n_neighbors=n_neighbors, random_state=seeds[1])
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[2] % 2**31),

@@ -1,0 +1,480 @@
+"""Affordance gradients (paper §2.7, §3.2-3.3; Figs. 5-7), their ground truth, and motor equivalence.
+
+An affordance gradient AG_ij is a sensory map read as a vector field around an
+object: for every direction u (``n_directions`` around the object), the
+actuator SIP j is placed at the incidence point ``p_obj + radius u`` moving
+towards the centre (velocity ``-speed u``), and the map predicts the velocity
+of the target SIP i (e.g. the object centre s6), with the *certainty* of the
+prediction: the distance from the query to the nearest stored input (small =
+certain; the paper's normalised distance by default).
+
+* :func:`affordance_gradient` -- AG_ij from a two-SIP map (forward);
+* :func:`pair_gradient` -- AG_ijk from a three-SIP map (two actuators side by side);
+* :func:`two_point_gradient` -- two object SIPs (s6, s7): displacement and rotation (Fig. 6);
+* :func:`inverse_gradient` -- the inverse query: where and how to act for a wanted motion;
+* :func:`bimanual_gradient` -- the bimanual map's inverse over a grid of object positions (Fig. 7);
+* :func:`probe_gradient` -- the ground truth: the same pushes executed on a snapshot of the world;
+* :func:`motor_equivalence` -- which actuators can produce a wanted object motion (§3.2.2);
+* :func:`plot_gradient`, :func:`plot_bimanual_gradient` -- the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+
+__all__ = [
+    "AffordanceGradient",
+    "affordance_gradient",
+    "bimanual_gradient",
+    "direction_agreement",
+    "inverse_gradient",
+    "motor_equivalence",
+    "pair_gradient",
+    "plot_bimanual_gradient",
+    "plot_gradient",
+    "predict_probes",
+    "probe_gradient",
+    "two_point_gradient",
+]
+
+
+@dataclasses.dataclass
+class AffordanceGradient:
+    """A vector field of effects around an object.
+
+    Attributes
+    ----------
+    object_pose : (3,) array
+    directions : (K,) angles of the incidence directions
+    incidence : (K, 2) actuator positions
+    actuator_velocity : (K, 2)
+    effect : (K, 2) target SIP velocity (predicted, or measured for a probe)
+    certainty : (K,) distance of each query to the nearest stored input (0 for probes)
+    rotation : (K,) rotation of the object (rad per unit of velocity scale), or None
+    second_effect : (K, 2) velocity of the second target SIP (two-point maps), or None
+    label : str
+    """
+
+    object_pose: np.ndarray
+    directions: np.ndarray
+    incidence: np.ndarray
+    actuator_velocity: np.ndarray
+    effect: np.ndarray
+    certainty: np.ndarray
+    rotation: np.ndarray | None = None
+    second_effect: np.ndarray | None = None
+    label: str = ""
+
+    def confident(self, cutoff):
+        """Mask of directions whose certainty distance is at most ``cutoff``."""
+        return self.certainty <= cutoff
+
+    def to_dict(self):
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in dataclasses.asdict(self).items()}
+
+
+def _directions(n):
+    n = check_int(n, "n_directions", low=1, high=10**5, owner="affordance_gradient")
+    return 2 * np.pi * np.arange(n) / n
+
+
+def _unit(a):
+    return np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+def _default_speed(sensory_map):
+    """Median actuator speed among the map's tuples (queries stay within the data)."""
+    t = sensory_map.tuples()
+    v = t["actuator_vel"].reshape(len(t["actuator_vel"]), -1, 2)
+    if not len(v):
+        raise ValueError("the map is empty: learn it first")
+    return float(np.median(np.linalg.norm(v, axis=2)))
+
+
+def _object_pose(object_pose):
+    pose = check_array(object_pose, "object_pose", owner="affordance_gradient")
+    if pose.shape == (2,):
+        pose = np.r_[pose, 0.0]
+    if pose.shape != (3,):
+        raise ValueError("The 'object_pose' parameter must be (x, y) or (x, y, angle). Got %r instead." % (pose,))
+    return pose
+
+
+def affordance_gradient(sensory_map, object_pose, *, radius=0.5, n_directions=20, speed=None, normalized=True,
+                        label=None):
+    """AG_ij of a two-SIP map (one actuator, one target): the predicted effect of pushes from every direction.
+
+    Parameters
+    ----------
+    sensory_map : SensoryMap
+        A :func:`~explauto_bimanual.sensorimotor_models.TwoSIPMap` (f_ij).
+    object_pose : (x, y) or (x, y, angle)
+        Where the target SIP (the object centre) is.
+    radius : float
+        Distance of the incidence points from the object centre (0.5).
+    n_directions : int
+        Number of directions (20).
+    speed : float, optional
+        Actuator speed (default: the median speed in the map's data).
+    normalized : bool
+        Certainty as the normalised (True, the paper) or raw (the code) distance.
+    """
+    pose = _object_pose(object_pose)
+    if len(sensory_map.actuators) != 1 or len(sensory_map.targets) < 1:
+        raise ValueError("affordance_gradient needs a one-actuator map (TwoSIPMap or TwoPointMap)")
+    radius = check_real(radius, "radius", low=0.0, low_inclusive=False, owner="affordance_gradient")
+    a = _directions(n_directions)
+    u = _unit(a)
+    speed = _default_speed(sensory_map) if speed is None else check_real(speed, "speed", low=0.0,
+                                                                        owner="affordance_gradient")
+    incidence = pose[:2] + radius * u
+    vel = -speed * u
+    targets = _target_positions(sensory_map, pose)
+    pred, alpha = sensory_map.predict(actuator_vel=vel, target_pos=targets, actuator_pos=incidence)
+    cert = sensory_map.certainty(actuator_vel=vel, target_pos=targets, actuator_pos=incidence, normalized=normalized)
+    pred = np.asarray(pred).reshape(len(a), -1, 2)
+    rotation = None
+    second = None
+    if pred.shape[1] >= 2:
+        second = pred[:, 1]
+        rotation = _rotation(targets.reshape(-1, 2), pred[:, 0], pred[:, 1])
+    if alpha is not None:
+        rotation = np.asarray(alpha, dtype=float).reshape(len(a))
+    return AffordanceGradient(pose, a, incidence, vel, pred[:, 0], np.asarray(cert, dtype=float), rotation, second,
+                              label or "AG_%d,%d" % (sensory_map.targets[0], sensory_map.actuators[0]))
+
+
+def _target_positions(sensory_map, pose, marker=None, marker_rotates=True):
+    """Target SIP positions for a map: the object centre, and for two-point maps the marker."""
+    n = len(sensory_map.targets)
+    if n == 1:
+        return pose[:2].copy()
+    if marker is None:
+        marker = getattr(sensory_map, "marker", (-0.35, -0.35))
+        marker_rotates = getattr(sensory_map, "marker_rotates", True)
+    c, s = (np.cos(pose[2]), np.sin(pose[2])) if marker_rotates else (1.0, 0.0)
+    m = np.array([c * marker[0] - s * marker[1], s * marker[0] + c * marker[1]])
+    return np.concatenate([pose[:2], pose[:2] + m])
+
+
+def _rotation(targets, v_centre, v_marker):
+    """Angular velocity from two points of a rigid body: (r x (v_marker - v_centre)) / |r|^2."""
+    r = targets[1] - targets[0]
+    dv = v_marker - v_centre
+    return (r[0] * dv[:, 1] - r[1] * dv[:, 0]) / max(float(r @ r), 1e-12)
+
+
+def two_point_gradient(two_point_map, object_pose, *, marker, marker_rotates=True, radius=0.5, n_directions=20,
+                       speed=None, normalized=True):
+    """AG with rotation from a two-point map f_{6,7,j} (paper Fig. 6 left).
+
+    ``marker`` is s7's offset in the object frame (see
+    ``explauto_bimanual.environments.make_object``); the rotation of each
+    push is derived from the predicted velocities of s6 and s7.
+    """
+    pose = _object_pose(object_pose)
+    radius = check_real(radius, "radius", low=0.0, low_inclusive=False, owner="two_point_gradient")
+    a = _directions(n_directions)
+    u = _unit(a)
+    speed = _default_speed(two_point_map) if speed is None else float(speed)
+    incidence = pose[:2] + radius * u
+    vel = -speed * u
+    targets = _target_positions(two_point_map, pose, marker, marker_rotates)
+    pred, _ = two_point_map.predict(actuator_vel=vel, target_pos=targets, actuator_pos=incidence)
+    cert = two_point_map.certainty(actuator_vel=vel, target_pos=targets, actuator_pos=incidence,
+                                   normalized=normalized)
+    pred = np.asarray(pred).reshape(len(a), 2, 2)
+    rotation = _rotation(targets.reshape(2, 2), pred[:, 0], pred[:, 1])
+    return AffordanceGradient(pose, a, incidence, vel, pred[:, 0], np.asarray(cert, dtype=float), rotation,
+                              pred[:, 1], "AG_6,7,%d" % two_point_map.actuators[0])
+
+
+def pair_gradient(three_map, object_pose, *, radius=0.5, spread=np.pi / 4, n_directions=20, speed=None,
+                  normalized=True):
+    """AG_ijk of a three-SIP map: both actuators push towards the centre, ``spread`` apart around each direction."""
+    pose = _object_pose(object_pose)
+    if len(three_map.actuators) != 2:
+        raise ValueError("pair_gradient needs a two-actuator map (ThreeSIPMap)")
+    a = _directions(n_directions)
+    u = _unit(a)
+    speed = _default_speed(three_map) if speed is None else float(speed)
+    pj = pose[:2] + radius * _unit(a + spread / 2)
+    pk = pose[:2] + radius * _unit(a - spread / 2)
+    vel = -speed * u
+    pos = np.stack([pj, pk], axis=1)
+    vels = np.stack([vel, vel], axis=1)
+    pred, _ = three_map.predict(actuator_vel=vels, target_pos=pose[:2], actuator_pos=pos)
+    cert = three_map.certainty(actuator_vel=vels, target_pos=pose[:2], actuator_pos=pos, normalized=normalized)
+    pred = np.asarray(pred).reshape(len(a), -1, 2)
+    return AffordanceGradient(pose, a, (pj + pk) / 2, vel, pred[:, 0], np.asarray(cert, dtype=float),
+                              label="AG_%d,%d,%d" % ((three_map.targets[0],) + three_map.actuators))
+
+
+def inverse_gradient(sensory_map, object_pose, *, magnitude=0.2, n_directions=16, normalized=True):
+    """Inverse queries: for wanted target velocities in every direction, where and how the actuator must move.
+
+    Returns an :class:`AffordanceGradient` whose ``effect`` are the wanted
+    velocities and ``incidence``/``actuator_velocity`` the inferred actions.
+    """
+    pose = _object_pose(object_pose)
+    a = _directions(n_directions)
+    wanted = magnitude * _unit(a)
+    targets = _target_positions(sensory_map, pose)
+    if len(sensory_map.targets) > 1:
+        raise ValueError("inverse_gradient needs a one-target map")
+    pos, vel = sensory_map.inverse(target_pos=targets, target_vel=wanted)
+    pos = np.asarray(pos).reshape(len(a), -1, 2)[:, 0]
+    vel = np.asarray(vel).reshape(len(a), -1, 2)[:, 0]
+    cert = sensory_map.inverse_certainty(target_pos=targets, target_vel=wanted, normalized=normalized)
+    return AffordanceGradient(pose, a, pos, vel, wanted, np.asarray(cert, dtype=float),
+                              label="inverse AG_%d,%d" % (sensory_map.targets[0], sensory_map.actuators[0]))
+
+
+def bimanual_gradient(bimanual_map, positions, goal, *, alpha=0.0, normalized=True):
+    """The bimanual map's inverse on a grid (Fig. 7a-b): hand movements for object motion ``goal`` at each position.
+
+    Returns a dict with ``positions`` (G, 2), ``left``/``right`` (G, 2) hand
+    displacements and ``certainty`` (G,).
+    """
+    P = check_array(positions, "positions", shape=(None, 2), owner="bimanual_gradient")
+    g = check_array(goal, "goal", shape=(2,), owner="bimanual_gradient")
+    goals = np.broadcast_to(g, P.shape)
+    alphas = np.full(len(P), float(alpha))
+    _, hands = bimanual_map.inverse(target_pos=P, target_vel=goals, alpha=alphas)
+    hands = np.asarray(hands).reshape(len(P), 2, 2)
+    cert = bimanual_map.inverse_certainty(target_pos=P, target_vel=goals, alpha=alphas, normalized=normalized)
+    return {"positions": P, "goal": g, "left": hands[:, 0], "right": hands[:, 1], "certainty": np.asarray(cert)}
+
+
+# ---------------------------------------------------------------------- ground truth
+def probe_gradient(robot, object_pose, *, actuator="pusher", radius=None, n_directions=20, speed=3.0, n_steps=60,
+                   reacher=None, settle_steps=0):
+    """The ground truth of an AG: each push executed on a copy of the world.
+
+    For every direction the world is restored to the same snapshot (object at
+    ``object_pose``), the actuator is placed at the incidence point and pushes
+    towards the object's centre; the measured effect is the object's velocity
+    signal at its first movement event (or its mean velocity if none fired),
+    and its rotation.
+
+    Parameters
+    ----------
+    robot : MobilePusher or BimanualTorso
+        Restored afterwards. For hand pushes the arms start at rest; directions
+        where the arm would overlap the object are left as NaN (unreachable).
+    actuator : 'pusher', 'left' or 'right'
+        The pusher disc, or the torso's left/right end-effector.
+    radius : float, optional
+        Incidence distance (default: just outside the object for the pusher,
+        0.5 for a hand).
+    speed : float
+        Pusher speed in units/s (the hands move with the position controller).
+    n_steps : int
+        Steps of each push.
+    reacher : AbsoluteMap, optional
+        The arm's g^abs for hand pushes (default: built from forward kinematics).
+    """
+    actuator = check_choice(actuator, "actuator", ("pusher", "left", "right"), owner="probe_gradient")
+    pose = _object_pose(object_pose)
+    a = _directions(n_directions)
+    u = _unit(a)
+    base = robot.snapshot()
+    if actuator != "pusher":
+        robot.rest()  # the other arm out of the way, at its rest posture
+    robot.set_object_pose(pose)
+    start = robot.snapshot()
+    effects = np.full((len(a), 2), np.nan)
+    rotation = np.full(len(a), np.nan)
+    incidence = np.zeros((len(a), 2))
+    act_vel = -speed * u
+    target = robot.sensor.sips.index(next(s for s in robot.sensor.sips if s.name == "object_centre"))
+    source = 0 if actuator in ("pusher", "left") else robot.arm_sip_slices[1].start
+    if actuator == "pusher":
+        extent = _object_extent(robot.world.object_spec)
+        r = extent + robot.world.radius + 0.02 if radius is None else float(radius)
+        for k in range(len(a)):
+            robot.restore(start)
+            p = pose[:2] + r * u[k]
+            incidence[k] = p
+            robot.set_position(p)
+            robot.push(-speed * u[k], n_steps)
+            effects[k], rotation[k], state = _measured(robot, target, source, pose)
+            if state is not None:
+                incidence[k], act_vel[k] = state
+    else:
+        from explauto_bimanual.experiments.behaviors import arm_reacher
+
+        arm = 0 if actuator == "left" else 1
+        reacher = arm_reacher(robot, actuator, 6000, 0) if reacher is None else reacher
+        sl = robot.world.arm_slices[arm]
+        r = 0.5 if radius is None else float(radius)
+        for k in range(len(a)):
+            robot.restore(start)
+            p = pose[:2] + r * u[k]
+            incidence[k] = p
+            q = robot.joint_angles().copy()
+            q[sl] = reacher.inverse(p)
+            robot.set_joint_angles(q)
+            if robot.world.max_penetration() > 1e-3:
+                continue  # the arm would overlap the object: no push from this direction
+            robot.reset_sensing()
+            q_goal = q.copy()
+            q_goal[sl] = reacher.inverse(pose[:2] - 0.2 * u[k])
+            robot.track(q_goal, n_steps)
+            effects[k], rotation[k], state = _measured(robot, target, source, pose)
+            if state is not None:
+                incidence[k], act_vel[k] = state
+    robot.restore(base)
+    return AffordanceGradient(pose, a, incidence, act_vel, effects, np.zeros(len(a)), rotation,
+                              label="probe %s" % actuator)
+
+
+def predict_probes(sensory_map, probe, normalized=True):
+    """The map's predictions for the actuator states a probe actually produced (incidence, velocity at onset).
+
+    Compare with ``probe.effect`` (e.g. :func:`direction_agreement`) to validate a learned AG.
+    """
+    ok = np.isfinite(probe.effect).all(axis=1)
+    pose = probe.object_pose
+    targets = _target_positions(sensory_map, pose)
+    effect = np.full_like(probe.effect, np.nan)
+    cert = np.full(len(probe.effect), np.nan)
+    if ok.any():
+        pred, _ = sensory_map.predict(actuator_vel=probe.actuator_velocity[ok], target_pos=targets,
+                                      actuator_pos=probe.incidence[ok])
+        effect[ok] = np.asarray(pred).reshape(int(ok.sum()), -1, 2)[:, 0]
+        cert[ok] = sensory_map.certainty(actuator_vel=probe.actuator_velocity[ok], target_pos=targets,
+                                         actuator_pos=probe.incidence[ok], normalized=normalized)
+    return AffordanceGradient(pose, probe.directions, probe.incidence, probe.actuator_velocity, effect, cert,
+                              label="predicted " + probe.label)
+
+
+def _object_extent(spec):
+    if spec.kind == "circle":
+        return spec.size
+    if spec.kind == "box":
+        return spec.size / 2 * np.sqrt(2)
+    return spec.size / 2 * np.sqrt(2)
+
+
+def _measured(robot, target, source, pose0):
+    """(object velocity at its movement onset, rotation, (actuator position, velocity) at that onset or None)."""
+    traj = robot.last_trajectory
+    if traj is None:
+        return np.zeros(2), 0.0, None
+    onsets = [e for e in traj.events if e.sip == target and e.kind == "speed_up"]
+    rotation = float(robot.object_pose()[2] - pose0[2])
+    if onsets:
+        e = onsets[0]
+        return np.asarray(e.velocities[target], dtype=float), rotation, (e.positions[source].copy(),
+                                                                        e.velocities[source].copy())
+    return np.asarray(traj.velocities[:, target].mean(axis=0), dtype=float), rotation, None
+
+
+def direction_agreement(predicted, measured, min_norm=1e-3):
+    """Mean cosine between predicted and measured effect directions where both are non-negligible."""
+    p = np.asarray(predicted, dtype=float)
+    m = np.asarray(measured, dtype=float)
+    npn = np.linalg.norm(p, axis=1)
+    nm = np.linalg.norm(m, axis=1)
+    ok = (npn > min_norm) & (nm > min_norm) & np.isfinite(nm)
+    if not ok.any():
+        return float("nan")
+    return float(np.mean(np.sum(p[ok] * m[ok], axis=1) / (npn[ok] * nm[ok])))
+
+
+# ---------------------------------------------------------------------- motor equivalence
+def motor_equivalence(maps, object_pose, goal_velocity, *, tolerance=0.1, normalized=True):
+    """Which actuators can produce the object velocity ``goal_velocity`` (paper §3.2.2).
+
+    For each map f_{i,j} (``maps``: {j: SensoryMap}) the inverse gives where
+    and how actuator j should move; the forward prediction of that action is
+    compared with the goal. Returns a list of dicts sorted by error, with
+    ``achieves = error <= tolerance``: the alternative motor programmes.
+    """
+    pose = _object_pose(object_pose)
+    g = check_array(goal_velocity, "goal_velocity", shape=(2,), owner="motor_equivalence")
+    out = []
+    for j, f in sorted(maps.items()):
+        if f.size() == 0:
+            continue
+        targets = _target_positions(f, pose)
+        pos, vel = f.inverse(target_pos=targets, target_vel=g)
+        pos = np.asarray(pos).reshape(-1, 2)[0]
+        vel = np.asarray(vel).reshape(-1, 2)[0]
+        pred, _ = f.predict(actuator_vel=vel, target_pos=targets, actuator_pos=pos)
+        pred = np.asarray(pred).reshape(-1, 2)[0]
+        err = float(np.linalg.norm(pred - g))
+        cert = f.inverse_certainty(target_pos=targets, target_vel=g, normalized=normalized)
+        cert = float(np.asarray(cert).ravel()[0])
+        out.append(dict(actuator=int(j), position=pos, velocity=vel, predicted=pred, error=err, certainty=cert,
+                        achieves=err <= tolerance))
+    return sorted(out, key=lambda d: d["error"])
+
+
+# ---------------------------------------------------------------------- plots
+def _object_outline(ax, spec, pose, **kwargs):
+    from matplotlib.patches import Circle, Polygon
+
+    if spec is None:
+        return
+    kwargs.setdefault("fill", False)
+    kwargs.setdefault("edgecolor", "k")
+    if spec.kind == "circle":
+        ax.add_patch(Circle(pose[:2], spec.size, **kwargs))
+        return
+    v = np.asarray(spec.vertices())
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    pts = np.stack([pose[0] + c * v[:, 0] - s * v[:, 1], pose[1] + s * v[:, 0] + c * v[:, 1]], 1)
+    ax.add_patch(Polygon(pts, closed=True, **kwargs))
+
+
+def plot_gradient(ax, ag, *, object_spec=None, scale=1.0, cutoff=None, certainty_scale=0.3, rotation_scale=1.0,
+                  color="tab:blue", second_color="tab:orange", title=None):
+    """Draw an AG like the paper's Figs. 5-6: effect arrows from the incidence points, certainty circles
+    (bigger = less certain), rotation rings (green +, blue -), and the object outline."""
+    from matplotlib.patches import Circle
+
+    ok = np.isfinite(ag.effect).all(axis=1)
+    if cutoff is not None:
+        ok &= ag.certainty <= cutoff
+    _object_outline(ax, object_spec, ag.object_pose)
+    p, e = ag.incidence[ok], ag.effect[ok] * scale
+    ax.quiver(p[:, 0], p[:, 1], e[:, 0], e[:, 1], angles="xy", scale_units="xy", scale=1.0, color=color,
+              width=0.006)
+    if ag.second_effect is not None:
+        e2 = ag.second_effect[ok] * scale
+        ax.quiver(p[:, 0], p[:, 1], e2[:, 0], e2[:, 1], angles="xy", scale_units="xy", scale=1.0, color=second_color,
+                  alpha=0.6, width=0.005)
+    for k in np.flatnonzero(ok):
+        if ag.certainty[k] > 0:
+            ax.add_patch(Circle(ag.incidence[k], certainty_scale * ag.certainty[k], fill=False, color="0.6", lw=0.6))
+        if ag.rotation is not None and np.isfinite(ag.rotation[k]) and abs(ag.rotation[k]) > 1e-3:
+            ax.add_patch(Circle(ag.incidence[k], min(0.25, rotation_scale * abs(ag.rotation[k])), fill=False,
+                                color="tab:green" if ag.rotation[k] > 0 else "tab:purple", lw=1.2))
+    ax.plot(*ag.object_pose[:2], "k+")
+    ax.set_aspect("equal")
+    r = np.max(np.linalg.norm(ag.incidence - ag.object_pose[:2], axis=1)) + 0.4
+    ax.set_xlim(ag.object_pose[0] - r, ag.object_pose[0] + r)
+    ax.set_ylim(ag.object_pose[1] - r, ag.object_pose[1] + r)
+    ax.set_title(title or ag.label, fontsize=9)
+    return ax
+
+
+def plot_bimanual_gradient(ax, bg, *, object_spec=None, scale=2.0, title=None):
+    """Draw the bimanual AG (Fig. 7a-b): the object's wanted motion and the two hands' movements at each position."""
+    P = bg["positions"]
+    for k, p in enumerate(P):
+        _object_outline(ax, object_spec, np.r_[p, 0.0], edgecolor="0.7")
+        ax.annotate("", xy=p + scale * bg["goal"], xytext=p, arrowprops=dict(arrowstyle="->", color="k", lw=1.2))
+        for side, offset, color in (("left", -0.12, "tab:blue"), ("right", 0.12, "tab:red")):
+            d = bg[side][k] * scale
+            q = p + np.array([offset, 0.0])
+            ax.quiver(q[0], q[1], d[0], d[1], angles="xy", scale_units="xy", scale=1.0, color=color, width=0.006)
+    ax.set_aspect("equal")
+    ax.set_title(title or "bimanual AG, goal %s" % np.round(bg["goal"], 2), fontsize=9)
+    return ax

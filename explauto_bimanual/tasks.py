@@ -1,0 +1,214 @@
+"""Tasks solved with the learned maps: peg-in-hole (paper Fig. 8) and "pull toward the body".
+
+The bimanual controller (:func:`peg_in_hole`) sets goals greedily: at each
+action the reflex (re)grasps the object, the wanted object displacement is the
+remaining error (clipped to ``step``) and the wanted rotation the remaining
+angle (clipped to ``alpha_step``); the bimanual map's inverse gives the hands'
+displacements and the delta motor maps the Δm. The single-arm baseline
+(:func:`single_arm_push`) uses one hand and a two-SIP map f_6,j: its inverse
+says where to put the hand and which way to move it, the arm's g^abs reaches
+there and pushes.
+
+Success: position error below ``pos_tol`` (0.1) and, for objects whose
+rotation is visible (box, triangle), angle error below ``angle_tol`` (0.1 rad)
+within ``max_actions`` actions. Targets (:func:`random_targets`) follow the
+authors' placement: target = (0, 1.2) + r, start = (0, 1.2) - 2 r, r uniform
+in [-d, d]^2, target angle 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["TaskResult", "evaluate_task", "peg_in_hole", "pull_toward_body", "random_targets", "single_arm_push"]
+
+
+@dataclasses.dataclass
+class TaskResult:
+    success: bool
+    actions: int
+    position_error: float
+    angle_error: float
+    start: np.ndarray
+    target: np.ndarray
+    path: np.ndarray  # (actions + 1, 3) object poses
+    trajectory: object = None  # the concatenated sensing Trajectory when recorded
+
+    def to_dict(self):
+        return {"success": self.success, "actions": self.actions, "position_error": self.position_error,
+                "angle_error": self.angle_error, "start": self.start.tolist(), "target": self.target.tolist()}
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def random_targets(n, rng, d=0.2, centre=(0.0, 1.2)):
+    """``n`` (start, target) pose pairs as the authors placed them (displacement 3 r, r in [-d, d]^2)."""
+    n = check_int(n, "n", low=1, high=10**6, owner="random_targets")
+    out = []
+    for _ in range(n):
+        r = rng.uniform(-d, d, 2)
+        target = np.array([centre[0] + r[0], centre[1] + r[1], 0.0])
+        start = np.array([centre[0] - 2 * r[0], centre[1] - 2 * r[1], 0.0])
+        out.append((start, target))
+    return out
+
+
+def _errors(robot, target, rotation_visible):
+    pose = robot.object_pose()
+    pos = float(np.linalg.norm(target[:2] - pose[:2]))
+    ang = float(abs(_wrap(target[2] - pose[2]))) if rotation_visible else 0.0
+    return pos, ang
+
+
+def _setup(robot, reflex, start):
+    robot.rest()
+    robot.set_object_pose(start)
+    reflex.run(max_frames=240)
+
+
+def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.1, step=0.1, alpha_step=0.2,
+                record=False):
+    """Bring the object from ``start`` to ``target`` (x, y, angle) with both hands (greedy bimanual goals).
+
+    ``bbb`` is a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`
+    (its robot, reflex, bimanual map and delta maps are used; its learning
+    state is not changed).
+    """
+    owner = "peg_in_hole"
+    start = check_array(start, "start", shape=(3,), owner=owner)
+    target = check_array(target, "target", shape=(3,), owner=owner)
+    max_actions = check_int(max_actions, "max_actions", low=1, high=10**5, owner=owner)
+    robot = bbb.robot
+    saved = robot.snapshot()
+    rotation_visible = robot.world.object_spec.kind != "circle"
+    models = [bbb.bimanual] + list(bbb.delta_models.values())
+    modes = [m.mode for m in models]
+    for m in models:
+        m.mode = "exploit"
+    parts = []
+    try:
+        _setup(robot, bbb.reflex, start)
+        path = [robot.object_pose()]
+        actions = 0
+        success = False
+        while True:
+            pos_err, ang_err = _errors(robot, target, rotation_visible)
+            if pos_err < pos_tol and ang_err < angle_tol:
+                success = True
+                break
+            if actions >= max_actions:
+                break
+            bbb.reflex.run(max_frames=60)
+            if record:
+                parts.append(robot.last_trajectory)
+            pose = robot.object_pose()
+            err = target[:2] - pose[:2]
+            norm = np.linalg.norm(err)
+            goal = err if norm <= step else err * (step / norm)
+            a_goal = float(np.clip(_wrap(target[2] - pose[2]), -alpha_step, alpha_step)) if rotation_visible else 0.0
+            if bbb.bimanual.size() == 0:
+                raise ValueError("the bimanual map is empty: train the BehaviorBasedBabbling first")
+            _, hands = bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=a_goal)
+            hands = np.asarray(hands).reshape(2, 2)
+            bbb._act(hands[0], hands[1])
+            if record:
+                parts.append(robot.last_trajectory)
+            actions += 1
+            path.append(robot.object_pose())
+        pos_err, ang_err = _errors(robot, target, rotation_visible)
+        traj = None
+        if record:
+            from explauto_bimanual.environments.sensing import Trajectory
+
+            traj = Trajectory.concatenate(parts)
+        return TaskResult(bool(success), actions, pos_err, ang_err, start, target, np.array(path), traj)
+    finally:
+        for m, mode in zip(models, modes):
+            m.mode = mode
+        robot.restore(saved)
+
+
+def single_arm_push(bbb, maps, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.1, push_speed=None,
+                    push_steps=40):
+    """The single-arm baseline: each action one hand pushes, where and how a two-SIP map's inverse says.
+
+    ``maps`` is ``{j: f_6,j}`` for the end-effectors (0 left, 3 right); the
+    hand (and map) whose forward prediction best matches the wanted motion
+    is used (motor equivalence). Angles are not controlled.
+    """
+    from explauto_bimanual.affordances import motor_equivalence
+
+    robot = bbb.robot
+    start = check_array(start, "start", shape=(3,), owner="single_arm_push")
+    target = check_array(target, "target", shape=(3,), owner="single_arm_push")
+    saved = robot.snapshot()
+    rotation_visible = robot.world.object_spec.kind != "circle"
+    try:
+        robot.rest()
+        robot.set_object_pose(start)
+        path = [robot.object_pose()]
+        actions = 0
+        success = False
+        speeds = [float(np.median(np.linalg.norm(f.tuples()["actuator_vel"], axis=1))) for f in maps.values()
+                  if f.size()]
+        speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
+        while True:
+            pos_err, ang_err = _errors(robot, target, rotation_visible)
+            if pos_err < pos_tol and ang_err < angle_tol:
+                success = True
+                break
+            if actions >= max_actions:
+                break
+            pose = robot.object_pose()
+            err = target[:2] - pose[:2]
+            wanted = speed * err / max(np.linalg.norm(err), 1e-9)
+            options = motor_equivalence(maps, pose, wanted)
+            if not options:
+                break
+            best = options[0]
+            arm = 0 if best["actuator"] in robot.arm_sips[:3] else 1
+            sl = robot.world.arm_slices[arm]
+            reacher = bbb.reachers[arm]
+            direction = best["velocity"] / max(np.linalg.norm(best["velocity"]), 1e-9)
+            robot.rest()
+            q = robot.joint_angles().copy()
+            q[sl] = reacher.inverse(best["position"] - 0.1 * direction)
+            robot.goto(q)
+            q[sl] = reacher.inverse(best["position"] + 0.4 * direction)
+            robot.track(q, push_steps)
+            actions += 1
+            path.append(robot.object_pose())
+        pos_err, ang_err = _errors(robot, target, rotation_visible)
+        return TaskResult(bool(success), actions, pos_err, ang_err, start, target, np.array(path))
+    finally:
+        robot.restore(saved)
+
+
+def pull_toward_body(bbb, *, start=(0.0, 1.6, 0.0), distance=0.5, max_actions=30, pos_tol=0.1, method="bimanual",
+                     maps=None):
+    """Pull the object ``distance`` toward the torso (the paper's "pull toward" affordance)."""
+    method = check_choice(method, "method", ("bimanual", "single_arm"), owner="pull_toward_body")
+    distance = check_real(distance, "distance", low=0.0, low_inclusive=False, owner="pull_toward_body")
+    s = np.asarray(start, dtype=float)
+    target = s - np.array([0.0, distance, 0.0])
+    if method == "bimanual":
+        return peg_in_hole(bbb, s, target, max_actions=max_actions, pos_tol=pos_tol, angle_tol=np.inf)
+    if maps is None:
+        raise ValueError("pull_toward_body(method='single_arm') needs the two-SIP 'maps'")
+    return single_arm_push(bbb, maps, s, target, max_actions=max_actions, pos_tol=pos_tol, angle_tol=np.inf)
+
+
+def evaluate_task(run_episode, pairs):
+    """Run ``run_episode(start, target) -> TaskResult`` on every pair; summary dict with the success rate."""
+    results = [run_episode(s, t) for s, t in pairs]
+    ok = [r.success for r in results]
+    return {"n": len(results), "success_rate": float(np.mean(ok)) if results else float("nan"),
+            "mean_actions": float(np.mean([r.actions for r in results])) if results else float("nan"),
+            "mean_position_error": float(np.mean([r.position_error for r in results])) if results else float("nan"),
+            "results": [r.to_dict() for r in results]}
