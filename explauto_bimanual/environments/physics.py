@@ -362,6 +362,7 @@ class PhysicsWorld:
         return body
 
     def _build(self, state):
+        self._release_space()
         space = pymunk.Space()
         space.iterations = self.iterations
         space.gravity = self.gravity
@@ -407,6 +408,17 @@ class PhysicsWorld:
         if state is not None:
             self._apply_state(state)
         self._io.refresh()
+
+    def _release_space(self):
+        """Empty the previous space before dropping it, so that freeing it never depends on the GC's order."""
+        old = getattr(self, "_space", None)
+        if old is None:
+            return
+        self._io = None
+        old.remove(*old.constraints)
+        old.remove(*old.shapes)
+        old.remove(*old.bodies)
+        self._space = None
 
     def _build_actuators(self, space):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -1021,6 +1033,11 @@ class _BatchIO:
         ffi, lib = B.ffi, B.lib
         self._lib = lib
         self._ffi = ffi
+        # Keep the Space object (not only its C pointer) alive as long as this
+        # reader: pymunk frees a space's bodies, shapes and constraints with the
+        # Python Space; a C space outliving them is freed later with dangling
+        # members (Chipmunk aborts: "space locked" / "removed twice").
+        self._space = space
         self._space_ptr = space._space
         self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
         self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")

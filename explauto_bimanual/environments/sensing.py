@@ -193,6 +193,26 @@ class SIPSensor:
     def names(self):
         return tuple(s.name for s in self.sips)
 
+    def index(self, sip):
+        """The index of a SIP given as an int, ``'s<k>'`` or its name (e.g. ``'object_centre'``).
+
+        >>> from explauto_bimanual.environments import BimanualTorso
+        >>> sensor = BimanualTorso(obj="box").sensor
+        >>> sensor.index("s6"), sensor.index("object_centre"), sensor.index(3)
+        (6, 6, 3)
+        """
+        n = self.n_sips
+        if isinstance(sip, (int, np.integer)) and not isinstance(sip, bool):
+            if 0 <= int(sip) < n:
+                return int(sip)
+        elif isinstance(sip, str):
+            if sip in self.names:
+                return self.names.index(sip)
+            if sip[:1] == "s" and sip[1:].isdigit() and int(sip[1:]) < n:
+                return int(sip[1:])
+        raise ValueError("Unknown SIP %r: expected an index 0..%d, 's0'..'s%d' or one of %s"
+                         % (sip, n - 1, n - 1, ", ".join(self.names)))
+
     # ------------------------------------------------------------------ state
     def reset(self):
         """Forget the history (velocities restart from zero, haptics to 0, detectors re-armed)."""

@@ -295,7 +295,12 @@ class EventBasedLearning(BimanualExperiment):
         See :class:`EventLearner` (default targets: the object SIPs 6, 7;
         actuators: every SIP; triples for the object centre).
     n_tests : int, default=200
-        Held-out test tuples.
+        Held-out test tuples (events of a separate play session).
+    test_events : {'contact', 'all'}, default='contact'
+        Which (event, actuator) pairs are held-out tests: those where the
+        actuator SIP touches the object (haptic >= the sensor's ``haptic_on``),
+        or every actuator of the causal context (which also holds SIPs that
+        merely move elsewhere, whose effect on the object is noise).
     eval_every : int, default=20
     reacher_samples : int, default=6000
         Size of the arms' inverse models (forward-kinematics samples).
@@ -306,7 +311,7 @@ class EventBasedLearning(BimanualExperiment):
 
     def __init__(self, obj="box", body="human", *, reaches_per_pose=4, reach_offset=0.3, targets=(6, 7),
                  actuators=None, triples_for=(6,), two_point=(6, 7), th_error=0.01, map_policy="causal",
-                 event_kinds=None, n_tests=200,
+                 event_kinds=None, n_tests=200, test_events="contact",
                  eval_every=20, reacher_samples=6000, n_neighbors=1, random_state=0, progress=None, checkpoint_dir=None,
                  checkpoint_every=0, th_error_stop=None):
         owner = "EventBasedLearning"
@@ -318,12 +323,14 @@ class EventBasedLearning(BimanualExperiment):
                       two_point=None if two_point is None else list(two_point),
                       th_error=th_error, map_policy=map_policy,
                       event_kinds=None if event_kinds is None else list(event_kinds), n_tests=n_tests,
+                      test_events=test_events,
                       eval_every=eval_every, reacher_samples=reacher_samples, n_neighbors=n_neighbors,
                       random_state=random_state,
                       checkpoint_every=checkpoint_every, th_error_stop=th_error_stop)
         self.reaches_per_pose = check_int(reaches_per_pose, "reaches_per_pose", low=1, high=10**6, owner=owner)
         self.reach_offset = check_real(reach_offset, "reach_offset", low=0.0, owner=owner)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**6, owner=owner)
+        self.test_events = check_choice(test_events, "test_events", ("contact", "all"), owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         seeds = _spawn(np.random.default_rng(random_state), 6)
         env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
@@ -373,6 +380,7 @@ class EventBasedLearning(BimanualExperiment):
         robot.add_listener(lambda traj: events.extend(traj.events))
         reach = 0
         targets = self.learner.targets
+        touch = robot.sensor.config.haptic_on if self.test_events == "contact" else -np.inf
         while len(tests) < self.n_tests and reach < 50 * self.n_tests:
             if reach % self.reaches_per_pose == 0:
                 self._new_pose(robot, rng)
@@ -382,7 +390,7 @@ class EventBasedLearning(BimanualExperiment):
             for e in events:
                 if e.sip in targets:
                     for j in e.context:
-                        if j in self.learner.actuators:
+                        if j in self.learner.actuators and e.haptics[j] >= touch:
                             tests.append((e.sip, j, e.positions[j].copy(), e.velocities[j].copy(),
                                           e.positions[e.sip].copy(), e.velocities[e.sip].copy()))
             events.clear()

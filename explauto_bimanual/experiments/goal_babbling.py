@@ -274,11 +274,17 @@ class ContextGoalBabbling(BimanualExperiment):
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self):
-        """Errors on the fixed reachable test set.
+        """Errors on the fixed test set, logged; the kind named by ``evaluation`` is returned (``eval_errors``)."""
+        errors = self.evaluate_all()
+        for kind in ("forward", "context", "absolute"):
+            self.log.add("eval_" + kind, np.array(errors[kind]))
+        return errors[self.evaluation_kind]
 
-        Three measures per test, all logged ('eval_forward', 'eval_context',
-        'eval_absolute'); the one named by ``evaluation`` is returned (explauto's
-        ``eval_errors``):
+    def evaluate_all(self):
+        """Errors of the current map on the fixed reachable test set, without logging or changing the run.
+
+        Returns ``{'forward': [...], 'context': [...], 'absolute': [...]}``, one
+        error per test (``error`` = 'squared' or 'norm'):
 
         * forward: f^Δm(m, Δm) vs the observed (s, Δs);
         * context: from the test posture, Δm = g^Δm(m, s, Δs_goal), executed; error on Δs;
@@ -325,10 +331,7 @@ class ContextGoalBabbling(BimanualExperiment):
             self.sm.mode = mode
             robot.restore(saved)
             env.current_motor_position, env.current_sensori_position = saved_current
-        self.log.add("eval_forward", np.array(forward))
-        self.log.add("eval_context", np.array(context))
-        self.log.add("eval_absolute", np.array(absolute))
-        return {"forward": forward, "context": context, "absolute": absolute}[self.evaluation_kind]
+        return {"forward": forward, "context": context, "absolute": absolute}
 
     def _err(self, diff):
         sq = float(np.sum(np.asarray(diff) ** 2))

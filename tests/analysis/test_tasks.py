@@ -1,0 +1,85 @@
+"""Tasks: peg-in-hole with the learned bimanual map above a stated floor; the single-arm baseline; bad input."""
+
+import numpy as np
+import pytest
+
+from explauto_bimanual import tasks
+from explauto_bimanual.experiments import BehaviorBasedBabbling, EventBasedLearning
+
+#: Peg-in-hole success floor at the study's quick scale (box, seed 0, 10 targets; 3/10 measured).
+FLOOR = 0.2
+
+
+@pytest.fixture(scope="module")
+def trained():
+    bbb = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
+    bbb.run(250)
+    ebl = EventBasedLearning("box", random_state=0, eval_every=0, n_tests=10, reacher_samples=4000, progress=False,
+                             n_neighbors=3)
+    ebl.run(150)
+    maps = {j: ebl.learner.pairs[(6, j)] for j in (0, 3)}
+    return bbb, maps
+
+
+def test_random_targets_follow_the_authors_layout():
+    pairs = tasks.random_targets(20, np.random.default_rng(1), d=0.2, centre=(0.0, 1.2))
+    for start, target in pairs:
+        r = target[:2] - np.array([0.0, 1.2])
+        assert np.all(np.abs(r) <= 0.2)
+        assert np.allclose(start[:2], np.array([0.0, 1.2]) - 2 * r)
+    with pytest.raises(ValueError, match="'n'"):
+        tasks.random_targets(0, np.random.default_rng(0))
+
+
+def test_peg_in_hole_success_above_floor(trained):
+    bbb, _ = trained
+    pairs = tasks.random_targets(10, np.random.default_rng(0))
+    before = bbb.robot.snapshot()
+    size = bbb.bimanual.size()
+    summary = tasks.evaluate_task(lambda s, t: tasks.peg_in_hole(bbb, s, t, max_actions=40), pairs)
+    assert summary["n"] == 10
+    assert summary["success_rate"] >= FLOOR, summary["success_rate"]
+    # the task uses the learned maps without changing them or the robot
+    assert bbb.bimanual.size() == size
+    assert np.array_equal(bbb.robot.snapshot().world.poses, before.world.poses)
+    for r in summary["results"]:
+        if r["success"]:
+            assert r["position_error"] < 0.1 and r["angle_error"] < 0.1
+        else:
+            assert r["actions"] == 40
+
+
+def test_episode_record_and_path(trained):
+    bbb, _ = trained
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
+    res = tasks.peg_in_hole(bbb, start, target, max_actions=5, record=True)
+    assert res.path.shape == (res.actions + 1, 3)
+    assert res.trajectory is not None and len(res.trajectory.steps) > 0
+    again = tasks.peg_in_hole(bbb, start, target, max_actions=5)
+    assert np.array_equal(again.path, res.path)  # deterministic: exploit mode, world restored
+    d = res.to_dict()
+    assert set(d) == {"success", "actions", "position_error", "angle_error", "start", "target"}
+
+
+def test_single_arm_baseline_and_pull(trained):
+    bbb, maps = trained
+    res = tasks.single_arm_push(bbb, maps, (0.0, 1.1, 0.0), (0.2, 1.3, 0.0), max_actions=4)
+    assert res.actions <= 4 and res.path.shape[1] == 3
+    moved = np.linalg.norm(res.path[-1, :2] - res.path[0, :2])
+    assert moved > 0.01  # the pushes touch the object
+    pull = tasks.pull_toward_body(bbb, max_actions=6)
+    assert pull.target[1] == pytest.approx(1.1)
+    with pytest.raises(ValueError, match="maps"):
+        tasks.pull_toward_body(bbb, method="single_arm")
+
+
+def test_bad_input(trained):
+    bbb, maps = trained
+    with pytest.raises(ValueError, match="method"):
+        tasks.pull_toward_body(bbb, method="kick")
+    with pytest.raises(ValueError, match="target"):
+        tasks.peg_in_hole(bbb, (0, 1, 0), (0, 1), max_actions=3)
+    with pytest.raises(ValueError, match="max_actions"):
+        tasks.peg_in_hole(bbb, (0, 1, 0), (0, 1.1, 0), max_actions=0)
+    with pytest.raises(ValueError, match="start"):
+        tasks.single_arm_push(bbb, maps, (np.nan, 1, 0), (0, 1.1, 0))

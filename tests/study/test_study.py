@@ -1,0 +1,74 @@
+"""The study end to end at tiny scale through the CLI: figures, metrics, report, resume, refusals."""
+
+import json
+import os
+
+import pytest
+
+from explauto_bimanual.cli import main
+from explauto_bimanual.study import STAGES, Study, StudyDirectoryError
+
+FIGURES = ["fig3_reachability.png", "fig4_learning_curves.png", "fig5_affordance_gradients.png",
+           "fig6_objects_vs_pusher.png", "fig7_bimanual.png", "fig8_peg_in_hole.png", "fig_event_learning.png",
+           "fig_task_success.png", "fig_transfer.png", "peg_in_hole.gif"]
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "run"
+    assert main(["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]) == 0
+    return out
+
+
+def test_study_writes_everything(tiny_study):
+    out = tiny_study
+    for name in FIGURES:
+        assert (out / "figures" / name).stat().st_size > 1000, name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(STAGES) <= set(metrics)
+    assert metrics["scale"] == "tiny" and metrics["objects"] == ["box"]
+    assert metrics["delta_maps"]["tuples"] == 40 and metrics["bimanual"]["box"]["tuples"] == 24
+    assert metrics["tasks"]["box"]["peg_in_hole"]["bimanual"]["n"] == 2
+    assert set(metrics["stage_seconds"]) == set(STAGES)
+    report = (out / "report.md").read_text()
+    assert "| quantity | ours | paper |" in report and "8553" in report  # the paper's f_6,0 tuple count
+    for name in FIGURES:
+        assert "figures/" + name in report
+
+
+def test_study_refuses_to_overwrite_and_resumes(tiny_study, capsys):
+    out = str(tiny_study)
+    assert main(["study", "--scale", "tiny", "--out", out, "--objects", "box", "--no-progress"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["study", "--scale", "tiny", "--out", out, "--objects", "box", "--seed", "1", "--no-progress"]) == 2
+    assert "another run" in capsys.readouterr().err
+    # an interrupted stage is redone on resume and gives the same numbers (everything is seeded)
+    before = json.loads((tiny_study / "metrics.json").read_text())
+    os.remove(tiny_study / "stages" / "tasks" / "done.json")
+    report_before = (tiny_study / "report.md").read_text()
+    assert main(["study", "--scale", "tiny", "--out", out, "--objects", "box", "--resume", "--no-progress"]) == 0
+    after = json.loads((tiny_study / "metrics.json").read_text())
+    strip = lambda m: {k: v for k, v in m.items() if k != "seconds"}  # noqa: E731
+    assert strip(after["tasks"]) == strip(before["tasks"])
+    assert after["events"] == before["events"]
+    assert report_before.split("## Tasks")[1].split("## Affordance")[0] == \
+        (tiny_study / "report.md").read_text().split("## Tasks")[1].split("## Affordance")[0]
+
+
+def test_bad_input(tmp_path, capsys):
+    with pytest.raises(ValueError, match="scale"):
+        Study(tmp_path / "a", scale="huge")
+    with pytest.raises(ValueError, match="objects"):
+        Study(tmp_path / "b", objects=("sphere",))
+    with pytest.raises(ValueError, match="seed"):
+        Study(tmp_path / "c", seed=-1)
+    with pytest.raises(SystemExit):
+        main(["study", "--scale", "huge", "--out", str(tmp_path / "d")])
+    assert "invalid choice" in capsys.readouterr().err
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "thesis.tex").write_text("do not delete")
+    with pytest.raises(StudyDirectoryError, match="holds no study"):
+        Study(other, scale="tiny")
+    assert (other / "thesis.tex").read_text() == "do not delete"
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
