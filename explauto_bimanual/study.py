@@ -428,7 +428,9 @@ class Study:
                             "pull_toward": {"bimanual": pull_bi.to_dict(),
                                             "single_arm": None if pull_single is None else pull_single.to_dict()}}
             if obj == self.objects[0]:
-                start, target = pairs[0]
+                # the figure and animation show the first successful episode (the first one if none succeeded)
+                ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
+                start, target = pairs[ok[0] if ok else 0]
                 episode = tasks.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
                 if episode.trajectory is not None:
                     shape = [g for g in bbb.robot.world.geometry() if g.get("role") == "object"]

@@ -225,3 +225,30 @@ def test_pusher_world_drives_and_pushes():
     p = w.pusher_position()
     w.run(50)
     np.testing.assert_allclose(w.pusher_position(), p, atol=1e-3)
+
+
+def test_rebuild_empties_the_old_space_and_survives_heavy_gc():
+    """snapshot() rebuilds the world: the old space is emptied first, so freeing it never depends on GC order.
+
+    (A C space outliving its Python bodies and constraints made Chipmunk abort
+    with "space locked" / "removed twice" when the garbage collector ran.)
+    """
+    import gc
+
+    from explauto_bimanual.environments import BimanualTorso
+
+    robot = BimanualTorso(obj="box")
+    old = robot.world._space
+    robot.snapshot()
+    assert robot.world._space is not old
+    assert not old.bodies and not old.shapes and not old.constraints
+    threshold = gc.get_threshold()
+    gc.set_threshold(5, 1, 1)
+    try:
+        for _ in range(30):
+            robot.delta([0.5, -0.5, 0.2, -0.5, 0.5, -0.2])
+            robot.snapshot()
+        gc.collect()
+    finally:
+        gc.set_threshold(*threshold)
+    assert set(robot.world._bodies) <= set(robot.world._space.bodies)
