@@ -323,7 +323,9 @@ def make_report(study, metrics):
                   "| human object maps on human events | %s |" % _fmt(se["human_maps_on_human_events"]),
                   "| human object maps on long-forearm events | %s |" % _fmt(se["human_maps_on_long_forearm_events"]),
                   "| no map (predict no motion) on long-forearm events | %s |" % _fmt(se["no_map_baseline"]),
-                  "| AG_6,3 direction agreement with long-forearm pushes | %s |"
+                  "| AG_6,3 (learned on the human body) vs pushes of the human arm | %s |"
+                  % _fmt(tr.get("ag_agreement_human")),
+                  "| AG_6,3 (learned on the human body) vs pushes of the long forearm | %s |"
                   % _fmt(tr["ag_agreement_long_forearm"]),
                   ""]
     lines += ["## Stage times", "", "| stage | seconds |", "|---|---|"]

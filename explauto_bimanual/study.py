@@ -325,7 +325,7 @@ class Study:
                     probe = A.probe_gradient(torso, pos, actuator=arm, n_directions=c["probes"],
                                              reacher=reachers[0 if arm == "left" else 1])
                     agree.append(A.direction_agreement(A.predict_probes(f, probe).effect, probe.effect))
-                rows["hand_%s" % arm] = float(np.nanmean(agree))
+                rows["hand_%s" % arm] = _nanmean(agree)
             pusher = MobilePusher(obj=obj)
             f = pushers[obj].pairs.get((1, 0))
             if f is not None and f.size():
@@ -500,22 +500,27 @@ class Study:
         sensory_new = float(np.mean(learner.prediction_errors(long_play._tests)))
         sensory_same = float(np.mean(learner.prediction_errors(human_play._tests)))
         no_map = float(np.mean([float(np.sum(t[5] ** 2)) for t in long_play._tests]))
-        # AG validity on the new body: the human-learned f_6,3 against pushes by the long arm
-        long_robot = BimanualTorso("long_forearm", obj="box")
-        reacher = arm_reacher(long_robot, "right", c["reacher_samples"], 3)
+        # AG validity on the new body: the human-learned f_6,3 against pushes by the long arm, and (the
+        # reference) by the human arm, same poses and procedure
         f = learner.pairs.get((6, 3))
-        agree = float("nan")
-        if f is not None and f.size():
-            probe_ag = A.probe_gradient(long_robot, (0.5, 1.0, 0.0), actuator="right", n_directions=c["probes"],
-                                        reacher=reacher)
-            agree = A.direction_agreement(A.predict_probes(f, probe_ag).effect, probe_ag.effect)
+        agreement = {}
+        for body in ("human", "long_forearm"):
+            robot = BimanualTorso(body, obj="box")
+            reacher = arm_reacher(robot, "right", c["reacher_samples"], 3)
+            values = []
+            for pose in ((0.5, 1.0, 0.0), (0.3, 1.3, 0.0)):
+                if f is None or not f.size():
+                    continue
+                probe_ag = A.probe_gradient(robot, pose, actuator="right", n_directions=c["probes"], reacher=reacher)
+                values.append(A.direction_agreement(A.predict_probes(f, probe_ag).effect, probe_ag.effect))
+            agreement[body] = _nanmean(values)
         return {"motor": {"human_map_on_human_body": float(np.mean(reference["absolute"])),
                           "human_map_on_long_forearm": float(np.mean(before["absolute"])),
                           "relearned_on_long_forearm": float(np.mean(after["absolute"])),
                           "relearn_iterations": relearn.current_step},
                 "sensory": {"human_maps_on_human_events": sensory_same,
                             "human_maps_on_long_forearm_events": sensory_new, "no_map_baseline": no_map},
-                "ag_agreement_long_forearm": agree}
+                "ag_agreement_long_forearm": agreement["long_forearm"], "ag_agreement_human": agreement["human"]}
 
     # ------------------------------------------------------------------ report
     def write_report(self):
@@ -530,6 +535,12 @@ class Study:
         path = self._path("report.md")
         atomic_write_text(path, make_report(self, metrics))
         return path
+
+
+def _nanmean(values):
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else float("nan")
 
 
 def _chunks(values, n):
