@@ -56,6 +56,8 @@ __all__ = [
     "check_explauto_version",
     "check_python",
     "is_applied",
+    "log_topic_arrays",
+    "restore_log_topics",
 ]
 
 #: The only explauto release this layer knows how to repair.
@@ -366,6 +368,35 @@ _LOG_FORMAT = "explauto-bimanual/experiment-log"
 _LOG_VERSION = 1
 
 
+def log_topic_arrays(log):
+    """An ExperimentLog's topics as ``({'topic:<name>': float array}, {name: nested lists})``.
+
+    Topics whose messages stack into one float array go to the first dict, the
+    others (ragged) to the second, JSON-able. Used by ``ExperimentLog.save`` and
+    by experiment checkpoints.
+    """
+    arrays, ragged = {}, {}
+    for topic, messages in log._logs.items():
+        try:
+            arr = numpy.asarray(messages, dtype=float)
+            if arr.dtype == object:
+                raise ValueError
+            arrays["topic:" + topic] = arr
+        except (ValueError, TypeError):
+            ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
+    return arrays, ragged
+
+
+def restore_log_topics(log, arrays, topics, ragged):
+    """Inverse of :func:`log_topic_arrays`: replace ``log``'s topics."""
+    log._logs.clear()
+    for topic in topics:
+        if topic in ragged:
+            log._logs[topic] = [numpy.asarray(m) for m in ragged[topic]]
+        else:
+            log._logs[topic] = list(arrays["topic:" + topic])
+
+
 def _log_save(self, filename, mode="npz"):
     """Save this ExperimentLog to ``filename`` (npz arrays + JSON metadata).
 
@@ -379,15 +410,7 @@ def _log_save(self, filename, mode="npz"):
             "The 'mode' parameter of ExperimentLog.save must be 'npz' (pickle is not "
             "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
         )
-    arrays, ragged = {}, {}
-    for topic, messages in self._logs.items():
-        try:
-            arr = numpy.asarray(messages, dtype=float)
-            if arr.dtype == object:
-                raise ValueError
-            arrays["topic:" + topic] = arr
-        except (ValueError, TypeError):
-            ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
+    arrays, ragged = log_topic_arrays(self)
     conf = self.conf
     meta = {
         "conf": None
@@ -420,12 +443,7 @@ def _log_from_file(cls, filename, mode="npz"):
     c = meta["conf"]
     conf = None if c is None else make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
     log = cls(conf, meta["expl_dims"], meta["inf_dims"])
-    for topic in meta["topics"]:
-        if topic in meta["ragged_topics"]:
-            messages = [numpy.asarray(m) for m in meta["ragged_topics"][topic]]
-        else:
-            messages = list(arrays["topic:" + topic])
-        log._logs[topic] = messages
+    restore_log_topics(log, arrays, meta["topics"], meta["ragged_topics"])
     log.counts.update(meta["counts"])
     log.eval_errors = meta["eval_errors"]
     if meta["eval_at"] is not None:

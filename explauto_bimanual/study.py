@@ -196,6 +196,7 @@ class Study:
         """Run (or resume) the stages, then write the report. Returns the report path."""
         from tqdm import tqdm
 
+        stages = [check_choice(s, "stages", STAGES, owner="Study.run") for s in stages]
         t_all = time.perf_counter()
         disable = None if self.progress is None else not self.progress
         for name in tqdm(stages, desc="study (%s)" % self.scale, unit="stage", disable=disable):

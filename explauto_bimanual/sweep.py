@@ -195,8 +195,6 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
     """
     import shutil
 
-    from joblib import Parallel, delayed, parallel_config
-
     algorithm = check_choice(algorithm, "algorithm", tuple(ALGORITHMS), owner="run_sweep")
     configs = [str(c) for c in configs]
     if not configs or len(set(configs)) != len(configs):
@@ -210,9 +208,10 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
     doc = {"sweep": "explauto-bimanual", "algorithm": algorithm, "n_iter": n_iter, "params": params}
     out = os.fspath(out)
     marker = os.path.join(out, "sweep-config.json")
+    wipe = False
     if os.path.exists(out) and os.listdir(out):
         if force:
-            shutil.rmtree(out)
+            wipe = True
         elif not os.path.exists(marker):
             raise SweepDirectoryError("%r is not empty and holds no sweep; use --force to replace its contents" % out)
         else:
@@ -223,8 +222,27 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
             if not resume:
                 raise SweepDirectoryError("%r already holds this sweep; use --resume to add the missing runs or "
                                           "--force to start again" % out)
-    os.makedirs(os.path.join(out, "runs"), exist_ok=True)
-    atomic_write_text(marker, json.dumps(doc, indent=2))
+    # connect before writing: a scheduler that does not answer leaves the output directory untouched
+    client = None if scheduler is None else _connect(scheduler, connect_timeout)
+    try:
+        if wipe:
+            shutil.rmtree(out)
+        os.makedirs(os.path.join(out, "runs"), exist_ok=True)
+        atomic_write_text(marker, json.dumps(doc, indent=2))
+        results = _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, progress)
+    finally:
+        if client is not None:
+            client.close()
+    summary = aggregate(results)
+    atomic_write_text(os.path.join(out, "sweep.json"), json.dumps({"sweep": doc, "configs": summary}, indent=2))
+    plot_sweep(summary, os.path.join(out, "sweep.png"), title="%s: %d seeds x %d configurations, %d iterations"
+               % (algorithm, len(seeds), len(configs), n_iter))
+    return summary
+
+
+def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, progress):
+    """Run the missing runs (results read back from ``out/runs`` for the others); returns every result."""
+    from joblib import Parallel, delayed, parallel_config
 
     jobs, results = [], []
     for config in configs:
@@ -241,29 +259,18 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
         atomic_write_text(path, json.dumps(result, indent=2))
         results.append(result)
 
-    client = None
-    if scheduler is not None:
-        client = _connect(scheduler, connect_timeout)
-    try:
-        if jobs:
-            from tqdm import tqdm
+    if jobs:
+        from tqdm import tqdm
 
-            tasks = (delayed(run_one)(algorithm, c, s, n_iter, params) for c, s in jobs)
-            backend = dict(backend="dask", client=client) if client is not None else dict(backend="loky", n_jobs=n_jobs)
-            disable = None if progress is None else not progress
-            with parallel_config(**backend):
-                parallel = Parallel(return_as="generator_unordered")
-                for result in tqdm(parallel(tasks), total=len(jobs), desc="sweep %s" % algorithm, unit="run",
-                                   disable=disable):
-                    store(result)
-    finally:
-        if client is not None:
-            client.close()
-    summary = aggregate(results)
-    atomic_write_text(os.path.join(out, "sweep.json"), json.dumps({"sweep": doc, "configs": summary}, indent=2))
-    plot_sweep(summary, os.path.join(out, "sweep.png"), title="%s: %d seeds x %d configurations, %d iterations"
-               % (algorithm, len(seeds), len(configs), n_iter))
-    return summary
+        tasks = (delayed(run_one)(algorithm, c, s, n_iter, params) for c, s in jobs)
+        backend = dict(backend="dask", client=client) if client is not None else dict(backend="loky", n_jobs=n_jobs)
+        disable = None if progress is None else not progress
+        with parallel_config(**backend):
+            parallel = Parallel(return_as="generator_unordered")
+            for result in tqdm(parallel(tasks), total=len(jobs), desc="sweep %s" % algorithm, unit="run",
+                               disable=disable):
+                store(result)
+    return results
 
 
 def _validate_configs(algorithm, configs, params):

@@ -66,6 +66,21 @@ def _errors(robot, target, rotation_visible):
     return pos, ang
 
 
+def _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act):
+    """Act (``act()`` returns False to give up) until the object is at ``target`` or the budget is spent."""
+    path = [robot.object_pose()]
+    success = False
+    while True:
+        pos_err, ang_err = _errors(robot, target, rotation_visible)
+        if pos_err < pos_tol and ang_err < angle_tol:
+            success = True
+            break
+        if len(path) - 1 >= max_actions or not act():
+            break
+        path.append(robot.object_pose())
+    return TaskResult(success, len(path) - 1, pos_err, ang_err, start, target, np.array(path))
+
+
 def _setup(robot, reflex, start):
     robot.rest()
     robot.set_object_pose(start)
@@ -84,6 +99,8 @@ def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.
     start = check_array(start, "start", shape=(3,), owner=owner)
     target = check_array(target, "target", shape=(3,), owner=owner)
     max_actions = check_int(max_actions, "max_actions", low=1, high=10**5, owner=owner)
+    if bbb.bimanual.size() == 0:
+        raise ValueError("peg_in_hole: the bimanual map is empty; train the BehaviorBasedBabbling first")
     robot = bbb.robot
     saved = robot.snapshot()
     rotation_visible = robot.world.object_spec.kind != "circle"
@@ -92,42 +109,31 @@ def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.
     for m in models:
         m.mode = "exploit"
     parts = []
+
+    def act():
+        bbb.reflex.run(max_frames=60)
+        if record:
+            parts.append(robot.last_trajectory)
+        pose = robot.object_pose()
+        err = target[:2] - pose[:2]
+        norm = np.linalg.norm(err)
+        goal = err if norm <= step else err * (step / norm)
+        a_goal = float(np.clip(_wrap(target[2] - pose[2]), -alpha_step, alpha_step)) if rotation_visible else 0.0
+        _, hands = bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=a_goal)
+        hands = np.asarray(hands).reshape(2, 2)
+        bbb._act(hands[0], hands[1])
+        if record:
+            parts.append(robot.last_trajectory)
+        return True
+
     try:
         _setup(robot, bbb.reflex, start)
-        path = [robot.object_pose()]
-        actions = 0
-        success = False
-        while True:
-            pos_err, ang_err = _errors(robot, target, rotation_visible)
-            if pos_err < pos_tol and ang_err < angle_tol:
-                success = True
-                break
-            if actions >= max_actions:
-                break
-            bbb.reflex.run(max_frames=60)
-            if record:
-                parts.append(robot.last_trajectory)
-            pose = robot.object_pose()
-            err = target[:2] - pose[:2]
-            norm = np.linalg.norm(err)
-            goal = err if norm <= step else err * (step / norm)
-            a_goal = float(np.clip(_wrap(target[2] - pose[2]), -alpha_step, alpha_step)) if rotation_visible else 0.0
-            if bbb.bimanual.size() == 0:
-                raise ValueError("the bimanual map is empty: train the BehaviorBasedBabbling first")
-            _, hands = bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=a_goal)
-            hands = np.asarray(hands).reshape(2, 2)
-            bbb._act(hands[0], hands[1])
-            if record:
-                parts.append(robot.last_trajectory)
-            actions += 1
-            path.append(robot.object_pose())
-        pos_err, ang_err = _errors(robot, target, rotation_visible)
-        traj = None
+        result = _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act)
         if record:
             from explauto_bimanual.environments.sensing import Trajectory
 
-            traj = Trajectory.concatenate(parts)
-        return TaskResult(bool(success), actions, pos_err, ang_err, start, target, np.array(path), traj)
+            result.trajectory = Trajectory.concatenate(parts)
+        return result
     finally:
         for m, mode in zip(models, modes):
             m.mode = mode
@@ -147,45 +153,37 @@ def single_arm_push(bbb, maps, start, target, *, max_actions=40, pos_tol=0.1, an
     robot = bbb.robot
     start = check_array(start, "start", shape=(3,), owner="single_arm_push")
     target = check_array(target, "target", shape=(3,), owner="single_arm_push")
+    max_actions = check_int(max_actions, "max_actions", low=1, high=10**5, owner="single_arm_push")
     saved = robot.snapshot()
     rotation_visible = robot.world.object_spec.kind != "circle"
+    speeds = [float(np.median(np.linalg.norm(f.tuples()["actuator_vel"], axis=1))) for f in maps.values()
+              if f.size()]
+    speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
+
+    def act():
+        pose = robot.object_pose()
+        err = target[:2] - pose[:2]
+        wanted = speed * err / max(np.linalg.norm(err), 1e-9)
+        options = motor_equivalence(maps, pose, wanted)
+        if not options:
+            return False
+        best = options[0]
+        arm = 0 if best["actuator"] in robot.arm_sips[:3] else 1
+        sl = robot.world.arm_slices[arm]
+        reacher = bbb.reachers[arm]
+        direction = best["velocity"] / max(np.linalg.norm(best["velocity"]), 1e-9)
+        robot.rest()
+        q = robot.joint_angles().copy()
+        q[sl] = reacher.inverse(best["position"] - 0.1 * direction)
+        robot.goto(q)
+        q[sl] = reacher.inverse(best["position"] + 0.4 * direction)
+        robot.track(q, push_steps)
+        return True
+
     try:
         robot.rest()
         robot.set_object_pose(start)
-        path = [robot.object_pose()]
-        actions = 0
-        success = False
-        speeds = [float(np.median(np.linalg.norm(f.tuples()["actuator_vel"], axis=1))) for f in maps.values()
-                  if f.size()]
-        speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
-        while True:
-            pos_err, ang_err = _errors(robot, target, rotation_visible)
-            if pos_err < pos_tol and ang_err < angle_tol:
-                success = True
-                break
-            if actions >= max_actions:
-                break
-            pose = robot.object_pose()
-            err = target[:2] - pose[:2]
-            wanted = speed * err / max(np.linalg.norm(err), 1e-9)
-            options = motor_equivalence(maps, pose, wanted)
-            if not options:
-                break
-            best = options[0]
-            arm = 0 if best["actuator"] in robot.arm_sips[:3] else 1
-            sl = robot.world.arm_slices[arm]
-            reacher = bbb.reachers[arm]
-            direction = best["velocity"] / max(np.linalg.norm(best["velocity"]), 1e-9)
-            robot.rest()
-            q = robot.joint_angles().copy()
-            q[sl] = reacher.inverse(best["position"] - 0.1 * direction)
-            robot.goto(q)
-            q[sl] = reacher.inverse(best["position"] + 0.4 * direction)
-            robot.track(q, push_steps)
-            actions += 1
-            path.append(robot.object_pose())
-        pos_err, ang_err = _errors(robot, target, rotation_visible)
-        return TaskResult(bool(success), actions, pos_err, ang_err, start, target, np.array(path))
+        return _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act)
     finally:
         robot.restore(saved)
 

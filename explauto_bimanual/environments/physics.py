@@ -362,7 +362,6 @@ class PhysicsWorld:
         return body
 
     def _build(self, state):
-        self._release_space()
         space = pymunk.Space()
         space.iterations = self.iterations
         space.gravity = self.gravity
@@ -408,17 +407,6 @@ class PhysicsWorld:
         if state is not None:
             self._apply_state(state)
         self._io.refresh()
-
-    def _release_space(self):
-        """Empty the previous space before dropping it, so that freeing it never depends on the GC's order."""
-        old = getattr(self, "_space", None)
-        if old is None:
-            return
-        self._io = None
-        old.remove(*old.constraints)
-        old.remove(*old.shapes)
-        old.remove(*old.bodies)
-        self._space = None
 
     def _build_actuators(self, space):  # pragma: no cover - abstract
         raise NotImplementedError

@@ -56,7 +56,72 @@ def _rounded_joint_limits(robot, joints):
     return lo, hi
 
 
-class BimanualTorsoEnvironment(Environment):
+class _RobotEnvironment(Environment):
+    """What the torso and pusher environments share: validation, sampling, read-outs, state, pickling."""
+
+    def reset(self):
+        """Restore the initial state exactly (rest posture, object at its initial pose)."""
+        self.robot.restore(self._initial_state)
+        self._sync_current()
+
+    def compute_motor_command(self, m_ag):
+        """Validate ``m_ag`` and clip it to the motor bounds."""
+        m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
+                        % type(self).__name__)
+        return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
+
+    def update(self, m_ag, reset=True, log=True):
+        """Run motor command(s) ``m_ag`` (see explauto's ``Environment.update``).
+
+        Validates the whole command before anything moves.
+        """
+        arr = np.asarray(m_ag) if not isinstance(m_ag, (str, bytes)) else m_ag
+        shape = (None, self.conf.m_ndims) if getattr(arr, "ndim", 1) == 2 else (self.conf.m_ndims,)
+        check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
+        return Environment.update(self, m_ag, reset=reset, log=log)
+
+    def random_motors(self, n=1):
+        """``n`` motor commands uniform in the motor bounds, from this environment's generator."""
+        n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
+        lo, hi = self.conf.m_mins, self.conf.m_maxs
+        return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
+
+    def observe(self):
+        """The robot's current :class:`~.sensing.Observation` (positions, velocities, haptics, object pose, events)."""
+        return self.robot.observe()
+
+    def plot(self, ax, m=None, s=None, **kwargs):
+        """Draw the current world on a matplotlib ``ax`` (see :func:`~.drawing.draw_robot`)."""
+        from .drawing import draw_robot
+
+        return draw_robot(ax, self.robot, **kwargs)
+
+    # ------------------------------------------------------------------ state
+    def get_state(self):
+        """Arrays + JSON metadata of the dynamic state (robot, generator), for checkpoints."""
+        arrays = self.robot.snapshot().to_arrays()
+        meta = {"rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
+        return arrays, meta
+
+    def set_state(self, arrays, meta):
+        from .robots import RobotState
+
+        self.robot.restore(RobotState.from_arrays(arrays))
+        self._rng.bit_generator.state = meta["rng"]
+        self._sync_current()
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["subscribers"] = None  # observers (e.g. a running Experiment) are not part of the environment
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        Observable.__init__(self)
+
+
+class BimanualTorsoEnvironment(_RobotEnvironment):
     """The paper's two-arm torso as an Explauto environment.
 
     Description
@@ -183,16 +248,10 @@ class BimanualTorsoEnvironment(Environment):
 
     # ------------------------------------------------------------------ helpers
     def _sip_index(self, sip):
-        n = self.robot.sensor.n_sips
-        labels = self.robot.sip_labels
-        if isinstance(sip, str):
-            if sip in labels:
-                return labels.index(sip)
-            if sip in self.robot.sip_names:
-                return self.robot.sip_names.index(sip)
-            raise ValueError("The 'sips' parameter of BimanualTorsoEnvironment must name SIPs among %s (or %s). "
-                             "Got %r instead." % (list(labels), list(self.robot.sip_names), sip))
-        return check_int(sip, "sips", low=0, high=n - 1, owner="BimanualTorsoEnvironment")
+        try:
+            return self.robot.sensor.index(sip)
+        except ValueError as exc:
+            raise ValueError("The 'sips' parameter of BimanualTorsoEnvironment: %s" % exc) from None
 
     def _positions(self):
         return self.robot.sip_positions()[list(self.sips)].ravel()
@@ -206,17 +265,6 @@ class BimanualTorsoEnvironment(Environment):
         return len(self._joints)
 
     # ------------------------------------------------------------------ explauto API
-    def reset(self):
-        """Restore the initial state exactly (rest posture, object at its initial pose)."""
-        self.robot.restore(self._initial_state)
-        self._sync_current()
-
-    def compute_motor_command(self, m_ag):
-        """Validate ``m_ag`` and clip it to the motor bounds."""
-        m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
-                        % type(self).__name__)
-        return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
-
     def compute_sensori_effect(self, m_env):
         m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
                         % type(self).__name__)
@@ -233,57 +281,6 @@ class BimanualTorsoEnvironment(Environment):
         robot.delta(m[n:], arm=arm)
         self._sync_current()
         return np.concatenate([s_before, self.current_sensori_position - s_before])
-
-    def update(self, m_ag, reset=True, log=True):
-        """Run motor command(s) ``m_ag`` (see explauto's ``Environment.update``).
-
-        Validates the whole command before anything moves.
-        """
-        arr = np.asarray(m_ag) if not isinstance(m_ag, (str, bytes)) else m_ag
-        shape = (None, self.conf.m_ndims) if getattr(arr, "ndim", 1) == 2 else (self.conf.m_ndims,)
-        check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
-        return Environment.update(self, m_ag, reset=reset, log=log)
-
-    def random_motors(self, n=1):
-        """``n`` motor commands uniform in the motor bounds, from this environment's generator."""
-        n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
-        lo, hi = self.conf.m_mins, self.conf.m_maxs
-        return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
-
-    def observe(self):
-        """The robot's current :class:`~.sensing.Observation` (positions, velocities, haptics, object pose, events)."""
-        return self.robot.observe()
-
-    def plot(self, ax, m=None, s=None, **kwargs):
-        """Draw the current world on a matplotlib ``ax`` (see :func:`~.drawing.draw_robot`)."""
-        from .drawing import draw_robot
-
-        return draw_robot(ax, self.robot, **kwargs)
-
-    # ------------------------------------------------------------------ state
-    def get_state(self):
-        """Arrays + JSON metadata of the dynamic state (robot, generator), for checkpoints."""
-        arrays = self.robot.snapshot().to_arrays()
-        meta = {"rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
-        return arrays, meta
-
-    def set_state(self, arrays, meta):
-        from .robots import RobotState
-
-        self.robot.restore(RobotState.from_arrays(arrays))
-        self._rng.bit_generator.state = meta["rng"]
-        self._sync_current()
-
-    # ------------------------------------------------------------------ pickling
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["subscribers"] = None  # observers (e.g. a running Experiment) are not part of the environment
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        Observable.__init__(self)
-
 
 def _config(**kwargs):
     return kwargs
@@ -331,7 +328,7 @@ def testcases(config_name, n_samples=100, seed=0):
     return np.array(_testcases_cached(config_name, n, int(seed)))
 
 
-class MobilePusherEnvironment(Environment):
+class MobilePusherEnvironment(_RobotEnvironment):
     """An e-puck-like disc pushing an object, as an Explauto environment.
 
     Description
@@ -401,15 +398,6 @@ class MobilePusherEnvironment(Environment):
         self.current_motor_position = self.robot.position()
         self.current_sensori_position = self._positions()
 
-    def reset(self):
-        self.robot.restore(self._initial_state)
-        self._sync_current()
-
-    def compute_motor_command(self, m_ag):
-        m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
-                        % type(self).__name__)
-        return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
-
     def compute_sensori_effect(self, m_env):
         m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
                         % type(self).__name__)
@@ -423,30 +411,6 @@ class MobilePusherEnvironment(Environment):
         self.robot.delta(m[2:])
         self._sync_current()
         return np.concatenate([s_before, self.current_sensori_position - s_before])
-
-    def update(self, m_ag, reset=True, log=True):
-        arr = np.asarray(m_ag) if not isinstance(m_ag, (str, bytes)) else m_ag
-        shape = (None, self.conf.m_ndims) if getattr(arr, "ndim", 1) == 2 else (self.conf.m_ndims,)
-        check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
-        return Environment.update(self, m_ag, reset=reset, log=log)
-
-    def random_motors(self, n=1):
-        n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
-        lo, hi = self.conf.m_mins, self.conf.m_maxs
-        return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
-
-    def observe(self):
-        return self.robot.observe()
-
-    def plot(self, ax, m=None, s=None, **kwargs):
-        from .drawing import draw_robot
-
-        return draw_robot(ax, self.robot, **kwargs)
-
-    get_state = BimanualTorsoEnvironment.get_state
-    set_state = BimanualTorsoEnvironment.set_state
-    __getstate__ = BimanualTorsoEnvironment.__getstate__
-    __setstate__ = BimanualTorsoEnvironment.__setstate__
 
 
 #: Registered configurations of ``'mobile_pusher'``.

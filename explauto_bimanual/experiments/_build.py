@@ -53,3 +53,16 @@ def build_interest_model(conf, expl_dims, name, config, seed=None, **overrides):
     if seed is not None and _accepts(cls, "random_state"):
         kwargs["random_state"] = seed
     return cls(conf, expl_dims, **kwargs)
+
+
+def object_configuration(settings, owner):
+    """The ``'bimanual_torso'`` configuration dict of explauto ``settings`` that has an object (for from_settings)."""
+    from explauto_bimanual.environments.torso_env import CONFIGURATIONS
+
+    if settings.environment != "bimanual_torso":
+        raise ExperimentConfigError("%s needs settings for 'bimanual_torso'" % owner)
+    cfg = CONFIGURATIONS.get(settings.environment_config)
+    if cfg is None or cfg.get("obj", "none") == "none":
+        raise ExperimentConfigError("%s needs a bimanual_torso configuration with an object; got %r"
+                                    % (owner, settings.environment_config))
+    return cfg

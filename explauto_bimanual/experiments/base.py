@@ -38,6 +38,7 @@ from explauto.experiment.log import ExperimentLog
 
 from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
 from explauto_bimanual._validation import check_int, check_random_state, check_real
+from explauto_bimanual.compat import log_topic_arrays, restore_log_topics
 
 __all__ = ["BimanualExperiment", "CheckpointError", "ExperimentConfigError"]
 
@@ -331,15 +332,7 @@ def make_agent(conf, sm_model, im_model):
 
 
 def _log_state(log):
-    arrays, ragged = {}, {}
-    for topic, messages in log._logs.items():
-        try:
-            arr = np.asarray(messages, dtype=float)
-            if arr.dtype == object:
-                raise ValueError
-            arrays["topic:" + topic] = arr
-        except (ValueError, TypeError):
-            ragged[topic] = [np.asarray(m, dtype=float).tolist() for m in messages]
+    arrays, ragged = log_topic_arrays(log)
     meta = {"counts": {k: int(v) for k, v in log.counts.items()},
             "eval_errors": [[float(e) for e in errs] for errs in log.eval_errors],
             "eval_at": [int(t) for t in getattr(log, "eval_at", [])],
@@ -348,12 +341,7 @@ def _log_state(log):
 
 
 def _load_log(log, arrays, meta):
-    log._logs.clear()
-    for topic in meta["topics"]:
-        if topic in meta["ragged"]:
-            log._logs[topic] = [np.asarray(m) for m in meta["ragged"][topic]]
-        else:
-            log._logs[topic] = list(arrays["topic:" + topic])
+    restore_log_topics(log, arrays, meta["topics"], meta["ragged"])
     log.counts.clear()
     log.counts.update(meta["counts"])
     log.eval_errors = [list(e) for e in meta["eval_errors"]]

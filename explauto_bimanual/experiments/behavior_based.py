@@ -32,7 +32,7 @@ from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
 
-from ._build import build_interest_model
+from ._build import build_interest_model, object_configuration
 from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
 from .behaviors import GraspReflex, arm_reacher
 from .event_based import _NullModel
@@ -338,14 +338,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
     def from_settings(cls, settings, **kwargs):
         """Build from explauto ``make_settings('bimanual_torso', 'goal', <interest model>, ...,
         environment_config='box' | 'circle' | 'triangle' | '*_delta')``."""
-        from explauto_bimanual.environments.torso_env import CONFIGURATIONS
-
-        if settings.environment != "bimanual_torso":
-            raise ExperimentConfigError("BehaviorBasedBabbling needs settings for 'bimanual_torso'")
-        cfg = CONFIGURATIONS.get(settings.environment_config)
-        if cfg is None or cfg.get("obj", "none") == "none":
-            raise ExperimentConfigError("BehaviorBasedBabbling needs a bimanual_torso configuration with an object; "
-                                        "got %r" % (settings.environment_config,))
+        cfg = object_configuration(settings, "BehaviorBasedBabbling")
         return cls(cfg["obj"], interest_model=(settings.interest_model, settings.interest_model_config), **kwargs)
 
     def _extra_state(self):

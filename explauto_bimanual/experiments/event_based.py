@@ -29,7 +29,7 @@ from explauto_bimanual._validation import check_choice, check_int, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
 
-from ._build import build_environment
+from ._build import build_environment, object_configuration
 from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
 from .behaviors import arm_reacher
 
@@ -433,14 +433,7 @@ class EventBasedLearning(BimanualExperiment):
     @classmethod
     def from_settings(cls, settings, **kwargs):
         """Build from explauto ``make_settings('bimanual_torso', ..., environment_config='box' | 'circle' | ...)``."""
-        from explauto_bimanual.environments.torso_env import CONFIGURATIONS
-
-        if settings.environment != "bimanual_torso":
-            raise ExperimentConfigError("EventBasedLearning needs settings for 'bimanual_torso'")
-        cfg = CONFIGURATIONS.get(settings.environment_config)
-        if cfg is None or cfg.get("obj", "none") == "none":
-            raise ExperimentConfigError("EventBasedLearning needs a bimanual_torso configuration with an object; "
-                                        "got %r" % (settings.environment_config,))
+        cfg = object_configuration(settings, "EventBasedLearning")
         return cls(cfg["obj"], cfg.get("body", "human"), **kwargs)
 
 

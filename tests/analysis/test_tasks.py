@@ -83,3 +83,16 @@ def test_bad_input(trained):
         tasks.peg_in_hole(bbb, (0, 1, 0), (0, 1.1, 0), max_actions=0)
     with pytest.raises(ValueError, match="start"):
         tasks.single_arm_push(bbb, maps, (np.nan, 1, 0), (0, 1.1, 0))
+    with pytest.raises(ValueError, match="max_actions"):
+        tasks.single_arm_push(bbb, maps, (0, 1, 0), (0, 1.1, 0), max_actions=-3)
+    # an untrained bimanual map: a clear error, and the models' modes are left as they were
+    from explauto_bimanual.sensorimotor_models import BimanualMap
+
+    trained_map, modes = bbb.bimanual, [m.mode for m in bbb.delta_models.values()]
+    bbb.bimanual = BimanualMap(random_state=0)
+    try:
+        with pytest.raises(ValueError, match="bimanual map is empty"):
+            tasks.peg_in_hole(bbb, (0, 1, 0), (0, 1.1, 0))
+        assert [m.mode for m in bbb.delta_models.values()] == modes
+    finally:
+        bbb.bimanual = trained_map

@@ -227,21 +227,22 @@ def test_pusher_world_drives_and_pushes():
     np.testing.assert_allclose(w.pusher_position(), p, atol=1e-3)
 
 
-def test_rebuild_empties_the_old_space_and_survives_heavy_gc():
-    """snapshot() rebuilds the world: the old space is emptied first, so freeing it never depends on GC order.
+def test_body_reader_keeps_its_space_alive_and_rebuilds_survive_heavy_gc():
+    """The batch body reader holds the Space object itself, not only its C pointer.
 
-    (A C space outliving its Python bodies and constraints made Chipmunk abort
-    with "space locked" / "removed twice" when the garbage collector ran.)
+    (Holding only the pointer let a rebuilt world's C space outlive its Python
+    bodies and constraints; Chipmunk then aborted with "space locked" / "removed
+    twice" when the garbage collector freed it.)
     """
     import gc
 
     from explauto_bimanual.environments import BimanualTorso
+    from explauto_bimanual.environments.physics import _BatchIO
 
     robot = BimanualTorso(obj="box")
-    old = robot.world._space
-    robot.snapshot()
-    assert robot.world._space is not old
-    assert not old.bodies and not old.shapes and not old.constraints
+    io = robot.world._io
+    if isinstance(io, _BatchIO):
+        assert io._space is robot.world._space
     threshold = gc.get_threshold()
     gc.set_threshold(5, 1, 1)
     try:

@@ -62,6 +62,8 @@ def test_bad_input(tmp_path, capsys):
         Study(tmp_path / "b", objects=("sphere",))
     with pytest.raises(ValueError, match="seed"):
         Study(tmp_path / "c", seed=-1)
+    with pytest.raises(ValueError, match="stages"):
+        Study(tmp_path / "e", scale="tiny").run(stages=("delta_maps", "dance"))
     with pytest.raises(SystemExit):
         main(["study", "--scale", "huge", "--out", str(tmp_path / "d")])
     assert "invalid choice" in capsys.readouterr().err

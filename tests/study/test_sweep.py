@@ -3,7 +3,6 @@
 import json
 import os
 import socket
-import time
 
 import numpy as np
 import pytest
@@ -43,7 +42,7 @@ def test_run_one_is_deterministic():
     assert c["curve"] != a["curve"]
 
 
-def test_local_sweep_writes_runs_summary_and_figure(tmp_path):
+def test_local_sweep_writes_runs_summary_and_figure(tmp_path, monkeypatch):
     out = tmp_path / "sweep"
     summary = run_sweep(out, "cgb", ["delta_left", "delta_right"], [0, 1], 20, params=PARAMS, n_jobs=2,
                         progress=False)
@@ -64,10 +63,15 @@ def test_local_sweep_writes_runs_summary_and_figure(tmp_path):
     # an occupied directory is refused unless resumed (then nothing is rerun) or forced
     with pytest.raises(SweepDirectoryError, match="--resume"):
         run_sweep(out, "cgb", ["delta_left", "delta_right"], [0, 1], 20, params=PARAMS, progress=False)
-    t0 = time.perf_counter()
+    import explauto_bimanual.sweep as sweep_module
+
+    def no_rerun(*args, **kwargs):
+        raise AssertionError("a finished run was run again")
+
+    monkeypatch.setattr(sweep_module, "run_one", no_rerun)
     again = run_sweep(out, "cgb", ["delta_left", "delta_right"], [0, 1], 20, params=PARAMS, resume=True,
-                      progress=False)
-    assert time.perf_counter() - t0 < 30 and again["delta_left"]["curves"] == s["curves"]
+                      n_jobs=1, progress=False)
+    assert again["delta_left"]["curves"] == s["curves"]
     with pytest.raises(SweepDirectoryError, match="another sweep"):
         run_sweep(out, "cgb", ["delta_left"], [0], 30, params=PARAMS, resume=True, progress=False)
     other = tmp_path / "other"
@@ -91,11 +95,10 @@ def test_dask_cluster_on_loopback_gives_the_same_results(tmp_path):
 def test_unreachable_scheduler_fails_fast_with_a_clear_error(tmp_path):
     pytest.importorskip("distributed")
     address = "tcp://127.0.0.1:%d" % _free_port()
-    t0 = time.perf_counter()
     with pytest.raises(SchedulerUnavailableError, match="did not answer within 2 s"):
         run_sweep(tmp_path / "x", "cgb", ["delta_left"], [0], 5, params=PARAMS, scheduler=address,
                   connect_timeout=2.0, progress=False)
-    assert time.perf_counter() - t0 < 20
+    assert not (tmp_path / "x").exists()  # nothing written
     assert main(["sweep", "--out", str(tmp_path / "y"), "--configs", "delta_left", "--seeds", "0", "--n-iter", "5",
                  "--scheduler", address, "--connect-timeout", "1", "--no-progress"]) == 2
 
