@@ -141,17 +141,20 @@ def run(quick=False):
         ours = SensorimotorModel.from_configuration(c, "context_nn", "default")
         np.random.seed(0)
         theirs = SensorimotorModel.from_configuration(c, "nearest_neighbor", "default")
-        totals = {}
-        for name, model in (("context_nn", ours), ("explauto", theirs)):
-            t0 = time.perf_counter()
-            marks = {}
-            for i in range(n_total):
-                model.update(MM[i], SS[i])
-                model.forward_prediction(MM[i + 1])
-                model.inverse_prediction(SS[i + 1])
-                if i + 1 in checkpoints:
-                    marks[i + 1] = time.perf_counter() - t0
-            totals[name] = marks
+        # the two models advance in alternating chunks of 250 steps, so that drifts of the machine's speed
+        # hit both alike; each clock only runs while its own model works
+        totals = {"context_nn": {}, "explauto": {}}
+        elapsed = {"context_nn": 0.0, "explauto": 0.0}
+        for start in range(0, n_total, 250):
+            for name, model in (("context_nn", ours), ("explauto", theirs)):
+                t0 = time.perf_counter()
+                for i in range(start, min(start + 250, n_total)):
+                    model.update(MM[i], SS[i])
+                    model.forward_prediction(MM[i + 1])
+                    model.inverse_prediction(SS[i + 1])
+                elapsed[name] += time.perf_counter() - t0
+                if min(start + 250, n_total) in checkpoints:
+                    totals[name][min(start + 250, n_total)] = elapsed[name]
         for cp in checkpoints:
             t_e, t_o = totals["explauto"][cp], totals["context_nn"][cp]
             rows.append(dict(benchmark="online loop, %s" % label, tuples=cp, explauto_s=t_e, ours_s=t_o,

@@ -14,6 +14,7 @@ through :class:`~.nn_store.NNStore` (no kd-tree rebuilt per query).
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
@@ -169,8 +170,15 @@ class ContextNearestNeighbor(SensorimotorModel):
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         if self.k == 1:
-            i, _ = self._store.nearest(plan.handle, xv)
-            out = self._store._data[i, plan.out_dims]
+            # fancy indexing: a copy, never a view of the store (the noise is added in place, callers own it)
+            out = self._store._data[self._store.nearest(plan.handle, xv, return_distance=False), plan.out_dims]
+            if plan.all_motor and self.bootstrapped_s:  # the common inverse query: one fused path
+                if self.mode == "explore" and self.sigma_explo_ratio > 0:
+                    out += self._rng.standard_normal(len(out)) * plan.sigma
+                    np.minimum(np.maximum(out, plan.lo, out=out), plan.hi, out=out)
+                return out
+            if not plan.any_motor:
+                return out
             return self._finish(plan, out[None, :])[0]
         return self._infer(list(plan.in_dims), list(plan.out_dims), xv[None, :])[0]
 
@@ -275,14 +283,21 @@ class ContextNearestNeighbor(SensorimotorModel):
         Returns True when the tuple was stored.
         """
         owner = "ContextNearestNeighbor.update"
-        mv = _fast_vector(m, self.conf.m_ndims, "m", owner)
-        sv = _fast_vector(s, self.conf.s_ndims, "s", owner)
-        th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0, owner=owner)
-        if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
-            return False
-        self._store.append_unchecked(np.concatenate([mv, sv]))
+        row = None
+        if threshold is None and self.update_threshold is None:
+            row = _fast_row(m, s, self.conf.m_ndims, self.conf.s_ndims)
+        if row is None:  # a threshold, or input the fast path cannot vouch for: validate everything
+            mv = _fast_vector(m, self.conf.m_ndims, "m", owner)
+            sv = _fast_vector(s, self.conf.s_ndims, "s", owner)
+            th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0,
+                                                                             owner=owner)
+            if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
+                return False
+            row = np.concatenate([mv, sv])
+        self._store.append_unchecked(row)
         self.t += 1
         if not self.bootstrapped_s:
+            sv = row[self.conf.m_ndims:]
             if self._first_s is None:
                 self._first_s = sv.copy()
             elif not np.array_equal(sv, self._first_s):
@@ -349,6 +364,25 @@ class ContextNearestNeighbor(SensorimotorModel):
         return model
 
 
+_SUM = np.add.reduce
+
+
+def _fast_row(m, s, n_m, n_s):
+    """``concatenate(m, s)`` as floats if both are finite numeric vectors of the right lengths, else None."""
+    if isinstance(m, (str, bytes)) or isinstance(s, (str, bytes)):
+        return None
+    try:
+        mv = np.asarray(m, dtype=float)
+        sv = np.asarray(s, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if mv.shape != (n_m,) or sv.shape != (n_s,):
+        return None
+    row = np.concatenate((mv, sv))
+    # a non-finite value makes the sum non-finite (so can an overflow: then the full check decides)
+    return row if math.isfinite(_SUM(row)) else None
+
+
 def _fast_vector(value, n, name, owner):
     """A float vector of length ``n``, validated (fast path first, full messages on failure)."""
     if not isinstance(value, (str, bytes)):
@@ -356,7 +390,7 @@ def _fast_vector(value, n, name, owner):
             v = np.array(value, dtype=float)
         except (TypeError, ValueError):
             v = None
-        if v is not None and v.shape == (n,) and np.isfinite(v).all():
+        if v is not None and v.shape == (n,) and math.isfinite(_SUM(v)):
             return v
     return check_array(value, name, shape=(n,), owner=owner)
 
@@ -364,7 +398,8 @@ def _fast_vector(value, n, name, owner):
 class _Plan:
     """A validated query shape: dims, motor-output mask, bounds, noise scale and store handle."""
 
-    __slots__ = ("in_dims", "out_dims", "n_in", "motor_out", "any_motor", "lo", "hi", "sigma", "handle")
+    __slots__ = ("in_dims", "out_dims", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi", "sigma",
+                 "handle")
 
     def __init__(self, model, in_dims, out_dims):
         self.in_dims = np.array(in_dims)
@@ -372,6 +407,7 @@ class _Plan:
         self.n_in = len(in_dims)
         self.motor_out = np.array([d in model._m_dims for d in out_dims])
         self.any_motor = bool(self.motor_out.any())
+        self.all_motor = bool(self.motor_out.all())
         self.lo = model._mins[self.out_dims]
         self.hi = model._maxs[self.out_dims]
         self.sigma = (model.sigma_explo_ratio * (self.hi - self.lo))[self.motor_out]

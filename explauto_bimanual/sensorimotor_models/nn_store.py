@@ -3,58 +3,110 @@
 :class:`NNStore` keeps rows of a fixed width in one growing numpy array
 (append is amortised O(1)). Queries name the dimensions to compare (any
 subset, in any order) and optional per-dimension weights; for each such
-(dims, weights) key the store keeps a :class:`scipy.spatial.cKDTree` over the
-rows seen when it was last built, plus a vectorised brute-force scan of the
-rows appended since (at most ``tail_size``; past that the tree is rebuilt on
-the next query). A query therefore costs one tree search (logarithmic in the
-number of rows for the low-dimensional manifolds sensorimotor data lives on)
-plus a scan of at most ``tail_size`` rows, whatever the size of the store.
+(dims, weights) key the store keeps an *index* that answers in one of two ways:
+
+* ``'tree'``: a :class:`scipy.spatial.cKDTree` over the rows seen when it was
+  last built, plus a scan of the rows appended since (at most ``tail_size``;
+  past that the tree is rebuilt at the next query). Cost: one tree search
+  (logarithmic in the number of rows for low-dimensional data) plus the scan.
+* ``'scan'``: one matrix-vector product over every row, in float32, column-major
+  (a BLAS ``gemv`` streaming ``4 (d + 1)`` bytes per row).
+
+Both scans compute ``|x|^2 - 2 x.q`` in float32 and keep every row within a
+rigorous float32 error bound of the smallest value as a candidate; candidates
+are then re-scored in float64 with the brute-force formula, so float32 never
+decides an answer. In high intrinsic dimension a kd-tree has to visit most of
+its leaves (at 20 000 uniform 12-D rows cKDTree takes ~100 us per query, the
+scan ~17 us), in low dimension the tree wins at large sizes: with
+``strategy='auto'`` (default) an index starts as a scan and, each time its row
+count has doubled past ``auto_min_rows``, times both ways on a few probe queries
+and keeps the faster. The choice only changes speed, never an answer.
 
 Results are **exact**: the same neighbours, in the same order, as a brute-force
 scan ``d_i = sqrt(sum_d ((X[i, d] - q_d) w_d)^2)`` sorted by ``(d_i, i)``, i.e.
-ties are broken by the lowest row index (distances agree up to floating-point
-rounding). Whenever two candidates are within a relative 1e-9 of each other
-(a tie, or a near-tie rounding could flip), every such candidate from the tree
-and from the tail is re-scored with exactly that formula before sorting.
+ties are broken by the lowest row index, and the distances returned are that
+formula's values for the rows found (bit-identical whichever way was used).
+Whenever two tree candidates are within a relative 1e-9 of each other (a tie,
+or a near-tie rounding could flip), every such candidate is re-scored too.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections import OrderedDict
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from explauto_bimanual._validation import check_array, check_int
+from explauto_bimanual._validation import check_array, check_choice, check_int
 
 __all__ = ["NNStore", "brute_force_knn"]
 
 _REL_TOL = 1e-9
+_F32_EPS = float(np.finfo(np.float32).eps) / 2  # unit roundoff 2**-24
+_F64_EPS = float(np.finfo(np.float64).eps) / 2
+_F32_SAFE = 1e30  # squared magnitudes beyond this switch an index's scan to float64
+STRATEGIES = ("auto", "tree", "scan")
+_MIN = np.minimum.reduce  # ndarray.min without its Python-level wrapper
+
+
+def _row_norms(diff):
+    """Euclidean norms of the rows of ``diff``: the one formula every distance goes through.
+
+    The array is made C-contiguous first: einsum sums a row in a different
+    order for other memory layouts, and distances must be equal bit for bit.
+    """
+    diff = np.ascontiguousarray(diff)
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
 
 def brute_force_knn(data, query, dims, k=1, weights=None):
     """Reference k-NN: indices and distances sorted by (distance, index)."""
-    x = data[:, dims]
+    x = np.asarray(data)[:, dims]
     diff = x - query
     if weights is not None:
         diff = diff * weights
-    d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    d = _row_norms(diff)
     order = np.lexsort((np.arange(len(d)), d))[:k]
     return order, d[order]
 
 
 class _Index:
-    """A kd-tree over the first ``n_tree`` rows of one (dims, weights) view, plus the scanned tail."""
+    """One (dims, weights) view: an optional kd-tree over rows ``[0, n_tree)`` and a scan block.
 
-    __slots__ = ("dims", "weights", "tree", "n_tree", "tail_buf", "n_tail")
+    The scan block ``cols`` holds rows ``[n_tree, n_tree + n_cols)`` of the
+    weighted, centred view column-major, with one extra row of squared norms,
+    so that ``[-2 q, 1] @ cols`` is ``|x - c|^2 - 2 (x - c).(q - c)``. A
+    ``'scan'`` index keeps it in float32 (half the bytes to stream), a
+    ``'tree'`` index's tail in float64 (it is short; the extra precision
+    settles tree-versus-tail comparisons without re-scoring).
+    """
 
-    def __init__(self, dims, weights, tail_size):
-        self.dims = dims
+    __slots__ = ("dims", "weights", "offset", "mode", "tree", "n_tree", "cols", "n_cols", "r2max", "r", "dtype",
+                 "next_decision", "d", "recent", "n_recent", "qa", "dim_list")
+
+    def __init__(self, dims, weights, first_rows, mode):
+        dl = [int(v) for v in dims]
+        # contiguous dims (the usual m_dims, s_dims) are read with a slice, not fancy indexing
+        self.dims = slice(dl[0], dl[-1] + 1) if dl == list(range(dl[0], dl[0] + len(dl))) else np.array(dl)
+        self.dim_list = dl
         self.weights = weights
+        self.d = len(dl)
+        v = self.view(first_rows)
+        self.offset = v.mean(axis=0) if len(v) else np.zeros(self.d)
+        self.mode = mode
         self.tree = None
         self.n_tree = 0
-        self.tail_buf = np.empty((tail_size, len(dims)))
-        self.n_tail = 0
+        self.dtype = np.float32 if mode == "scan" else np.float64
+        self.cols = np.empty((self.d + 1, 64), dtype=self.dtype)
+        self.n_cols = 0
+        self.r2max = 0.0
+        self.r = 0.0
+        self.next_decision = 0
+        self.recent = np.zeros((4, self.d))
+        self.n_recent = 0
+        self.qa = None
 
     def view(self, rows):
         v = rows[:, self.dims]
@@ -62,9 +114,80 @@ class _Index:
             v = v * self.weights
         return v
 
-    @property
-    def tail(self):
-        return self.tail_buf[: self.n_tail]
+    def clear_scan(self, start, dtype=None, cap=64):
+        """Empty the scan block; it will next receive row ``start``."""
+        self.n_tree = start
+        self.n_cols = 0
+        self.r2max = self.r = 0.0
+        if dtype is not None:
+            self.dtype = dtype
+        if self.cols.dtype != self.dtype or self.cols.shape[1] > 2 * max(cap, 64):
+            self.cols = np.empty((self.d + 1, max(cap, 64)), dtype=self.dtype)
+
+    def push(self, rows):
+        """Append view rows to the scan block (growing it geometrically)."""
+        v = self.view(rows) - self.offset
+        sq = np.einsum("ij,ij->i", v, v)
+        m = float(sq.max()) if len(sq) else 0.0
+        if m > self.r2max:
+            self.r2max = m
+            self.r = float(np.sqrt(m))
+            if self.dtype is np.float32 and m > _F32_SAFE:
+                self.dtype = np.float64
+                self.cols = self.cols.astype(np.float64)
+        need = self.n_cols + len(v)
+        if need > self.cols.shape[1]:
+            cap = max(need, 2 * self.cols.shape[1])
+            new = np.empty((self.d + 1, cap), dtype=self.dtype)
+            new[:, : self.n_cols] = self.cols[:, : self.n_cols]
+            self.cols = new
+        self.cols[: self.d, self.n_cols:need] = v.T
+        self.cols[self.d, self.n_cols:need] = sq
+        self.n_cols = need
+
+    def push_one(self, row):
+        """:meth:`push` for a single row (the online case), without the batch machinery."""
+        v = row[self.dims]  # may be a view of the store: never modified in place
+        if self.weights is not None:
+            v = v * self.weights
+        v = v - self.offset
+        sq = float(v @ v)
+        if sq > self.r2max or self.n_cols == self.cols.shape[1]:
+            self.push(row[None, :])
+            return
+        n = self.n_cols
+        self.cols[: self.d, n] = v
+        self.cols[self.d, n] = sq
+        self.n_cols = n + 1
+
+    def scan_values(self, q, n=None):
+        """``(values, bound, |q - c|^2)``: ``values[j] = |x_j - c|^2 - 2 (x_j - c).(q - c)`` in the
+        scan precision (first ``n`` rows of the block) and a rigorous bound on any value's error."""
+        qc = q - self.offset
+        d = self.d
+        qa = self.qa
+        if qa is None or qa[0].dtype != self.dtype:
+            full = np.ones(d + 1, dtype=self.dtype)
+            qa = self.qa = (full, full[:d])
+        np.multiply(qc, -2.0, out=qa[1], casting="same_kind")
+        qa = qa[0]
+        vals = qa @ self.cols[:, : self.n_cols if n is None else n]
+        qn2 = float(qc @ qc)
+        # gemv rounding: gamma_{d+1} * sum |a_i b_i| <= (d + 1) u (2 |x| |q| + |x|^2), plus the
+        # conversions of x, |x|^2 and q to the scan precision; a factor 4 of slack on top.
+        bound = (4.0 * (d + 4) * (_F32_EPS if self.dtype is np.float32 else _F64_EPS)
+                 * (2.0 * self.r * math.sqrt(qn2) + self.r2max) + (d + 4) * 1e-37)
+        return vals, bound, qn2
+
+    def remember(self, q):
+        self.recent[self.n_recent & 3] = q
+        self.n_recent += 1
+
+    def nbytes(self):
+        total = self.cols.nbytes
+        if self.tree is not None:
+            total += self.tree.data.nbytes + self.tree.indices.nbytes + _tree_node_bytes(self.tree)
+        return total
 
 
 class NNStore:
@@ -74,14 +197,20 @@ class NNStore:
     ----------
     n_dims : int
         Width of a row.
-    tail_size : int, default=512
-        Rows appended since an index's tree was built that are scanned by brute
-        force; more trigger a rebuild at the next query of that index.
+    tail_size : int, default=1024
+        In ``'tree'`` mode: rows appended since the tree was built that are
+        scanned; more trigger a rebuild at the next query of that index.
     max_indexes : int, default=16
         Indexes (one per distinct (dims, weights) queried) kept; the least
         recently used is dropped beyond that.
     leafsize : int, default=16
         cKDTree leaf size.
+    strategy : {'auto', 'tree', 'scan'}, default='auto'
+        How indexes answer (see the module docstring). ``'auto'`` picks per
+        index by timing both on probe queries; answers are the same either way.
+    auto_min_rows : int, default=4096
+        With ``'auto'``, indexes below this many rows always scan; the first
+        timing happens at this size, then at every doubling.
 
     Examples
     --------
@@ -95,11 +224,14 @@ class NNStore:
     ([1, 2], [0.0, 0.1])
     """
 
-    def __init__(self, n_dims, *, tail_size=512, max_indexes=16, leafsize=16):
+    def __init__(self, n_dims, *, tail_size=1024, max_indexes=16, leafsize=16, strategy="auto",
+                 auto_min_rows=4096):
         self.n_dims = check_int(n_dims, "n_dims", low=1, high=10**6, owner="NNStore")
         self.tail_size = check_int(tail_size, "tail_size", low=1, high=10**9, owner="NNStore")
         self.max_indexes = check_int(max_indexes, "max_indexes", low=1, high=10**4, owner="NNStore")
         self.leafsize = check_int(leafsize, "leafsize", low=1, high=10**6, owner="NNStore")
+        self.strategy = check_choice(strategy, "strategy", STRATEGIES, owner="NNStore")
+        self.auto_min_rows = check_int(auto_min_rows, "auto_min_rows", low=2, high=10**12, owner="NNStore")
         self._data = np.empty((16, self.n_dims))
         self._n = 0
         self._indexes = OrderedDict()
@@ -121,11 +253,7 @@ class NNStore:
     def append(self, row):
         """Append one row (validated); returns its index."""
         r = check_array(row, "row", shape=(self.n_dims,), owner="NNStore.append")
-        if self._n == len(self._data):
-            self._grow(self._n + 1)
-        self._data[self._n] = r
-        self._n += 1
-        return self._n - 1
+        return self.append_unchecked(r)
 
     def append_unchecked(self, row):
         """Append a row already known to be a finite float vector of length ``n_dims``."""
@@ -157,15 +285,14 @@ class NNStore:
         self._indexes.clear()
 
     def nbytes(self):
-        """Bytes held: the row buffer plus every index (tree copies, node arrays, tails)."""
-        total = self._data.nbytes
-        for ix in self._indexes.values():
-            if ix.tree is not None:
-                total += ix.tree.data.nbytes + ix.tree.indices.nbytes + _tree_node_bytes(ix.tree)
-            total += ix.tail_buf.nbytes
-        return total
+        """Bytes held: the row buffer plus every index (tree copies, node arrays, scan blocks)."""
+        return self._data.nbytes + sum(ix.nbytes() for ix in self._indexes.values())
 
-    # ------------------------------------------------------------------ queries
+    def index_modes(self):
+        """``{(dims, weights): 'tree' or 'scan'}`` for the indexes currently kept (diagnostics)."""
+        return {key: ix.mode for key, ix in self._indexes.items()}
+
+    # ------------------------------------------------------------------ indexes
     def _check_dims(self, dims, owner):
         try:
             d = [int(v) for v in dims]
@@ -181,85 +308,192 @@ class NNStore:
             raise TypeError("The 'dims' parameter of %s must be a sequence of ints. Got %r instead." % (owner, dims))
         return tuple(d)
 
-    def _index(self, dims, weights):
-        key = (dims, None if weights is None else tuple(weights.tolist()))
+    def _index(self, key, dims, weights, q):
         ix = self._indexes.get(key)
         if ix is None:
-            ix = _Index(np.array(dims), weights, self.tail_size)
+            ix = _Index(np.array(dims), weights, self._data[: self._n], "tree" if self.strategy == "tree" else "scan")
+            ix.next_decision = self.auto_min_rows
             self._indexes[key] = ix
             while len(self._indexes) > self.max_indexes:
                 self._indexes.popitem(last=False)
-        elif next(reversed(self._indexes)) is not key:
+        else:
             self._indexes.move_to_end(key)
-        self._refresh(ix)
+        if self.strategy == "auto":
+            ix.remember(q)
+            if ix.n_tree + ix.n_cols != self._n:
+                self._refresh(ix)
+            if self._n >= ix.next_decision and ix.n_recent >= 4:
+                self._decide(ix)
+        elif ix.n_tree + ix.n_cols != self._n:
+            self._refresh(ix)
         return ix
 
     def _refresh(self, ix):
         n = self._n
-        covered = ix.n_tree + ix.n_tail
-        if covered == n:
-            return
-        if n - ix.n_tree > self.tail_size:
-            ix.tree = cKDTree(ix.view(self._data[:n]), leafsize=self.leafsize, balanced_tree=False,
-                              compact_nodes=False)
-            ix.n_tree = n
-            ix.n_tail = 0
+        covered = ix.n_tree + ix.n_cols
+        if ix.mode == "tree" and n - ix.n_tree > self.tail_size:
+            self._build_tree(ix)
+        elif n - covered == 1:
+            ix.push_one(self._data[covered])
         else:
-            ix.tail_buf[ix.n_tail:n - ix.n_tree] = ix.view(self._data[covered:n])
-            ix.n_tail = n - ix.n_tree
+            ix.push(self._data[covered:n])
+
+    def _new_tree(self, ix):
+        return cKDTree(np.array(ix.view(self._data[: self._n])), leafsize=self.leafsize, balanced_tree=False,
+                       compact_nodes=False)
+
+    def _build_tree(self, ix):
+        ix.tree = self._new_tree(ix)
+        ix.clear_scan(self._n, np.float64, self.tail_size + 1)
+
+    def _decide(self, ix):
+        """Time the tree and the scan on recent queries; keep the faster (answers are equal)."""
+        n = self._n
+        ix.next_decision = 2 * n
+        tree = self._new_tree(ix)
+        scan = _Index(ix.dim_list, ix.weights, self._data[:0], "scan")
+        scan.offset = ix.offset
+        scan.push(self._data[:n])
+        tail = _Index(ix.dim_list, ix.weights, self._data[:0], "tree")
+        tail.offset = ix.offset
+        tail.push(self._data[: max(1, self.tail_size // 2)])  # a tree also scans a half-full tail on average
+        # probes: the index's last 4 queries (decisions wait for them). Midpoints of stored rows were tried
+        # and misled: off the data's manifold a kd-tree can be 30x slower than on it.
+        probes = ix.recent
+        rounds = {"tree": [], "scan": []}
+
+        def run_tree():
+            for q in probes:
+                tree.query(q, k=2)
+                tail.scan_values(q)[0].argmin()
+
+        def run_scan():
+            for q in probes:
+                vals = scan.scan_values(q)[0]
+                vals.argmin()
+                vals.min()
+
+        for _ in range(2):  # warm both (a fresh tree is cold in cache, the scan block was just written)
+            run_tree()
+            run_scan()
+        for r in range(7):
+            for name, fn in (("tree", run_tree), ("scan", run_scan))[:: 1 if r % 2 else -1]:
+                t0 = time.perf_counter()
+                fn()
+                rounds[name].append(time.perf_counter() - t0)
+        t_tree, t_scan = float(np.median(rounds["tree"])), float(np.median(rounds["scan"]))
+        if t_tree < t_scan:
+            ix.mode = "tree"
+            ix.tree = tree
+            ix.clear_scan(n, np.float64, self.tail_size + 1)
+        else:
+            ix.mode = "scan"
+            ix.tree = None
+            ix.n_tree = 0
+            ix.cols, ix.n_cols, ix.r2max, ix.r, ix.dtype = scan.cols, scan.n_cols, scan.r2max, scan.r, scan.dtype
 
     def index(self, dims, weights=None):
         """A handle for repeated queries over ``dims`` (validated once), see :meth:`nearest`."""
         dims = self._check_dims(dims, "NNStore.index")
-        w = None
-        if weights is not None:
-            w = check_array(weights, "weights", shape=(len(dims),), owner="NNStore.index")
-            if np.any(w <= 0):
-                raise ValueError("The 'weights' parameter of NNStore.index must be positive. Got %r instead." % (w,))
-        return (dims, w)
+        w = self._check_weights(weights, len(dims), "NNStore.index")
+        return (self._key(dims, w), dims, w)
 
-    def nearest(self, handle, q_raw):
+    @staticmethod
+    def _key(dims, w):
+        return (dims, None if w is None else tuple(w.tolist()))
+
+    @staticmethod
+    def _check_weights(weights, n, owner):
+        if weights is None:
+            return None
+        w = check_array(weights, "weights", shape=(n,), owner=owner)
+        if np.any(w <= 0):
+            raise ValueError("The 'weights' parameter of %s must be positive. Got %r instead." % (owner, w))
+        return w
+
+    # ------------------------------------------------------------------ queries
+    def nearest(self, handle, q_raw, return_distance=True):
         """Fast exact 1-NN of one (already validated) query: ``(index, distance)``.
 
         ``handle`` comes from :meth:`index`; ``q_raw`` is a float array of
-        ``len(dims)`` values. Distances equal the brute-force ones up to
-        floating-point rounding; indices are exact (near-ties fall back to an
-        exact re-scoring).
+        ``len(dims)`` values. The index is exact; the distance is the
+        brute-force formula's value for that row. With
+        ``return_distance=False`` only the index is returned.
         """
-        dims, w = handle
+        key, dims, w = handle
         if self._n == 0:
             raise ValueError("NNStore.nearest: the store is empty.")
-        ix = self._index(dims, w)
         q = q_raw * w if w is not None else q_raw
-        tol = _REL_TOL
-        best_i, best_d = -1, np.inf
+        ix = self._index(key, dims, w, q)
+        if ix.tree is None and ix.n_cols > 1:  # the scan alone: the lean common path
+            vals, bound, _ = ix.scan_values(q)
+            j = vals.argmin()
+            vj = float(vals[j])
+            vals[j] = np.inf
+            if _MIN(vals) > vj + 2.0 * bound:
+                best = ix.n_tree + int(j)
+                if not return_distance:
+                    return best
+                diff = self._data[best, ix.dims][None, :] - q_raw
+                if ix.weights is not None:
+                    diff = diff * ix.weights
+                return best, float(_row_norms(diff)[0])
+            vals[j] = vj
+            best, dist = self._rescore_min(ix, np.flatnonzero(vals <= vj + 2.0 * bound) + ix.n_tree, q_raw)
+            return (best, dist) if return_distance else best
+        best = -1
         if ix.tree is not None:
             if ix.n_tree >= 2:
                 d, i = ix.tree.query(q, k=2)
-                if d[1] <= d[0] * (1 + tol) + 1e-12:
-                    return self._exact_one(ix, q_raw, q)
-                best_i, best_d = int(i[0]), float(d[0])
+                if d[1] <= d[0] * (1 + _REL_TOL) + 1e-12:
+                    return self._exact_one(ix, q_raw, q, return_distance)
+                best, bd = int(i[0]), float(d[0])
             else:
-                best_d, best_i = ix.tree.query(q, k=1)
-                best_i, best_d = int(best_i), float(best_d)
-        nt = ix.n_tail
-        if nt:
-            diff = ix.tail_buf[:nt] - q
-            dt = np.einsum("ij,ij->i", diff, diff)
-            j = int(dt.argmin())
-            dj2 = dt[j]
-            dj = float(np.sqrt(dj2))
-            if nt > 1 and np.count_nonzero(dt <= dj2 * (1 + 2 * tol) + 1e-24) > 1:
-                return self._exact_one(ix, q_raw, q)
-            if abs(dj - best_d) <= tol * max(dj, best_d) + 1e-12:
-                return self._exact_one(ix, q_raw, q)
-            if dj < best_d:
-                best_i, best_d = ix.n_tree + j, dj
-        return best_i, best_d
+                bd, best = ix.tree.query(q, k=1)
+                best, bd = int(best), float(bd)
+        if ix.n_cols:
+            vals, bound, qn2 = ix.scan_values(q)
+            j = int(vals.argmin())
+            vj = float(vals[j])
+            thr = vj + 2.0 * bound
+            unique = True
+            if ix.n_cols > 1:
+                vals[j] = np.inf
+                unique = float(vals.min()) > thr
+                vals[j] = vj
+            if best >= 0:
+                # the scanned rows' squared distances are vals + |q - c|^2, each within `bound`
+                dj2, bd2 = vj + qn2, bd * bd
+                slack = bound + 1e-9 * (bd2 + abs(dj2)) + 1e-300
+                if bd2 < dj2 - slack:
+                    j = -1  # the tree's row is strictly nearer than every scanned one
+                elif not (unique and bd2 > dj2 + slack):
+                    idx = np.append(np.flatnonzero(vals <= thr) + ix.n_tree, best)
+                    best, dist = self._rescore_min(ix, idx, q_raw)
+                    return (best, dist) if return_distance else best
+            elif not unique:
+                best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
+                return (best, dist) if return_distance else best
+            if j >= 0:
+                best = ix.n_tree + j
+        if not return_distance:
+            return best
+        diff = self._data[best, ix.dims][None, :] - q_raw
+        if ix.weights is not None:
+            diff = diff * ix.weights
+        return best, float(_row_norms(diff)[0])
 
-    def _exact_one(self, ix, q_raw, q):
+    def _rescore_min(self, ix, idx, q_raw):
+        diff = self._data[idx][:, ix.dims] - q_raw
+        if ix.weights is not None:
+            diff = diff * ix.weights
+        dist = _row_norms(diff)
+        o = np.lexsort((idx, dist))[0]
+        return int(idx[o]), float(dist[o])
+
+    def _exact_one(self, ix, q_raw, q, return_distance=True):
         i, d = self._query_one(ix, q_raw, q, 1)
-        return int(i[0]), float(d[0])
+        return (int(i[0]), float(d[0])) if return_distance else int(i[0])
 
     def knn(self, query, dims, k=1, weights=None):
         """The ``k`` nearest rows to ``query`` over ``dims``.
@@ -287,18 +521,14 @@ class NNStore:
         if q2.ndim != 2 or q2.shape[1] != len(dims):
             raise ValueError("The 'query' parameter of NNStore.knn must have %d values per query (one per dim). "
                              "Got shape %s instead." % (len(dims), q.shape))
-        w = None
-        if weights is not None:
-            w = check_array(weights, "weights", shape=(len(dims),), owner="NNStore.knn")
-            if np.any(w <= 0):
-                raise ValueError("The 'weights' parameter of NNStore.knn must be positive. Got %r instead." % (w,))
+        w = self._check_weights(weights, len(dims), "NNStore.knn")
         if self._n == 0:
             raise ValueError("NNStore.knn: the store is empty.")
         if k > self._n:
             raise ValueError("The 'k' parameter of NNStore.knn must be <= the number of rows (%d). Got %d instead."
                              % (self._n, k))
-        ix = self._index(dims, w)
         qs = q2 * w if w is not None else q2
+        ix = self._index(self._key(dims, w), dims, w, qs[0])
         out_i = np.empty((len(qs), k), dtype=np.int64)
         out_d = np.empty((len(qs), k))
         for r in range(len(qs)):
@@ -308,7 +538,7 @@ class NNStore:
         return out_i, out_d
 
     def _query_one(self, ix, q_raw, q, k):
-        """Exact k-NN of one query: tree and tail candidates (ties included), re-scored exactly."""
+        """Exact k-NN of one query: tree and scan candidates (ties included), re-scored exactly."""
         cand = []
         tol = _REL_TOL
         if ix.tree is not None:
@@ -325,22 +555,20 @@ class NNStore:
                 else:
                     i = i[:k]
             cand.append(i)
-        tail = ix.tail
-        if len(tail):
-            diff = tail - q
-            dt = np.einsum("ij,ij->i", diff, diff)
-            if len(dt) > k:
-                kth = dt[np.argpartition(dt, k - 1)[:k]].max()
-                part = np.flatnonzero(dt <= kth * (1 + 2 * tol) + 1e-24)
+        if ix.n_cols:
+            vals, bound, _ = ix.scan_values(q)
+            if len(vals) > k:
+                kth = np.partition(vals, k - 1)[k - 1]
+                part = np.flatnonzero(vals <= kth + 2.0 * bound)
             else:
-                part = np.arange(len(dt))
+                part = np.arange(len(vals))
             cand.append(part + ix.n_tree)
         idx = np.concatenate(cand) if len(cand) > 1 else cand[0]
         # exact re-scoring with the brute-force formula ((x - q) * w)
         diff = self._data[idx][:, ix.dims] - q_raw
         if ix.weights is not None:
             diff = diff * ix.weights
-        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        dist = _row_norms(diff)
         order = np.lexsort((idx, dist))[:k]
         return idx[order], dist[order]
 

@@ -222,3 +222,34 @@ def test_on_the_torso_environment():
     s = env.current_sensori_position
     dm = sm.infer(list(range(6)) + list(range(12, 20)), list(range(6, 12)), np.r_[m, s, np.zeros(4)])
     assert dm.shape == (6,) and np.all(np.abs(dm) <= 1)
+
+
+@pytest.mark.parametrize("config", ["default", "exact"])
+def test_answers_never_alias_the_store(config):
+    # noise is added to the returned row in place and scans read rows through views: neither may touch the data
+    ours, _, m, s = fed(config, n=200)
+    before = ours.store.data.copy()
+    for mi, si in zip(m[:30], s[:30]):
+        out = ours.inverse_prediction(si)
+        out += 100.0
+        pred = ours.forward_prediction(mi)
+        pred[:] = -100.0
+        ctx = ours.infer([0, 1, 6, 7], [2, 3, 8], np.r_[mi[:2], si[:2]])
+        ctx[:] = 0.0
+    np.testing.assert_array_equal(ours.store.data, before)
+    np.testing.assert_array_equal(ours.forward_prediction(m[3]), s[3])
+
+
+def test_queries_interleaved_with_updates_equal_brute_force():
+    # the online pattern (one row, then queries) goes through the single-row index refresh
+    m, s = synthetic_data(CONF, 700, seed=5)
+    model = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
+    model.store.auto_min_rows = 64  # let 'auto' time tree against scan a few times on the way
+    data = np.hstack([m, s])
+    for i in range(len(m) - 1):
+        model.update(m[i], s[i])
+        if i % 3 == 1:  # (from the second tuple on: before it, motor outputs are random, explauto's rule)
+            j, _ = brute_force_knn(data[: i + 1], m[i + 1], list(range(6)), 1)
+            np.testing.assert_array_equal(model.forward_prediction(m[i + 1]), s[j[0]])
+            j, _ = brute_force_knn(data[: i + 1], s[i + 1], list(range(6, 10)), 1)
+            np.testing.assert_array_equal(model.inverse_prediction(s[i + 1]), m[j[0]])

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from explauto_bimanual.sensorimotor_models.nn_store import NNStore, brute_force_knn
+from explauto_bimanual.sensorimotor_models.nn_store import STRATEGIES, NNStore, brute_force_knn
 
 coords = st.floats(-10, 10, allow_nan=False, width=64)
 
@@ -28,14 +28,17 @@ def problems(draw):
         queries = np.round(queries / grid) * grid
     tail = draw(st.integers(1, 40))
     split = draw(st.integers(0, n))
-    return data, dims, k, weights, queries, tail, split
+    # 'auto' with a small switch-over size: timing decides tree or scan mid-way
+    options = dict(tail_size=tail, strategy=draw(st.sampled_from(STRATEGIES)),
+                   auto_min_rows=draw(st.integers(2, 60)))
+    return data, dims, k, weights, queries, options, split
 
 
 @settings(max_examples=300, deadline=None)
 @given(problems())
 def test_knn_equals_brute_force(problem):
-    data, dims, k, weights, queries, tail, split = problem
-    store = NNStore(data.shape[1], tail_size=tail)
+    data, dims, k, weights, queries, options, split = problem
+    store = NNStore(data.shape[1], **options)
     store.extend(data[:split])
     if split:
         store.knn(queries[0], dims, k=min(k, split), weights=weights)  # builds an index mid-way
@@ -51,8 +54,8 @@ def test_knn_equals_brute_force(problem):
 @settings(max_examples=200, deadline=None)
 @given(problems())
 def test_fast_nearest_equals_brute_force(problem):
-    data, dims, _, weights, queries, tail, split = problem
-    store = NNStore(data.shape[1], tail_size=tail)
+    data, dims, _, weights, queries, options, split = problem
+    store = NNStore(data.shape[1], **options)
     store.extend(data[:split])
     handle = store.index(dims, weights)
     if split:
@@ -63,8 +66,50 @@ def test_fast_nearest_equals_brute_force(problem):
         i, d = store.nearest(handle, q)
         bi, bd = brute_force_knn(data, q, dims, 1, weights)
         assert i == bi[0]
-        scale = np.abs(q * (1 if weights is None else weights)).max() + np.abs(data).max() + 1
-        assert d == pytest.approx(bd[0], rel=1e-12, abs=1e-13 * scale)  # rounding of scaled coordinates
+        assert d == bd[0]  # the brute-force formula's value for that row, bit for bit
+        assert store.nearest(handle, q, return_distance=False) == i
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+@pytest.mark.parametrize("scale", [1e-30, 1.0, 1e25])
+def test_exact_at_extreme_magnitudes(strategy, scale):
+    # float32 scans cannot hold 1e25 ** 2 (the index switches to float64) nor resolve 1e-30 ** 2
+    rng = np.random.default_rng(3)
+    data = rng.random((300, 4)) * scale
+    data[150] = data[20]  # an exact duplicate: a tie
+    store = NNStore(4, tail_size=40, strategy=strategy, auto_min_rows=64)
+    handle = store.index([0, 2, 3])
+    for r in range(300):
+        store.append(data[r])
+        if r % 37 == 0:
+            store.nearest(handle, data[r, [0, 2, 3]] * 0.99)
+    for q in np.vstack([rng.random((20, 3)) * scale, data[[20, 5], :][:, [0, 2, 3]]]):
+        bi, bd = brute_force_knn(data, q, [0, 2, 3], 3)
+        i, d = store.knn(q, [0, 2, 3], k=3)
+        np.testing.assert_array_equal(i, bi)
+        np.testing.assert_array_equal(d, bd)
+        assert store.nearest(handle, q) == (bi[0], bd[0])
+
+
+def test_auto_strategy_answers_like_both_fixed_ones():
+    # 10-D uniform rows: whichever way 'auto' picks, every answer equals the fixed strategies' bit for bit
+    rng = np.random.default_rng(4)
+    data = rng.random((5000, 10))
+    queries = rng.random((30, 10))
+    answers = []
+    for strategy in STRATEGIES:
+        store = NNStore(10, strategy=strategy, auto_min_rows=500)
+        handle = store.index(range(10))
+        for r in range(len(data)):
+            store.append(data[r])
+            if r % 250 == 0:
+                store.nearest(handle, queries[r % 30])
+        answers.append(([store.nearest(handle, q) for q in queries], store.knn(queries, range(10), k=4)))
+        assert set(store.index_modes().values()) <= {"tree", "scan"}
+    for other in answers[1:]:
+        assert other[0] == answers[0][0]
+        np.testing.assert_array_equal(other[1][0], answers[0][1][0])
+        np.testing.assert_array_equal(other[1][1], answers[0][1][1])
 
 
 def test_ties_broken_by_lowest_index():
@@ -120,6 +165,7 @@ def test_growth_and_memory():
     (lambda s: s.knn([0.0], [0], weights=[-1.0]), "'weights' parameter"),
     (lambda s: s.knn([0.0], ["a"]), "'dims' parameter"),
     (lambda s: s.extend([[0.0, 0.0, 0.0], [1.0, np.nan, 0.0]]), "'rows' parameter"),
+    (lambda s: s.index([0], weights=[0.0]), "'weights' parameter"),
 ])
 def test_bad_input_leaves_store_unchanged(call, match):
     store = NNStore(3)
@@ -132,3 +178,8 @@ def test_bad_input_leaves_store_unchanged(call, match):
 def test_empty_store():
     with pytest.raises(ValueError, match="empty"):
         NNStore(2).knn([0.0], [0])
+
+
+def test_unknown_strategy():
+    with pytest.raises(ValueError, match="'strategy' parameter.*'kdtree'"):
+        NNStore(2, strategy="kdtree")
