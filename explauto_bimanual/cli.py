@@ -65,6 +65,31 @@ def _cmd_sweep(args):
     return 0
 
 
+def _cmd_view(args):
+    import numpy as np
+
+    from explauto_bimanual.environments import BimanualTorso, MobilePusher
+    from explauto_bimanual.environments.viewer import LiveViewer
+
+    obj = None if args.object == "none" else args.object
+    if args.robot == "pusher":
+        robot = MobilePusher(obj=obj or "box")
+    else:
+        robot = BimanualTorso(obj=obj)
+    rng = np.random.default_rng(args.seed)
+    n_dm = 2 if args.robot == "pusher" else robot.n_joints
+    with LiveViewer(robot, real_time=None if args.speed <= 0 else args.speed, headless=args.headless) as viewer:
+        for _ in range(args.commands):
+            robot.delta(rng.uniform(-1.0, 1.0, n_dm))
+            if viewer.closed:
+                break
+        if args.save:
+            viewer.save(args.save)
+            print("last frame: %s" % args.save)
+        print("%d frames of %d random delta commands" % (viewer.frames, args.commands))
+    return 0
+
+
 def build_parser():
     from explauto_bimanual.study import OBJECTS, SCALES
     from explauto_bimanual.sweep import ALGORITHMS
@@ -112,6 +137,16 @@ def build_parser():
     g.add_argument("--force", action="store_true", help="delete what --out holds first")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bars")
     sweep.set_defaults(func=_cmd_sweep)
+
+    view = sub.add_parser("view", help="watch random delta babbling live in a pygame window (extra 'viewer')")
+    view.add_argument("--robot", choices=["torso", "pusher"], default="torso", help="default: torso")
+    view.add_argument("--object", choices=["box", "circle", "triangle", "none"], default="box", help="default: box")
+    view.add_argument("--commands", type=int, default=200, help="random delta commands (default: 200)")
+    view.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    view.add_argument("--speed", type=float, default=1.0, help="multiple of real time; 0: as fast as possible")
+    view.add_argument("--headless", action="store_true", help="no window (SDL dummy driver), e.g. with --save")
+    view.add_argument("--save", metavar="PNG", help="write the last frame to this PNG")
+    view.set_defaults(func=_cmd_view)
     return parser
 
 
@@ -124,7 +159,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (StudyDirectoryError, SweepDirectoryError, SchedulerUnavailableError, ValueError) as exc:
+    except (StudyDirectoryError, SweepDirectoryError, SchedulerUnavailableError, ValueError, ImportError) as exc:
         print("explauto-bimanual %s: error: %s" % (args.command, exc), file=sys.stderr)
         return 2
 

@@ -8,7 +8,8 @@ Layers, each importing only the ones before it:
 * :mod:`.torso_env` -- the Explauto ``Environment`` subclasses registered as
   ``'bimanual_torso'`` and ``'mobile_pusher'``;
 * :mod:`.checks` -- ``check_environment``;
-* :mod:`.drawing` -- matplotlib rendering and animations (imported only when drawing).
+* :mod:`.drawing` -- matplotlib rendering and animations (imported only when drawing);
+* :mod:`.viewer` -- a live pygame window (extra ``viewer``; imported only when viewing).
 """
 
 from .physics import BODIES, OBJECTS, ArmSpec, ObjectSpec, PusherWorld, TorsoWorld, WorldState, human_arm, make_object

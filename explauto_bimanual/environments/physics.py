@@ -60,6 +60,8 @@ try:  # direct access to Chipmunk, bypassing pymunk's Python property layer
     def _set_motor_rate(handle, rate):
         _cp_lib.cpSimpleMotorSetRate(handle, rate)
 
+    _raw_set_motor_rate = _cp_lib.cpSimpleMotorSetRate
+
     def _motor_handle(motor):
         return motor._constraint
 
@@ -75,6 +77,8 @@ except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
 
     def _set_motor_rate(handle, rate):
         handle.rate = rate
+
+    _raw_set_motor_rate = _set_motor_rate
 
     def _motor_handle(motor):
         return motor
@@ -532,12 +536,14 @@ class PhysicsWorld:
         """Advance ``n`` world steps (each ``n_substeps`` pymunk steps, with damping)."""
         self.run(n)
 
-    def run(self, n_steps, before_step=None, stop=None):
+    def run(self, n_steps, before_step=None, stop=None, at=None):
         """Step up to ``n_steps`` times, recording every step; the core loop of every command.
 
         ``before_step(t)`` runs before step ``t`` (controllers set motor speeds
         there) and ends the loop, without stepping, when it returns True;
-        ``stop(t)``, run after step ``t``, ends it when it returns True.
+        ``stop(t)``, run after step ``t``, ends it when it returns True;
+        ``at`` maps step indices to callables run (without arguments) before
+        those steps only: open-loop schedules without a call on every step.
 
         Returns
         -------
@@ -556,7 +562,7 @@ class PhysicsWorld:
             # worlds have no callbacks and no deferred additions/removals), so
             # let pymunk run its checks once on a zero-length step.
             space.step(0.0)
-        t = io.loop(n_steps, before_step, stop, self.n_substeps, self.substep_dt, self._fast_step)
+        t = io.loop(n_steps, before_step, stop, self.n_substeps, self.substep_dt, self._fast_step, at)
         io.clear_forces()
         self._steps += t
         steps = np.arange(self._steps - t + 1, self._steps + 1, dtype=np.int64)
@@ -713,6 +719,8 @@ class TorsoWorld(PhysicsWorld):
         for sl in self.arm_slices:
             parents.extend([-1] + list(range(sl.start, sl.stop - 1)))
         self._parents = np.array(parents)
+        self._parent_index = np.maximum(self._parents, 0)
+        self._has_parent = self._parents >= 0
         if initial_angles is None:
             initial_angles = self.rest_angles()
         self._initial_angles = self._check_angles(initial_angles, "initial_angles", "TorsoWorld")
@@ -796,8 +804,21 @@ class TorsoWorld(PhysicsWorld):
     def joint_angles(self):
         """Relative joint angles (n_joints,), left arm first."""
         a = self._io.angles()[: self.n_joints]
-        p = self._parents
-        return a - np.where(p >= 0, a[np.maximum(p, 0)], 0.0)
+        return a - np.where(self._has_parent, a[self._parent_index], 0.0)
+
+    def motor_setter(self, joints=None):
+        """A fast ``f(speeds)`` setting the motor speeds of ``joints`` (all by default); for control loops.
+
+        Same effect as :meth:`set_motor_speeds`, with the handles looked up once.
+        """
+        handles = list(self._motor_handles) if joints is None else [self._motor_handles[int(j)] for j in joints]
+        set_rate = _raw_set_motor_rate
+
+        def set_speeds(speeds):
+            for h, v in zip(handles, speeds.tolist()):
+                set_rate(h, -v)
+
+        return set_speeds
 
     def set_motor_speeds(self, speeds, joints=None):
         """Set the joints' motor speeds (rad/s, Box2D sign: positive = counter-clockwise)."""
@@ -968,12 +989,14 @@ class _PlainIO:
     def angles(self):
         return self._state[:, 2]
 
-    def loop(self, n, before, stop, nsub, h, step):
+    def loop(self, n, before, stop, nsub, h, step, at=None):
         self._buf = buf = np.empty((n, len(self._bodies), 3))
         self._contacts = contacts = []
         self.refresh()
         t = 0
         while t < n:
+            if at is not None and t in at:
+                at[t]()
             if before is not None and before(t):
                 break
             for _ in range(nsub):
@@ -1129,7 +1152,7 @@ class _BatchIO:
     def angles(self):
         return self._view[self._ang_index]
 
-    def loop(self, n, before, stop, nsub, h, step):
+    def loop(self, n, before, stop, nsub, h, step, at=None):
         """The world loop with every per-step operation inlined (hot path)."""
         self.refresh()
         buf = self._buf = np.empty((n, self._n_rows, self._stride))
@@ -1155,6 +1178,8 @@ class _BatchIO:
             buffer = self._ffi.buffer
         t = 0
         while t < n:
+            if at is not None and t in at:
+                at[t]()
             if before is not None and before(t):
                 break
             for _ in range(nsub):

@@ -35,6 +35,10 @@ from .sensing import SensorConfig, SIPSensor, SIPSpec, Trajectory
 
 __all__ = ["ArmSpec", "BimanualTorso", "ControlConfig", "GotoResult", "MobilePusher", "RobotState"]
 
+# ufunc reductions called directly: ndarray.sum/.any add a Python-level wrapper on every control step
+_SUM = np.add.reduce
+_ANY = np.logical_or.reduce
+
 #: SIP names of the torso, in the paper's order.
 TORSO_SIP_NAMES = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
 
@@ -125,9 +129,9 @@ class _Robot:
         self._command_parts = []
         self._listeners = []
 
-    def _run(self, n_steps, before_step=None, stop=None):
+    def _run(self, n_steps, before_step=None, stop=None, at=None):
         """Run the world loop (see :meth:`PhysicsWorld.run`); returns the number of steps taken."""
-        steps, poses, contacts = self.world.run(n_steps, before_step, stop)
+        steps, poses, contacts = self.world.run(n_steps, before_step, stop, at)
         if len(steps):
             self._pending.append((steps, poses, contacts))
             self._pending_steps += len(steps)
@@ -433,23 +437,28 @@ class BimanualTorso(_Robot):
         tol, stall_tol = cc.goto_tolerance, cc.goto_stall_tolerance
         prev = [None]
         neg_gains = -gains
+        set_speeds = world.motor_setter(joints)
+        all_joints = len(joints) == world.n_joints  # joints are sorted and distinct: then no selection
+        joint_angles = world.joint_angles
 
         def control(t):
-            angles = world.joint_angles()[joints]
+            angles = joint_angles() if all_joints else joint_angles()[joints]
             err = angles - tgt
             if t > 0:
                 d = angles - prev[0]
                 moves[:, t % window] = np.sqrt(np.add.reduceat(d * d, starts))
-                err_sum = np.add.reduceat(np.abs(err), starts)
-                conv = ~done & (err_sum <= tol)
-                stall = ~done & ~conv & (moves.sum(axis=1) <= stall_tol)
-                reasons[conv] = "converged"
-                reasons[stall] = "stalled"
-                done[conv | stall] = True
-                if done.all():
-                    return True
+                close = np.add.reduceat(np.abs(err), starts) <= tol
+                still = _SUM(moves, axis=1) <= stall_tol  # ndarray.sum without its Python wrapper
+                if _ANY(close) or _ANY(still):  # the bookkeeping only when a group may settle now
+                    conv = ~done & close
+                    stall = ~done & ~conv & still
+                    reasons[conv] = "converged"
+                    reasons[stall] = "stalled"
+                    done[conv | stall] = True
+                    if done.all():
+                        return True
             prev[0] = angles
-            world.set_motor_speeds(neg_gains * err, joints)
+            set_speeds(neg_gains * err)
             return False
 
         n = self._run(cc.goto_max_steps, control)
@@ -472,9 +481,10 @@ class BimanualTorso(_Robot):
         tgt = np.clip(tgt, self.world.joint_mins[joints], self.world.joint_maxs[joints])
         world = self.world
         neg_gains = -world.p_gains[joints]
+        set_speeds = world.motor_setter(joints)
 
         def control(t):
-            world.set_motor_speeds(neg_gains * (world.joint_angles()[joints] - tgt), joints)
+            set_speeds(neg_gains * (world.joint_angles()[joints] - tgt))
             return False
 
         self._begin_command()
@@ -504,15 +514,12 @@ class BimanualTorso(_Robot):
         others = self._others(joints)
         hold = cc.delta_hold_steps
         self._begin_command()
-        world.set_motor_speeds(np.zeros(len(others)), others)
-
-        def before(t):
-            if t == 0 and hold:
-                world.set_motor_speeds(speeds, joints)
-            elif t == hold:
-                world.stop()
-
-        self._run(cc.delta_total_steps, before)
+        if len(others):
+            world.set_motor_speeds(np.zeros(len(others)), others)
+        if hold:
+            world.set_motor_speeds(speeds, joints)
+        # open loop: speeds for `hold` steps, then braked; no controller call on every step
+        self._run(cc.delta_total_steps, at={hold: world.stop})
         world.stop()
 
     def rest(self, exact=True):

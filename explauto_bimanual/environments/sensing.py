@@ -183,6 +183,7 @@ class SIPSensor:
             self._context_mask = np.zeros(n, dtype=bool)
             self._context_mask[list(self.config.context_sips)] = True
         self._kinds = frozenset(self.config.event_kinds)
+        self._context_cache = {}  # (context bit mask, sip) -> context tuple; pure, never reset
         self.reset()
 
     @property
@@ -312,12 +313,18 @@ class SIPSensor:
         ts = np.arange(1, T + 1, dtype=float)
         value = np.broadcast_to(self._hap_value, (T, n))
         age = self._hap_age[None, :] + ts[:, None]
-        if any(len(c) for c in contacts):
+        lens = np.fromiter(map(len, contacts), dtype=np.int64, count=T)
+        if lens.any():
+            # every step's contact points at once: (point, SIP) squared distances, then the minimum per step
+            with_c = np.flatnonzero(lens)
+            counts = lens[with_c]
+            pts = np.concatenate([contacts[t] for t in with_c.tolist()])
+            diff = pos[np.repeat(with_c, counts)] - pts[:, None, :]
+            d2 = np.einsum("ijk,ijk->ij", diff, diff)
+            starts = np.zeros(len(counts), dtype=np.int64)
+            np.cumsum(counts[:-1], out=starts[1:])
             dmin = np.full((T, n), np.inf)
-            for t, pts in enumerate(contacts):
-                if len(pts):
-                    diff = pos[t][:, None, :] - pts[None, :, :]
-                    dmin[t] = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff).min(axis=1))
+            dmin[with_c] = np.sqrt(np.minimum.reduceat(d2, starts, axis=0))
             has = dmin < cfg.haptic_radius
             if has.any():
                 contact_value = 1.0 - dmin / cfg.haptic_radius
@@ -384,14 +391,17 @@ class SIPSensor:
         active = ((hap[times] > cfg.context_haptic) | (speed[times] > cfg.context_speed)) \
             & self._context_mask[None, :]
         step_list = steps[times].tolist()
-        rows = active.tolist()
+        # contexts as bit masks: the tuples of the few distinct (mask, sip) pairs are built once
+        codes = (active.astype(np.int64) @ (1 << np.arange(active.shape[1], dtype=np.int64))).tolist()
+        cache = self._context_cache
         make = Event
         obj = object_poses
-        events = [
-            make(st, i, kind, tuple(j for j, a in enumerate(row) if a and j != i), pos[t], vel[t], hap[t],
-                 None if obj is None else obj[t])
-            for (t, i, _, kind), st, row in zip(found, step_list, rows)
-        ]
+        events = []
+        for (t, i, _, kind), st, code in zip(found, step_list, codes):
+            ctx = cache.get((code, i))
+            if ctx is None:
+                ctx = cache[(code, i)] = tuple(j for j in range(active.shape[1]) if code >> j & 1 and j != i)
+            events.append(make(st, i, kind, ctx, pos[t], vel[t], hap[t], None if obj is None else obj[t]))
         return tuple(events)
 
     def observation(self):

@@ -18,7 +18,8 @@ def test_simulation_does_not_import_rendering():
     code = ("import sys, explauto_bimanual.environments.robots as r, explauto_bimanual.environments.physics, "
             "explauto_bimanual.environments.sensing; "
             "b = r.BimanualTorso(obj='box'); b.delta([0.3] * 6); b.observe(); "
-            "print(any(m.startswith('explauto_bimanual.environments.drawing') for m in sys.modules))")
+            "print(any(m.startswith(('explauto_bimanual.environments.drawing', 'explauto_bimanual.environments.viewer',"
+            " 'pygame')) for m in sys.modules))")  # (matplotlib: explauto's own cma module imports it)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
