@@ -35,7 +35,7 @@ def _median_time(fn, repeats):
 def run(quick=False):
     n_delta = 100 if quick else 400
     n_goto = 20 if quick else 60
-    repeats = 3 if quick else 7
+    repeats = 3 if quick else 9
     rng = np.random.default_rng(0)
     robot = BimanualTorso(obj="box")
     robot.goto([0.9, -0.6, -0.4, -0.9, 0.6, 0.4])
@@ -106,7 +106,12 @@ def run(quick=False):
                 ("ours_goto", ours_goto), ("bare_goto", bare_goto), ("env_delta", env_delta)]
     for _, fn in variants:
         fn()  # warm-up
-    results = {name: _median_time(fn, repeats) for name, fn in variants}
+    # round robin: every repeat runs each variant once, so that drifts of the machine's speed hit all alike
+    times = {name: [] for name, _ in variants}
+    for _ in range(repeats):
+        for name, fn in variants:
+            times[name].append(_median_time(fn, 1))
+    results = {name: float(np.median(t)) for name, t in times.items()}
 
     rows = [
         dict(benchmark="delta command (25 steps)", per_second=n_delta / results["ours_delta"],

@@ -8,6 +8,7 @@ helpers, so errors read the same everywhere::
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -64,7 +65,6 @@ def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float
     finite : bool
         Reject NaN and infinities.
     """
-    expected = "a%s array%s" % (" finite" if finite else "", "" if shape is None else " of shape %s" % (shape,))
     if isinstance(value, (str, bytes)):
         raise TypeError(_msg(name, owner, "a numeric array", value))
     try:
@@ -74,10 +74,18 @@ def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float
                              value)) from None
     if shape is not None:
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
-            raise ValueError(_msg(name, owner, expected, value))
-    if finite and not np.all(np.isfinite(arr)):
-        raise ValueError(_msg(name, owner, expected, value))
+            raise ValueError(_msg(name, owner, _expected_array(finite, shape), value))
+    # a NaN or an infinity makes the sum non-finite (an overflow can too: then the element-wise test decides)
+    if finite and arr.size and not math.isfinite(_SUM(arr, axis=None)) and not np.isfinite(arr).all():
+        raise ValueError(_msg(name, owner, _expected_array(finite, shape), value))
     return arr
+
+
+_SUM = np.add.reduce
+
+
+def _expected_array(finite, shape):
+    return "a%s array%s" % (" finite" if finite else "", "" if shape is None else " of shape %s" % (shape,))
 
 
 def check_real(value, name, *, low=None, high=None, low_inclusive=True, high_inclusive=True, owner=None):

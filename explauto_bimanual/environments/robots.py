@@ -508,7 +508,7 @@ class BimanualTorso(_Robot):
         joints = self._joints_for(arm, owner)
         d = check_array(dm, "dm", shape=(len(joints),), owner=owner)
         cc = self.control
-        d = np.clip(d, -cc.dm_limit, cc.dm_limit)
+        d = np.minimum(np.maximum(d, -cc.dm_limit), cc.dm_limit)  # np.clip, without its Python wrapper
         world = self.world
         speeds = cc.delta_speed_gain * d
         others = self._others(joints)

@@ -28,7 +28,6 @@ code (``original-implementation-facts.md`` §3-§4):
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
 
 import numpy as np
 
@@ -98,23 +97,72 @@ class SensorConfig:
                    context_sips=tuple(arm_sips))
 
 
-class Event(NamedTuple):
+class Event:
     """A sensory event of SIP ``sip`` at world step ``step``.
 
     ``positions``/``velocities``/``haptics`` hold every SIP's state at that
     step (read-only arrays); ``context`` is the causal context (indices of the
     other SIPs that are moving or touching); ``object_pose`` is (x, y, angle)
     or None.
+
+    Behaves like the named tuple ``(step, sip, kind, context, positions,
+    velocities, haptics, object_pose)`` (iteration, indexing, ``len``,
+    pickling). Events made by the sensor read their arrays lazily from the
+    sensed block (rows of read-only arrays), so that an event costs no array
+    until it is looked at.
     """
 
-    step: int
-    sip: int
-    kind: str
-    context: tuple
-    positions: np.ndarray
-    velocities: np.ndarray
-    haptics: np.ndarray
-    object_pose: np.ndarray | None
+    __slots__ = ("step", "sip", "kind", "context", "_block", "_t", "_arrays")
+    _fields = ("step", "sip", "kind", "context", "positions", "velocities", "haptics", "object_pose")
+
+    def __init__(self, step, sip, kind, context, positions, velocities, haptics, object_pose):
+        self.step, self.sip, self.kind, self.context = step, sip, kind, context
+        self._arrays = (positions, velocities, haptics, object_pose)
+        self._block = self._t = None
+
+    @classmethod
+    def _from_block(cls, step, sip, kind, context, block, t):
+        e = cls.__new__(cls)
+        e.step, e.sip, e.kind, e.context = step, sip, kind, context
+        e._block, e._t, e._arrays = block, t, None
+        return e
+
+    def _get(self, k):
+        if self._arrays is not None:
+            return self._arrays[k]
+        a = self._block[k]
+        return None if a is None else a[self._t]
+
+    @property
+    def positions(self):
+        return self._get(0)
+
+    @property
+    def velocities(self):
+        return self._get(1)
+
+    @property
+    def haptics(self):
+        return self._get(2)
+
+    @property
+    def object_pose(self):
+        return self._get(3)
+
+    def _tuple(self):
+        return (self.step, self.sip, self.kind, self.context, self._get(0), self._get(1), self._get(2), self._get(3))
+
+    def __iter__(self):
+        return iter(self._tuple())
+
+    def __len__(self):
+        return 8
+
+    def __getitem__(self, i):
+        return self._tuple()[i]
+
+    def __reduce__(self):
+        return (Event, self._tuple())
 
     def __repr__(self):
         return "Event(step=%d, sip=%d, kind=%r, context=%r)" % (self.step, self.sip, self.kind, self.context)
@@ -394,14 +442,14 @@ class SIPSensor:
         # contexts as bit masks: the tuples of the few distinct (mask, sip) pairs are built once
         codes = (active.astype(np.int64) @ (1 << np.arange(active.shape[1], dtype=np.int64))).tolist()
         cache = self._context_cache
-        make = Event
-        obj = object_poses
+        make = Event._from_block
+        block = (pos, vel, hap, object_poses)  # read-only arrays; events read their rows lazily
         events = []
         for (t, i, _, kind), st, code in zip(found, step_list, codes):
             ctx = cache.get((code, i))
             if ctx is None:
                 ctx = cache[(code, i)] = tuple(j for j in range(active.shape[1]) if code >> j & 1 and j != i)
-            events.append(make(st, i, kind, ctx, pos[t], vel[t], hap[t], None if obj is None else obj[t]))
+            events.append(make(st, i, kind, ctx, block, t))
         return tuple(events)
 
     def observation(self):

@@ -319,11 +319,13 @@ class NNStore:
         else:
             self._indexes.move_to_end(key)
         if self.strategy == "auto":
-            ix.remember(q)
             if ix.n_tree + ix.n_cols != self._n:
                 self._refresh(ix)
-            if self._n >= ix.next_decision and ix.n_recent >= 4:
-                self._decide(ix)
+            if self._n >= ix.next_decision:  # a decision is due: it is timed on the next 4 queries
+                ix.remember(q)
+                if ix.n_recent >= 4:
+                    self._decide(ix)
+                    ix.n_recent = 0
         elif ix.n_tree + ix.n_cols != self._n:
             self._refresh(ix)
         return ix

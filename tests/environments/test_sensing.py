@@ -154,3 +154,26 @@ def test_reset_and_state_round_trip():
 def test_bad_sensor_config(kwargs, match):
     with pytest.raises(ValueError, match=match):
         SensorConfig(**kwargs)
+
+
+def test_events_behave_like_the_named_tuple_and_pickle():
+    import pickle
+
+    from explauto_bimanual.environments import BimanualTorso
+    from explauto_bimanual.environments.sensing import Event
+
+    robot = BimanualTorso(obj="box")
+    robot.delta([0.9, -0.5, -0.5, -0.9, 0.5, 0.5])
+    events = robot.events
+    assert events
+    e = events[0]
+    step, sip, kind, context, positions, velocities, haptics, object_pose = e  # unpacks like a tuple
+    assert len(e) == 8 and e[0] == step == e.step and e[4] is not None and e._fields[4] == "positions"
+    np.testing.assert_array_equal(positions, e.positions)
+    assert positions.shape == (8, 2) and not positions.flags.writeable  # read-only rows of the sensed block
+    np.testing.assert_array_equal(e.haptics, robot.last_trajectory.haptics[e.step - robot.last_trajectory.steps[0]])
+    back = pickle.loads(pickle.dumps(e))
+    assert (back.step, back.sip, back.kind, back.context) == (e.step, e.sip, e.kind, e.context)
+    np.testing.assert_array_equal(back.velocities, e.velocities)
+    made = Event(3, 1, "touch", (0,), np.zeros((8, 2)), np.ones((8, 2)), np.zeros(8), None)
+    assert made.object_pose is None and made.velocities[0, 0] == 1.0 and "touch" in repr(made)
