@@ -76,8 +76,8 @@ class _Index:
     """One (dims, weights) view: an optional kd-tree over rows ``[0, n_tree)`` and a scan block.
 
     The scan block ``cols`` holds rows ``[n_tree, n_tree + n_cols)`` of the
-    weighted, centred view column-major, with one extra row of squared norms,
-    so that ``[-2 q, 1] @ cols`` is ``|x - c|^2 - 2 (x - c).(q - c)``. A
+    weighted, centred view times -2, column-major, with one extra row of
+    squared norms, so that ``[q - c, 1] @ cols`` is ``|x - c|^2 - 2 (x - c).(q - c)``. A
     ``'scan'`` index keeps it in float32 (half the bytes to stream), a
     ``'tree'`` index's tail in float64 (it is short; the extra precision
     settles tree-versus-tail comparisons without re-scoring).
@@ -141,7 +141,7 @@ class _Index:
             new = np.empty((self.d + 1, cap), dtype=self.dtype)
             new[:, : self.n_cols] = self.cols[:, : self.n_cols]
             self.cols = new
-        self.cols[: self.d, self.n_cols:need] = v.T
+        self.cols[: self.d, self.n_cols:need] = -2.0 * v.T
         self.cols[self.d, self.n_cols:need] = sq
         self.n_cols = need
 
@@ -156,7 +156,7 @@ class _Index:
             self.push(row[None, :])
             return
         n = self.n_cols
-        self.cols[: self.d, n] = v
+        self.cols[: self.d, n] = -2.0 * v
         self.cols[self.d, n] = sq
         self.n_cols = n + 1
 
@@ -169,7 +169,7 @@ class _Index:
         if qa is None or qa[0].dtype != self.dtype:
             full = np.ones(d + 1, dtype=self.dtype)
             qa = self.qa = (full, full[:d])
-        np.multiply(qc, -2.0, out=qa[1], casting="same_kind")
+        qa[1][...] = qc  # the block holds -2 (x - c): scaling by a power of two is exact either side
         qa = qa[0]
         vals = qa @ self.cols[:, : self.n_cols if n is None else n]
         qn2 = float(qc @ qc)
@@ -178,6 +178,16 @@ class _Index:
         bound = (4.0 * (d + 4) * (_F32_EPS if self.dtype is np.float32 else _F64_EPS)
                  * (2.0 * self.r * math.sqrt(qn2) + self.r2max) + (d + 4) * 1e-37)
         return vals, bound, qn2
+
+    def threshold(self, v, bound, qn2):
+        """Scan values up to which a row may tie with one of scan value ``v`` *by the brute-force formula*.
+
+        ``2 bound`` covers the scan's own error on both values; the second term
+        the float64 rounding of the reference formula itself (relative
+        ``(d + 3) u`` on a squared distance, with slack), which can make two
+        distances that differ mathematically compare equal.
+        """
+        return v + 2.0 * bound + 8.0 * (self.d + 4) * _F64_EPS * max(0.0, v + bound + qn2)
 
     def remember(self, q):
         self.recent[self.n_recent & 3] = q
@@ -428,11 +438,12 @@ class NNStore:
         q = q_raw * w if w is not None else q_raw
         ix = self._index(key, dims, w, q)
         if ix.tree is None and ix.n_cols > 1:  # the scan alone: the lean common path
-            vals, bound, _ = ix.scan_values(q)
+            vals, bound, qn2 = ix.scan_values(q)
             j = vals.argmin()
             vj = float(vals[j])
             vals[j] = np.inf
-            if _MIN(vals) > vj + 2.0 * bound:
+            thr = ix.threshold(vj, bound, qn2)
+            if _MIN(vals) > thr:
                 best = ix.n_tree + int(j)
                 if not return_distance:
                     return best
@@ -441,7 +452,7 @@ class NNStore:
                     diff = diff * ix.weights
                 return best, float(_row_norms(diff)[0])
             vals[j] = vj
-            best, dist = self._rescore_min(ix, np.flatnonzero(vals <= vj + 2.0 * bound) + ix.n_tree, q_raw)
+            best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
             return (best, dist) if return_distance else best
         best = -1
         if ix.tree is not None:
@@ -457,7 +468,7 @@ class NNStore:
             vals, bound, qn2 = ix.scan_values(q)
             j = int(vals.argmin())
             vj = float(vals[j])
-            thr = vj + 2.0 * bound
+            thr = ix.threshold(vj, bound, qn2)
             unique = True
             if ix.n_cols > 1:
                 vals[j] = np.inf
@@ -558,10 +569,10 @@ class NNStore:
                     i = i[:k]
             cand.append(i)
         if ix.n_cols:
-            vals, bound, _ = ix.scan_values(q)
+            vals, bound, qn2 = ix.scan_values(q)
             if len(vals) > k:
-                kth = np.partition(vals, k - 1)[k - 1]
-                part = np.flatnonzero(vals <= kth + 2.0 * bound)
+                kth = float(np.partition(vals, k - 1)[k - 1])
+                part = np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))
             else:
                 part = np.arange(len(vals))
             cand.append(part + ix.n_tree)

@@ -91,6 +91,28 @@ def test_exact_at_extreme_magnitudes(strategy, scale):
         assert store.nearest(handle, q) == (bi[0], bd[0])
 
 
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_ties_made_by_the_reference_formulas_rounding(strategy):
+    # 2 + 2.2e-16 rounds to 2.0: by the brute-force formula both rows are at distance 2 from -2, a tie
+    # (lowest index wins) although the exact distances differ; a clean clone's hypothesis run found it
+    data = np.array([[2.220446049250313e-16], [0.0]])
+    store = NNStore(1, tail_size=1, strategy=strategy, auto_min_rows=2)
+    store.extend(data)
+    i, d = store.knn([-2.0], [0])
+    bi, bd = brute_force_knn(data, np.array([-2.0]), [0], 1)
+    assert i.tolist() == bi.tolist() == [0] and d[0] == bd[0] == 2.0
+    assert store.nearest(store.index([0]), np.array([-2.0])) == (0, 2.0)
+    rng = np.random.default_rng(9)
+    big = np.vstack([rng.random((200, 2)), [[1.0 + 2.2e-16, 0.5], [1.0, 0.5]]]) * 3.0
+    for q in ([-5.0, 0.5 * 3.0], [3.0 + 1e-17, 1.5]):
+        bi, bd = brute_force_knn(big, np.array(q), [0, 1], 2)
+        store = NNStore(2, strategy=strategy, auto_min_rows=8, tail_size=16)
+        store.extend(big)
+        i, d = store.knn(q, [0, 1], k=2)
+        np.testing.assert_array_equal(i, bi)
+        assert store.nearest(store.index([0, 1]), np.array(q))[0] == bi[0]
+
+
 def test_auto_strategy_answers_like_both_fixed_ones():
     # 10-D uniform rows: whichever way 'auto' picks, every answer equals the fixed strategies' bit for bit
     rng = np.random.default_rng(4)
