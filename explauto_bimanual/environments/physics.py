@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import weakref
 from typing import Any
 
 import numpy as np
@@ -61,16 +62,18 @@ try:  # direct access to Chipmunk, bypassing pymunk's Python property layer
         _cp_lib.cpSimpleMotorSetRate(handle, rate)
 
     _raw_set_motor_rate = _cp_lib.cpSimpleMotorSetRate
+    _cp_remove = (_cp_lib.cpSpaceRemoveConstraint, _cp_lib.cpSpaceRemoveShape, _cp_lib.cpSpaceRemoveBody)
 
     def _motor_handle(motor):
         return motor._constraint
 
     def _space_step_fn(space):
-        ptr = space._space
         step = _cp_lib.cpSpaceStep
 
         def fast_step(h):
-            step(ptr, h)
+            # the C pointer is read from the Space at each call: holding it would keep the C space alive
+            # past its Python Space and bodies (see _detach_space)
+            step(space._space, h)
 
         return fast_step
 except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
@@ -79,6 +82,7 @@ except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
         handle.rate = rate
 
     _raw_set_motor_rate = _set_motor_rate
+    _cp_remove = None
 
     def _motor_handle(motor):
         return motor
@@ -366,6 +370,9 @@ class PhysicsWorld:
         return body
 
     def _build(self, state):
+        old = self.__dict__.get("_finalizer")
+        if old is not None:
+            old()  # the previous space, detached now, in this thread (see _detach_space)
         space = pymunk.Space()
         space.iterations = self.iterations
         space.gravity = self.gravity
@@ -411,6 +418,8 @@ class PhysicsWorld:
         if state is not None:
             self._apply_state(state)
         self._io.refresh()
+        self._finalizer = weakref.finalize(self, _detach_space, space)
+        self._finalizer.atexit = False
 
     def _build_actuators(self, space):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -640,12 +649,45 @@ class PhysicsWorld:
     #: Attributes rebuilt from scratch by ``_build`` (pymunk objects, caches).
     _RUNTIME = frozenset(("_space", "_bodies", "_motors", "_motor_handles", "_fast_step", "_io", "_object_body",
                           "_object_shape", "_links", "_control", "_pusher", "_lin_factor", "_ang_factor",
-                          "_building_names"))
+                          "_building_names", "_finalizer"))
 
     def __setstate__(self, state):
         snapshot = state.pop("_snapshot")
         self.__dict__.update(state)
         self._build(snapshot)
+
+
+def _detach_space(space):
+    """Take every constraint, shape and body out of a pymunk ``space``, in that order.
+
+    A replaced or dropped world is cyclic garbage (pymunk's bodies and shapes
+    reference each other), and the garbage collector frees its members in any
+    order, in whatever thread triggers it (e.g. a Dask or tornado thread).
+    Chipmunk objects still linked to each other are then freed while their
+    partners may already be gone, which can abort the process (Chipmunk
+    assertions). Detached first, each object's free touches only itself.
+    """
+    try:
+        constraints, shapes, bodies = list(space.constraints), list(space.shapes), list(space.bodies)
+        if _cp_remove is not None:
+            # straight to Chipmunk (a tenth of the cost of Space.remove): the Python Space is discarded, so
+            # its own bookkeeping does not matter; the C objects are unlinked from the space and each other
+            cp = space._space
+            for c in constraints:
+                _cp_remove[0](cp, c._constraint)
+            for sh in shapes:
+                _cp_remove[1](cp, sh._shape)
+            for b in bodies:
+                _cp_remove[2](cp, b._body)
+        else:  # pragma: no cover - other pymunk builds
+            if constraints:
+                space.remove(*constraints)
+            if shapes:
+                space.remove(*shapes)
+            if bodies:
+                space.remove(*bodies)
+    except Exception:  # pragma: no cover - at interpreter shutdown pymunk may already be torn down
+        pass
 
 
 def _box_shape(body, half, centre=(0.0, 0.0)):
@@ -1044,12 +1086,11 @@ class _BatchIO:
         ffi, lib = B.ffi, B.lib
         self._lib = lib
         self._ffi = ffi
-        # Keep the Space object (not only its C pointer) alive as long as this
-        # reader: pymunk frees a space's bodies, shapes and constraints with the
-        # Python Space; a C space outliving them is freed later with dangling
-        # members (Chipmunk aborts: "space locked" / "removed twice").
+        # Keep the Space object, never its C pointer alone: a C space outliving
+        # its Python Space and bodies was freed later with dangling members
+        # (Chipmunk aborted: "space locked" / "removed twice"). The pointer is
+        # read from the Space at each call; see also _detach_space.
         self._space = space
-        self._space_ptr = space._space
         self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
         self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
         get_flags = B.BodyFields.POSITION | B.BodyFields.ANGLE | B.BodyFields.VELOCITY | B.BodyFields.ANGULAR_VELOCITY
@@ -1125,7 +1166,7 @@ class _BatchIO:
 
     def _fetch(self):
         self._get_buf._float_arr.num = 0
-        self._lib.cpSpaceEachBody(self._space_ptr, self._get_fn, self._get_data)
+        self._lib.cpSpaceEachBody(self._space._space, self._get_fn, self._get_data)
 
     def _check(self):
         arr = self._get_buf._float_arr
@@ -1139,12 +1180,12 @@ class _BatchIO:
     def set_forces(self):
         np.multiply(self._vel_view, self._coef, out=self._set_array)
         self._set_buf._float_arr.num = 0
-        self._lib.cpSpaceEachBody(self._space_ptr, self._set_fn, self._set_data)
+        self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
 
     def clear_forces(self):
         self._set_array[:] = 0.0
         self._set_buf._float_arr.num = 0
-        self._lib.cpSpaceEachBody(self._space_ptr, self._set_fn, self._set_data)
+        self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
 
     def poses(self):
         return self._view[self._pose_index]
@@ -1162,7 +1203,7 @@ class _BatchIO:
         lib = self._lib
         each_body = lib.cpSpaceEachBody
         cp_step = lib.cpSpaceStep
-        ptr = self._space_ptr
+        ptr = self._space._space
         get_fn, get_data, set_fn, set_data = self._get_fn, self._get_data, self._set_fn, self._set_data
         gfa = self._get_buf._float_arr
         sfa = self._set_buf._float_arr
@@ -1242,7 +1283,7 @@ class _BatchIO:
         buf = self._arb_buf
         buf._float_arr.num = 0
         buf._int_arr.num = 0
-        self._lib.cpSpaceEachCachedArbiter(self._space_ptr, self._arb_fn, self._arb_data)
+        self._lib.cpSpaceEachCachedArbiter(self._space._space, self._arb_fn, self._arb_data)
         n = buf._int_arr.num // 3
         if n == 0:
             return _NO_CONTACTS

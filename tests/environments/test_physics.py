@@ -253,3 +253,52 @@ def test_body_reader_keeps_its_space_alive_and_rebuilds_survive_heavy_gc():
     finally:
         gc.set_threshold(*threshold)
     assert set(robot.world._bodies) <= set(robot.world._space.bodies)
+
+
+def test_replaced_and_dropped_spaces_are_detached_before_the_garbage_collector_sees_them():
+    """pymunk objects are freed by the cyclic collector, in any order and in any thread (a Dask thread
+    aborted a clean-clone run this way); a world detaches every constraint, shape and body of a space it
+    replaces or drops, so that each object's free touches only itself."""
+    import gc
+    import threading
+
+    from pymunk._chipmunk import ffi, lib
+
+    from explauto_bimanual.environments import BimanualTorso, MobilePusher, TorsoWorld
+
+    world = TorsoWorld(obj="box")
+    old_space = world._space
+    old = list(old_space.bodies), list(old_space.shapes), list(old_space.constraints)
+    world.restore(world.snapshot())
+    assert world._space is not old_space
+    assert all(lib.cpBodyGetSpace(b._body) == ffi.NULL for b in old[0])
+    assert all(lib.cpShapeGetSpace(s._shape) == ffi.NULL for s in old[1])
+    assert all(lib.cpConstraintGetSpace(c._constraint) == ffi.NULL for c in old[2])
+    live = world._space
+    assert all(lib.cpBodyGetSpace(b._body) != ffi.NULL for b in live.bodies)
+    finalizer = world._finalizer
+    del world
+    gc.collect()
+    assert not finalizer.alive
+    assert all(lib.cpBodyGetSpace(b._body) == ffi.NULL for b in list(live.bodies))
+    del old, old_space, live
+
+    # garbage collection in another thread while worlds are built, rebuilt, stepped and dropped here
+    stop = threading.Event()
+
+    def collect():
+        while not stop.is_set():
+            gc.collect(0)
+            stop.wait(0.002)
+
+    t = threading.Thread(target=collect)
+    t.start()
+    try:
+        for i in range(16):
+            robot = BimanualTorso(obj=("box", "circle", "triangle")[i % 3]) if i % 4 else MobilePusher(obj="box")
+            robot.restore(robot.snapshot())
+            robot.delta([0.4] * (6 if isinstance(robot, BimanualTorso) else 2))
+            del robot
+    finally:
+        stop.set()
+        t.join()
