@@ -302,3 +302,38 @@ def test_replaced_and_dropped_spaces_are_detached_before_the_garbage_collector_s
     finally:
         stop.set()
         t.join()
+
+
+def test_worlds_survive_a_collector_thread(tmp_path):
+    """Regression: before worlds detached their spaces, this aborted in 2-6 s ("Cannot remove a body
+    that was not added to the space", or a segfault): a thread's garbage collection freed the pymunk
+    objects of dropped worlds while the main thread was stepping others."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "stress.py"
+    script.write_text(
+        "import gc, threading, time\n"
+        "import numpy as np\n"
+        "from explauto_bimanual.environments import BimanualTorso\n"
+        "stop = threading.Event()\n"
+        "def collect():\n"
+        "    while not stop.is_set():\n"
+        "        gc.collect()\n"
+        "        time.sleep(0.0005)\n"
+        "threading.Thread(target=collect, daemon=True).start()\n"
+        "t0 = time.time()\n"
+        "i = 0\n"
+        "while time.time() - t0 < 8.0:\n"
+        "    robot = BimanualTorso(obj=('box', 'circle', 'triangle')[i % 3])\n"
+        "    for _ in range(3):\n"
+        "        robot.restore(robot.snapshot())\n"
+        "        robot.delta([0.4, -0.3, 0.2, -0.4, 0.3, -0.2])\n"
+        "    np.random.rand(20000, 13).astype(np.float32) @ np.random.rand(13, 4).astype(np.float32)\n"
+        "    del robot\n"
+        "    i += 1\n"
+        "stop.set()\n"
+        "print('ok', i)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, (out.returncode, out.stderr[-2000:])
+    assert out.stdout.startswith("ok")
