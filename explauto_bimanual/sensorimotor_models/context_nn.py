@@ -112,6 +112,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._m_dims = set(conf.m_dims)
         self._store = NNStore(conf.ndims, tail_size=tail_size)
         self._plans = {}
+        self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
         self.t = 0
         self.bootstrapped_s = False
         self._first_s = None
@@ -165,7 +166,18 @@ class ContextNearestNeighbor(SensorimotorModel):
         are random until two distinct sensory values were seen, and get
         exploration noise in ``'explore'`` mode.
         """
-        plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor.infer")
+        # explauto passes the same conf.m_dims / s_dims list objects on every call: look plans up by identity
+        # (the entry holds the objects, so their ids stay theirs) and check the contents did not change
+        hit = self._plans_by_id.get((id(in_dims), id(out_dims)))
+        if hit is not None and in_dims == hit[2] and out_dims == hit[3]:
+            plan = hit[4]
+        else:
+            plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor.infer")
+            if isinstance(in_dims, list) and isinstance(out_dims, list):
+                if len(self._plans_by_id) >= 64:
+                    self._plans_by_id.clear()
+                self._plans_by_id[(id(in_dims), id(out_dims))] = (in_dims, out_dims, list(in_dims),
+                                                                   list(out_dims), plan)
         xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer")
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")

@@ -253,3 +253,14 @@ def test_queries_interleaved_with_updates_equal_brute_force():
             np.testing.assert_array_equal(model.forward_prediction(m[i + 1]), s[j[0]])
             j, _ = brute_force_knn(data[: i + 1], s[i + 1], list(range(6, 10)), 1)
             np.testing.assert_array_equal(model.inverse_prediction(s[i + 1]), m[j[0]])
+
+
+def test_query_plans_follow_the_dims_not_the_list_objects():
+    # plans are looked up by the identity of the dims lists; a list changed in place must not reuse one
+    ours, _, m, s = fed("exact", n=100)
+    in_dims, out_dims = [0, 1, 2, 3, 4, 5], [6, 7, 8, 9]
+    a = ours.infer(in_dims, out_dims, m[5])
+    np.testing.assert_array_equal(a, s[5])
+    in_dims[:] = [6, 7, 8, 9]
+    out_dims[:] = [0, 1, 2, 3, 4, 5]
+    np.testing.assert_array_equal(ours.infer(in_dims, out_dims, s[7]), m[7])
