@@ -69,7 +69,7 @@ class ReachabilityMap:
         self.shape = (int(round((ext[1] - ext[0]) / self.cell)), int(round((ext[3] - ext[2]) / self.cell)))
         self.grid = np.zeros(self.shape)  # [i, j]: x = x_min + (i + 0.5) cell, y = y_min + (j + 0.5) cell
         self._kernel = gaussian_kernel(self.kernel_size, self.fwhm)
-        self._cdf = None
+        self._row_sums = None  # per-row occupancy (x index), kept up to date by add(); None: recompute
         self.n_added = 0
 
     # ------------------------------------------------------------------ geometry
@@ -103,7 +103,8 @@ class ReachabilityMap:
         patch = self.grid[gi0:gi1, gj0:gj1]
         patch += w * self._kernel[gi0 - i0:gi1 - i0, gj0 - j0:gj1 - j0]
         np.minimum(patch, self.cap, out=patch)
-        self._cdf = None
+        if self._row_sums is not None:  # only the kernel's rows changed
+            self._row_sums[gi0:gi1] = self.grid[gi0:gi1].sum(axis=1)
         self.n_added += 1
 
     def add_many(self, points, weight=1.0):
@@ -117,9 +118,14 @@ class ReachabilityMap:
         i, j = self.cell_of(point)
         return float(self.grid[i, j])
 
+    def _rows(self):
+        if self._row_sums is None:
+            self._row_sums = self.grid.sum(axis=1)
+        return self._row_sums
+
     @property
     def empty(self):
-        return not self.grid.any()
+        return not self._rows().any()
 
     def sample(self, n=1):
         """``n`` goals (n, 2), each cell drawn with probability proportional to its occupancy.
@@ -130,12 +136,21 @@ class ReachabilityMap:
         n = check_int(n, "n", low=1, high=10**8, owner="ReachabilityMap.sample")
         if self.empty:
             raise ValueError("ReachabilityMap.sample: the map is empty (add points first).")
-        if self._cdf is None:
-            self._cdf = np.cumsum(self.grid.ravel())
-        cdf = self._cdf
-        flat = np.searchsorted(cdf, self._rng.random(n) * cdf[-1], side="right")
-        flat = np.minimum(flat, len(cdf) - 1)
-        i, j = np.unravel_index(flat, self.shape)
+        # two levels, each a cumulative sum along one axis (not one over the whole grid after every add):
+        # a row with probability proportional to its sum, then a cell of it proportional to its value.
+        # side='right' finds the first entry above the target, which is never an empty row or cell; the
+        # clipping only catches targets that rounding put at or past the end.
+        rows = self._rows()
+        rcdf = np.cumsum(rows)
+        target = self._rng.random(n) * rcdf[-1]
+        i = np.minimum(np.searchsorted(rcdf, target, side="right"), np.flatnonzero(rows > 0)[-1])
+        within = np.maximum(target - (rcdf[i] - rows[i]), 0.0)
+        j = np.empty(n, dtype=np.int64)
+        for r in np.unique(i):
+            sel = i == r
+            line = self.grid[r]
+            j[sel] = np.minimum(np.searchsorted(np.cumsum(line), within[sel], side="right"),
+                                np.flatnonzero(line > 0)[-1])
         u = self._rng.random((n, 2))
         return np.stack([self.extent[0] + (i + u[:, 0]) * self.cell, self.extent[2] + (j + u[:, 1]) * self.cell], 1)
 
@@ -202,7 +217,7 @@ class ReachabilityMaps:
             if grid.shape != m.shape:
                 raise ValueError("reachability map of SIP %d has shape %s, expected %s" % (s, grid.shape, m.shape))
             m.grid = grid
-            m._cdf = None
+            m._row_sums = None
             m.n_added = int(meta["n_added"][str(s)])
         self._rng.bit_generator.state = meta["rng"]
 

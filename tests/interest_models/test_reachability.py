@@ -85,3 +85,23 @@ def test_maps_joint_sampling_save_load_and_plot(tmp_path):
     plt.close("all")
     with pytest.raises(KeyError):
         maps[9]
+
+
+def test_incremental_row_sums_and_two_level_sampling_stay_exact():
+    rng = np.random.default_rng(5)
+    m = ReachabilityMap(random_state=2)
+    for k in range(300):
+        m.add(rng.uniform([-3.2, -1.2], [3.2, 5.2]), weight=float(rng.choice([1e-9, 1.0, 1e6])))
+        if k % 50 == 0:
+            s = m.sample(50)
+            assert all(m.occupancy(p) > 0 for p in s)  # never an empty cell, whatever the weights
+    np.testing.assert_allclose(m._rows(), m.grid.sum(axis=1), rtol=0, atol=0)  # kept up to date exactly
+    one = ReachabilityMap(random_state=0)
+    one.add((0.5, 0.5))
+    s = one.sample(500)
+    assert np.all(np.abs(s - [0.5, 0.5]).max(axis=1) < one.cell * (one.kernel_size // 2 + 1))
+    a, b = ReachabilityMap(random_state=7), ReachabilityMap(random_state=7)
+    for mm in (a, b):
+        mm.add((1.0, 1.0))
+        mm.add((-1.0, 3.0), weight=2.0)
+    np.testing.assert_array_equal(a.sample(100), b.sample(100))  # same seed, same goals
