@@ -69,7 +69,7 @@ def _cmd_view(args):
     import numpy as np
 
     from explauto_bimanual.environments import BimanualTorso, MobilePusher
-    from explauto_bimanual.environments.viewer import LiveViewer
+    from explauto_bimanual.environments.viewer import LiveViewer, ViewerUnavailableError
 
     obj = None if args.object == "none" else args.object
     if args.robot == "pusher":
@@ -78,7 +78,11 @@ def _cmd_view(args):
         robot = BimanualTorso(obj=obj)
     rng = np.random.default_rng(args.seed)
     n_dm = 2 if args.robot == "pusher" else robot.n_joints
-    with LiveViewer(robot, real_time=None if args.speed <= 0 else args.speed, headless=args.headless) as viewer:
+    try:
+        viewer = LiveViewer(robot, real_time=None if args.speed <= 0 else args.speed, headless=args.headless)
+    except ViewerUnavailableError as exc:
+        raise _ViewerUnavailable(str(exc)) from None
+    with viewer:
         for _ in range(args.commands):
             robot.delta(rng.uniform(-1.0, 1.0, n_dm))
             if viewer.closed:
@@ -144,10 +148,14 @@ def build_parser():
     view.add_argument("--commands", type=int, default=200, help="random delta commands (default: 200)")
     view.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     view.add_argument("--speed", type=float, default=1.0, help="multiple of real time; 0: as fast as possible")
-    view.add_argument("--headless", action="store_true", help="no window (SDL dummy driver), e.g. with --save")
+    view.add_argument("--headless", action="store_true", help="no window (draws off-screen), e.g. with --save")
     view.add_argument("--save", metavar="PNG", help="write the last frame to this PNG")
     view.set_defaults(func=_cmd_view)
     return parser
+
+
+class _ViewerUnavailable(Exception):
+    """Stands for viewer.ViewerUnavailableError without importing pygame for the other commands."""
 
 
 def main(argv=None):
@@ -159,7 +167,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (StudyDirectoryError, SweepDirectoryError, SchedulerUnavailableError, ValueError, ImportError) as exc:
+    except (StudyDirectoryError, SweepDirectoryError, SchedulerUnavailableError, ValueError, ImportError,
+            _ViewerUnavailable) as exc:
         print("explauto-bimanual %s: error: %s" % (args.command, exc), file=sys.stderr)
         return 2
 

@@ -23,8 +23,8 @@ The viewer registers itself as a robot listener (see
 ``BimanualTorso.add_listener``): every sensed block of steps is drawn, one
 frame every ``every`` world steps, paced to ``real_time`` times the simulated
 time (``None``: as fast as possible). ``headless=True`` draws into an
-off-screen surface (SDL's dummy video driver), for tests and for saving frames
-with :meth:`LiveViewer.save` without a display.
+off-screen surface (no display or video driver involved), for tests and for
+saving frames with :meth:`LiveViewer.save` without a display.
 """
 
 from __future__ import annotations
@@ -36,7 +36,11 @@ import numpy as np
 
 from explauto_bimanual._validation import check_int, check_real
 
-__all__ = ["LiveViewer", "pygame_available"]
+__all__ = ["LiveViewer", "ViewerUnavailableError", "pygame_available"]
+
+
+class ViewerUnavailableError(RuntimeError):
+    """No window can be opened here (no display); ``headless=True`` still works."""
 
 _COLORS = {"wall": (127, 127, 127), "torso": (77, 77, 77), "arm": (59, 110, 165), "object": (217, 140, 43),
            "pusher": (90, 158, 75)}
@@ -53,10 +57,7 @@ def pygame_available():
     return True
 
 
-def _import_pygame(headless):
-    if headless:
-        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+def _import_pygame():
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     try:
         import pygame
@@ -116,13 +117,17 @@ class LiveViewer:
         self.headless = bool(headless)
         self.frames = 0
         self.closed = False
-        self._pg = _import_pygame(self.headless)
+        self._pg = _import_pygame()
         pg = self._pg
-        pg.display.init()
-        if self.headless:
+        if self.headless:  # a plain surface: no display, no video driver needed
             self._screen = pg.Surface(self.size)
         else:
-            self._screen = pg.display.set_mode(self.size)
+            try:
+                pg.display.init()
+                self._screen = pg.display.set_mode(self.size)
+            except pg.error as exc:
+                raise ViewerUnavailableError("LiveViewer could not open a window (%s); without a display use "
+                                             "headless=True (or the CLI's --headless)." % exc) from None
             pg.display.set_caption(title)
         self._geometry = robot.world.geometry()
         self._groups = [s.group for s in robot.sensor.sips]

@@ -7,7 +7,7 @@ pytest.importorskip("pygame")
 
 from explauto_bimanual.cli import main  # noqa: E402
 from explauto_bimanual.environments import BimanualTorso, MobilePusher  # noqa: E402
-from explauto_bimanual.environments.viewer import LiveViewer, pygame_available  # noqa: E402
+from explauto_bimanual.environments.viewer import LiveViewer, ViewerUnavailableError, pygame_available  # noqa: E402
 
 ARM = np.array([59, 110, 165])
 
@@ -77,3 +77,17 @@ def test_cli_view_headless(tmp_path, capsys):
     assert main(["view", "--headless", "--speed", "0", "--commands", "4", "--save", str(out)]) == 0
     assert out.exists()
     assert "frames of 4 random delta commands" in capsys.readouterr().out
+
+
+def test_no_display_is_a_clear_error(monkeypatch):
+    import pygame
+
+    def no_display(*args, **kwargs):
+        raise pygame.error("No available video device")
+
+    monkeypatch.setattr(pygame.display, "set_mode", no_display)
+    robot = BimanualTorso()
+    with pytest.raises(ViewerUnavailableError, match="headless=True"):
+        LiveViewer(robot)
+    assert robot._listeners == []
+    assert main(["view", "--commands", "1"]) == 2  # the CLI prints the message, status 2
