@@ -252,8 +252,10 @@ def _slice_trajectory(traj, k):
     if k == 0:
         return traj
     first = traj.steps[k] if k < len(traj.steps) else np.inf
+    events = traj.events
+    events = events.since(first) if hasattr(events, "since") else tuple(e for e in events if e.step >= first)
     return Trajectory(traj.steps[k:], traj.body_poses[k:], traj.positions[k:], traj.velocities[k:],
-                      traj.haptics[k:], tuple(e for e in traj.events if e.step >= first))
+                      traj.haptics[k:], events)
 
 
 class BimanualTorso(_Robot):
@@ -361,7 +363,7 @@ class BimanualTorso(_Robot):
 
     def _joints_for(self, arm, owner):
         if arm is None or arm == "both":
-            return np.arange(self.n_joints)
+            return np.arange(self.n_joints)  # a fresh array: callers may keep it
         names = {"left": 0, "right": 1}
         if isinstance(arm, str):
             check_choice(arm, "arm", ("left", "right", "both"), owner=owner)
@@ -520,7 +522,8 @@ class BimanualTorso(_Robot):
             world.set_motor_speeds(speeds, joints)
         # open loop: speeds for `hold` steps, then braked; no controller call on every step
         self._run(cc.delta_total_steps, at={hold: world.stop})
-        world.stop()
+        if hold >= cc.delta_total_steps:  # (otherwise the schedule braked already)
+            world.stop()
 
     def rest(self, exact=True):
         """Go to the rest posture: teleported (``exact=True``) or driven with :meth:`goto`."""

@@ -27,6 +27,7 @@ code (``original-implementation-facts.md`` §3-§4):
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 
 import numpy as np
@@ -166,6 +167,64 @@ class Event:
 
     def __repr__(self):
         return "Event(step=%d, sip=%d, kind=%r, context=%r)" % (self.step, self.sip, self.kind, self.context)
+
+
+class EventBlock(collections.abc.Sequence):
+    """The events of one sensed block: a read-only sequence whose :class:`Event` objects are made on first use.
+
+    Detecting events is vectorised; making thousands of Python objects is not
+    (and allocating them wakes the garbage collector), so a block keeps its
+    events as arrays until something iterates, indexes or converts it. Events
+    are sorted by step, then SIP, then kind.
+    """
+
+    __slots__ = ("_steps", "_sips", "_orders", "_keys", "_rows", "_kinds", "_cache", "_n_sips", "_block", "_items")
+
+    def __init__(self, steps, sips, orders, keys, rows, kinds, cache, n_sips, block):
+        self._steps, self._sips, self._orders, self._keys, self._rows = steps, sips, orders, keys, rows
+        self._kinds, self._cache, self._n_sips, self._block = kinds, cache, n_sips, block
+        self._items = None
+
+    def _all(self):
+        if self._items is None:
+            make = Event._from_block
+            cache, n, kinds, block = self._cache, self._n_sips, self._kinds, self._block
+            out = []
+            for t, i, od, st, key in zip(self._rows.tolist(), self._sips.tolist(), self._orders.tolist(),
+                                         self._steps.tolist(), self._keys.tolist()):
+                ctx = cache.get(key)
+                if ctx is None:  # contexts as bit masks: each distinct (mask, sip) tuple is built once
+                    code = key // n
+                    ctx = cache[key] = tuple(j for j in range(n) if code >> j & 1 and j != i)
+                out.append(make(st, i, kinds[od], ctx, block, t))
+            self._items = tuple(out)
+        return self._items
+
+    def since(self, step):
+        """The events at world steps >= ``step`` (another lazy block)."""
+        k = int(np.searchsorted(self._steps, step))
+        if k == 0:
+            return self
+        part = EventBlock(self._steps[k:], self._sips[k:], self._orders[k:], self._keys[k:], self._rows[k:],
+                          self._kinds, self._cache, self._n_sips, self._block)
+        if self._items is not None:
+            part._items = self._items[k:]
+        return part
+
+    def __len__(self):
+        return len(self._steps)
+
+    def __bool__(self):
+        return len(self._steps) > 0
+
+    def __getitem__(self, i):
+        return self._all()[i]
+
+    def __iter__(self):
+        return iter(self._all())
+
+    def __repr__(self):
+        return "EventBlock(%d events)" % len(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -427,35 +486,31 @@ class SIPSensor:
             changes.append(("touch", touching & ~prev_t))
         if "release" in kinds:
             changes.append(("release", ~touching & prev_t))
-        found = []
-        for order, (kind, mask) in enumerate(changes):
+        ts_parts, idx_parts, ord_parts = [], [], []
+        for order, (_, mask) in enumerate(changes):
             ts, idx = np.nonzero(mask)
             if len(ts):
-                found.extend(zip(ts.tolist(), idx.tolist(), [order] * len(ts), [kind] * len(ts)))
-        if not found:
+                ts_parts.append(ts)
+                idx_parts.append(idx)
+                ord_parts.append(np.full(len(ts), order))
+        if not ts_parts:
             return ()
-        found.sort()
-        times = [f[0] for f in found]
-        active = ((hap[times] > cfg.context_haptic) | (speed[times] > cfg.context_speed)) \
-            & self._context_mask[None, :]
-        step_list = steps[times].tolist()
+        ts, idx, orders = np.concatenate(ts_parts), np.concatenate(idx_parts), np.concatenate(ord_parts)
+        o = np.lexsort((orders, idx, ts))  # by step, then SIP, then kind (the order of `changes`)
+        ts, idx, orders = ts[o], idx[o], orders[o]
+        active = ((hap[ts] > cfg.context_haptic) | (speed[ts] > cfg.context_speed)) & self._context_mask[None, :]
+        n = active.shape[1]
         # contexts as bit masks: the tuples of the few distinct (mask, sip) pairs are built once
-        codes = (active.astype(np.int64) @ (1 << np.arange(active.shape[1], dtype=np.int64))).tolist()
-        cache = self._context_cache
-        make = Event._from_block
-        block = (pos, vel, hap, object_poses)  # read-only arrays; events read their rows lazily
-        events = []
-        for (t, i, _, kind), st, code in zip(found, step_list, codes):
-            ctx = cache.get((code, i))
-            if ctx is None:
-                ctx = cache[(code, i)] = tuple(j for j in range(active.shape[1]) if code >> j & 1 and j != i)
-            events.append(make(st, i, kind, ctx, block, t))
-        return tuple(events)
+        keys = (active.astype(np.int64) @ (1 << np.arange(n, dtype=np.int64))) * n + idx
+        return EventBlock(np.asarray(steps)[ts], idx, orders, keys, ts,
+                          tuple(kind for kind, _ in changes), self._context_cache, n,
+                          (pos, vel, hap, object_poses))  # read-only arrays; events read their rows lazily
 
     def observation(self):
         """The current :class:`Observation` (copies)."""
         return Observation(self.positions.copy(), self.velocities.copy(), self.haptics.copy(),
-                           None if self.object_pose is None else self.object_pose.copy(), self.events, self.names)
+                           None if self.object_pose is None else self.object_pose.copy(), tuple(self.events),
+                           self.names)
 
 
 def _frozen(a):

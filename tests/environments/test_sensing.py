@@ -177,3 +177,27 @@ def test_events_behave_like_the_named_tuple_and_pickle():
     np.testing.assert_array_equal(back.velocities, e.velocities)
     made = Event(3, 1, "touch", (0,), np.zeros((8, 2)), np.ones((8, 2)), np.zeros(8), None)
     assert made.object_pose is None and made.velocities[0, 0] == 1.0 and "touch" in repr(made)
+
+
+def test_event_blocks_are_lazy_sequences_sorted_by_step():
+    from explauto_bimanual.environments import BimanualTorso
+    from explauto_bimanual.environments.sensing import Event, EventBlock
+
+    robot = BimanualTorso(obj="box")
+    blocks = []
+    robot.add_listener(lambda traj: blocks.append(traj.events))
+    for dm in np.random.default_rng(3).uniform(-1, 1, (6, 6)):
+        robot.delta(dm)
+    block = next(b for b in blocks if isinstance(b, EventBlock) and len(b) > 3)
+    assert block._items is None  # nothing made yet
+    n = len(block)
+    assert bool(block) and n == len(list(block)) and isinstance(block[0], Event)
+    keys = [(e.step, e.sip) for e in block]
+    assert keys == sorted(keys)
+    mid = block[n // 2].step
+    tail = block.since(mid)
+    assert [(e.step, e.sip, e.kind, e.context) for e in tail] == \
+        [(e.step, e.sip, e.kind, e.context) for e in block if e.step >= mid]
+    assert block.since(-1) is block and len(block.since(10**9)) == 0
+    assert isinstance(robot.events, tuple) and isinstance(robot.observe().events, tuple)
+    assert "EventBlock(%d events)" % n == repr(block)
