@@ -8,7 +8,6 @@ helpers, so errors read the same everywhere::
 
 from __future__ import annotations
 
-import math
 import numbers
 
 import numpy as np
@@ -75,13 +74,17 @@ def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float
     if shape is not None:
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
             raise ValueError(_msg(name, owner, _expected_array(finite, shape), value))
-    # a NaN or an infinity makes the sum non-finite (an overflow can too: then the element-wise test decides)
-    if finite and arr.size and not math.isfinite(_SUM(arr, axis=None)) and not np.isfinite(arr).all():
+    if finite and not all_finite(arr):
         raise ValueError(_msg(name, owner, _expected_array(finite, shape), value))
     return arr
 
 
-_SUM = np.add.reduce
+_ALL = np.logical_and.reduce  # ndarray.all without its Python-level wrapper (called per query and update)
+
+
+def all_finite(arr):
+    """True when no value of the float array ``arr`` is NaN or infinite."""
+    return bool(_ALL(np.isfinite(arr), axis=None))
 
 
 def _expected_array(finite, shape):

@@ -363,7 +363,7 @@ class BimanualTorso(_Robot):
 
     def _joints_for(self, arm, owner):
         if arm is None or arm == "both":
-            return np.arange(self.n_joints)  # a fresh array: callers may keep it
+            return np.arange(self.n_joints)
         names = {"left": 0, "right": 1}
         if isinstance(arm, str):
             check_choice(arm, "arm", ("left", "right", "both"), owner=owner)

@@ -14,7 +14,6 @@ through :class:`~.nn_store.NNStore` (no kd-tree rebuilt per query).
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
@@ -22,7 +21,14 @@ from explauto.sensorimotor_model.sensorimotor_model import SensorimotorModel
 from explauto.utils.config import make_configuration
 
 from explauto_bimanual._io import load_npz, save_npz
-from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    all_finite,
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+)
 
 from .nn_store import NNStore
 
@@ -376,9 +382,6 @@ class ContextNearestNeighbor(SensorimotorModel):
         return model
 
 
-_SUM = np.add.reduce
-
-
 def _fast_row(m, s, n_m, n_s):
     """``concatenate(m, s)`` as floats if both are finite numeric vectors of the right lengths, else None."""
     if isinstance(m, (str, bytes)) or isinstance(s, (str, bytes)):
@@ -391,8 +394,7 @@ def _fast_row(m, s, n_m, n_s):
     if mv.shape != (n_m,) or sv.shape != (n_s,):
         return None
     row = np.concatenate((mv, sv))
-    # a non-finite value makes the sum non-finite (so can an overflow: then the full check decides)
-    return row if math.isfinite(_SUM(row)) else None
+    return row if all_finite(row) else None
 
 
 def _fast_vector(value, n, name, owner):
@@ -402,7 +404,7 @@ def _fast_vector(value, n, name, owner):
             v = np.array(value, dtype=float)
         except (TypeError, ValueError):
             v = None
-        if v is not None and v.shape == (n,) and math.isfinite(_SUM(v)):
+        if v is not None and v.shape == (n,) and all_finite(v):
             return v
     return check_array(value, name, shape=(n,), owner=owner)
 

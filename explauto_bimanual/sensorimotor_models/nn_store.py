@@ -445,12 +445,7 @@ class NNStore:
             thr = ix.threshold(vj, bound, qn2)
             if _MIN(vals) > thr:
                 best = ix.n_tree + int(j)
-                if not return_distance:
-                    return best
-                diff = self._data[best, ix.dims][None, :] - q_raw
-                if ix.weights is not None:
-                    diff = diff * ix.weights
-                return best, float(_row_norms(diff)[0])
+                return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
             vals[j] = vj
             best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
             return (best, dist) if return_distance else best
@@ -472,35 +467,31 @@ class NNStore:
             unique = True
             if ix.n_cols > 1:
                 vals[j] = np.inf
-                unique = float(vals.min()) > thr
+                unique = _MIN(vals) > thr
                 vals[j] = vj
-            if best >= 0:
+            if best < 0:  # a single row, no tree
+                best = ix.n_tree
+            else:
                 # the scanned rows' squared distances are vals + |q - c|^2, each within `bound`
                 dj2, bd2 = vj + qn2, bd * bd
                 slack = bound + 1e-9 * (bd2 + abs(dj2)) + 1e-300
-                if bd2 < dj2 - slack:
-                    j = -1  # the tree's row is strictly nearer than every scanned one
-                elif not (unique and bd2 > dj2 + slack):
-                    idx = np.append(np.flatnonzero(vals <= thr) + ix.n_tree, best)
-                    best, dist = self._rescore_min(ix, idx, q_raw)
-                    return (best, dist) if return_distance else best
-            elif not unique:
-                best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
-                return (best, dist) if return_distance else best
-            if j >= 0:
-                best = ix.n_tree + j
-        if not return_distance:
-            return best
-        diff = self._data[best, ix.dims][None, :] - q_raw
-        if ix.weights is not None:
-            diff = diff * ix.weights
-        return best, float(_row_norms(diff)[0])
+                if not bd2 < dj2 - slack:  # unless the tree's row is strictly nearer than every scanned one
+                    if not (unique and bd2 > dj2 + slack):
+                        idx = np.append(np.flatnonzero(vals <= thr) + ix.n_tree, best)
+                        best, dist = self._rescore_min(ix, idx, q_raw)
+                        return (best, dist) if return_distance else best
+                    best = ix.n_tree + j
+        return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
 
-    def _rescore_min(self, ix, idx, q_raw):
+    def _distances(self, ix, idx, q_raw):
+        """The brute-force formula's distances ``|(x - q) w|`` of rows ``idx`` over ``ix``'s dims."""
         diff = self._data[idx][:, ix.dims] - q_raw
         if ix.weights is not None:
             diff = diff * ix.weights
-        dist = _row_norms(diff)
+        return _row_norms(diff)
+
+    def _rescore_min(self, ix, idx, q_raw):
+        dist = self._distances(ix, idx, q_raw)
         o = np.lexsort((idx, dist))[0]
         return int(idx[o]), float(dist[o])
 
@@ -577,11 +568,7 @@ class NNStore:
                 part = np.arange(len(vals))
             cand.append(part + ix.n_tree)
         idx = np.concatenate(cand) if len(cand) > 1 else cand[0]
-        # exact re-scoring with the brute-force formula ((x - q) * w)
-        diff = self._data[idx][:, ix.dims] - q_raw
-        if ix.weights is not None:
-            diff = diff * ix.weights
-        dist = _row_norms(diff)
+        dist = self._distances(ix, idx, q_raw)  # exact re-scoring with the brute-force formula
         order = np.lexsort((idx, dist))[:k]
         return idx[order], dist[order]
 

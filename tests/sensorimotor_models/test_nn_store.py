@@ -34,34 +34,36 @@ def problems(draw):
     return data, dims, k, weights, queries, options, split
 
 
-@settings(max_examples=300, deadline=None)
-@given(problems())
-def test_knn_equals_brute_force(problem):
-    data, dims, k, weights, queries, options, split = problem
+def _grown(problem, midway):
+    """The problem's store: its first ``split`` rows, ``midway(store)`` (a query that builds an index), the rest."""
+    data, _, _, _, _, options, split = problem
     store = NNStore(data.shape[1], **options)
     store.extend(data[:split])
     if split:
-        store.knn(queries[0], dims, k=min(k, split), weights=weights)  # builds an index mid-way
+        midway(store)
     for row in data[split:]:
         store.append(row)
+    return store
+
+
+@settings(max_examples=300, deadline=None)
+@given(problems())
+def test_knn_equals_brute_force(problem):
+    data, dims, k, weights, queries, _, split = problem
+    store = _grown(problem, lambda st: st.knn(queries[0], dims, k=min(k, split), weights=weights))
     idx, dist = store.knn(queries, dims, k=k, weights=weights)
     for q, i, d in zip(queries, idx, dist):
         bi, bd = brute_force_knn(data, q, dims, k, weights)
         np.testing.assert_array_equal(i, bi)  # the same neighbours, ties by lowest index
-        np.testing.assert_allclose(d, bd, rtol=1e-12, atol=1e-15)  # distances up to rounding
+        np.testing.assert_array_equal(d, bd)  # the brute-force formula's values, bit for bit
 
 
 @settings(max_examples=200, deadline=None)
 @given(problems())
 def test_fast_nearest_equals_brute_force(problem):
-    data, dims, _, weights, queries, options, split = problem
-    store = NNStore(data.shape[1], **options)
-    store.extend(data[:split])
-    handle = store.index(dims, weights)
-    if split:
-        store.nearest(handle, queries[0])
-    for row in data[split:]:
-        store.append(row)
+    data, dims, _, weights, queries, _, _ = problem
+    handle = NNStore(data.shape[1]).index(dims, weights)  # a handle carries dims and weights only
+    store = _grown(problem, lambda st: st.nearest(handle, queries[0]))
     for q in queries:
         i, d = store.nearest(handle, q)
         bi, bd = brute_force_knn(data, q, dims, 1, weights)
