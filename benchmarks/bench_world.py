@@ -11,7 +11,8 @@ interleaved and repeated, in one process:
   number of steps, with the motor rates set through pymunk's public API
   (no damping, no recording, no sensing).
 
-Ratios are ours / bare (the issue's target is <= 1.5) and physics / bare.
+Ratios are ours / bare (the issue's target is <= 1.5) and physics / bare, each
+the median over rounds of the ratio measured within one round.
 """
 
 from __future__ import annotations
@@ -113,17 +114,20 @@ def run(quick=False):
             times[name].append(_median_time(fn, 1))
     results = {name: float(np.median(t)) for name, t in times.items()}
 
+    def ratio(a, b):  # median over rounds of the ratio within a round: robust to the machine's speed drifts
+        return float(np.median(np.array(times[a]) / np.array(times[b])))
+
     rows = [
         dict(benchmark="delta command (25 steps)", per_second=n_delta / results["ours_delta"],
              bare_per_second=n_delta / results["bare_delta"],
-             ratio_vs_bare=results["ours_delta"] / results["bare_delta"],
-             physics_ratio_vs_bare=results["physics_delta"] / results["bare_delta"]),
+             ratio_vs_bare=ratio("ours_delta", "bare_delta"),
+             physics_ratio_vs_bare=ratio("physics_delta", "bare_delta")),
         dict(benchmark="absolute move (mean %.0f steps)" % (total_goto_steps / n_goto),
              per_second=n_goto / results["ours_goto"], bare_per_second=n_goto / results["bare_goto"],
-             ratio_vs_bare=results["ours_goto"] / results["bare_goto"], physics_ratio_vs_bare=None),
+             ratio_vs_bare=ratio("ours_goto", "bare_goto"), physics_ratio_vs_bare=None),
         dict(benchmark="explauto env.update, delta mode", per_second=n_delta / results["env_delta"],
              bare_per_second=n_delta / results["bare_delta"],
-             ratio_vs_bare=results["env_delta"] / results["bare_delta"], physics_ratio_vs_bare=None),
+             ratio_vs_bare=ratio("env_delta", "bare_delta"), physics_ratio_vs_bare=None),
     ]
     print("%-36s %12s %12s %10s %12s" % ("benchmark", "ours/s", "bare/s", "ours/bare", "physics/bare"))
     for r in rows:

@@ -37,8 +37,10 @@ the state and are cleared in both.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import math
+import operator
 import weakref
 from typing import Any
 
@@ -94,6 +96,7 @@ except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
 __all__ = [
     "ArmSpec",
     "BODIES",
+    "ContactBlock",
     "OBJECTS",
     "ObjectSpec",
     "PhysicsWorld",
@@ -560,8 +563,9 @@ class PhysicsWorld:
             World step index after each step.
         poses : (T, n_bodies, 3) array
             x, y, angle of every dynamic body after each step.
-        contacts : list of T arrays (k_t, 2)
-            The object's contact points after each step.
+        contacts : ContactBlock
+            The object's contact points after each step (a sequence of T
+            ``(k_t, 2)`` arrays, stored flat).
         """
         io = self._io
         space = self._space
@@ -1053,12 +1057,12 @@ class _PlainIO:
         return t
 
     def recorded(self, t):
-        return self._buf[:t], self._contacts[:t]
+        return self._buf[:t], ContactBlock.from_arrays(self._contacts[:t])
 
     def contacts(self):
         body = self._object_body
         if body is None:
-            return _NO_CONTACTS
+            return np.zeros((0, 2))
         points = []
 
         def collect(arbiter):
@@ -1071,6 +1075,99 @@ class _PlainIO:
 
 
 _NO_CONTACTS = np.zeros((0, 2))
+_NO_CONTACTS.flags.writeable = False
+_NO_STEPS = np.zeros(0, dtype=np.int64)
+_NO_STEPS.flags.writeable = False
+
+
+class ContactBlock(collections.abc.Sequence):
+    """The object's contact points over ``T`` consecutive steps, stored flat.
+
+    A sequence of ``T`` read-only ``(k_t, 2)`` arrays (``block[t]`` are the
+    points after step ``t`` of the block), kept as one ``(K, 2)`` array
+    :attr:`points` with the block step :attr:`step_index` ``(K,)`` of each
+    point, sorted by step, so that vectorised consumers (the sensor's haptics)
+    never split it into per-step arrays.
+    """
+
+    __slots__ = ("points", "step_index", "n_steps", "_bounds")
+
+    def __init__(self, points, step_index, n_steps):
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        step_index = np.asarray(step_index, dtype=np.int64)
+        if len(step_index) != len(points) or (len(step_index) and (
+                step_index[0] < 0 or step_index[-1] >= n_steps or np.any(np.diff(step_index) < 0))):
+            raise ValueError("ContactBlock needs one step index in [0, %d) per point, sorted; got %d points and "
+                             "step indices %r" % (n_steps, len(points), step_index))
+        self._set(points.copy(), step_index.copy(), int(n_steps))
+
+    def _set(self, points, step_index, n_steps):
+        points.flags.writeable = False
+        step_index.flags.writeable = False
+        self.points = points
+        self.step_index = step_index
+        self.n_steps = n_steps
+        self._bounds = None
+        return self
+
+    @classmethod
+    def _trusted(cls, points, step_index, n_steps):
+        """Internal constructor: arrays already (K, 2) float and sorted (K,) int64, owned by the block."""
+        return cls.__new__(cls)._set(points, step_index, n_steps)
+
+    @classmethod
+    def empty(cls, n_steps):
+        return cls.__new__(cls)._set(_NO_CONTACTS, _NO_STEPS, int(n_steps))
+
+    @classmethod
+    def from_arrays(cls, contacts):
+        """From a sequence of per-step ``(k_t, 2)`` arrays (a ContactBlock is returned as is)."""
+        if isinstance(contacts, ContactBlock):
+            return contacts
+        contacts = list(contacts)
+        lens = np.fromiter(map(len, contacts), dtype=np.int64, count=len(contacts))
+        if not lens.any():
+            return cls.empty(len(contacts))
+        pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 2) for c in contacts if len(c)])
+        return cls._trusted(pts, np.repeat(np.arange(len(contacts), dtype=np.int64), lens), len(contacts))
+
+    @classmethod
+    def concatenate(cls, blocks):
+        """One block of consecutive blocks (sequences of per-step arrays or ContactBlocks)."""
+        blocks = [cls.from_arrays(b) for b in blocks]
+        if len(blocks) == 1:
+            return blocks[0]
+        offsets = np.cumsum([0] + [b.n_steps for b in blocks])
+        with_points = [(b, o) for b, o in zip(blocks, offsets[:-1].tolist()) if len(b.points)]
+        if not with_points:
+            return cls.empty(int(offsets[-1]))
+        return cls._trusted(np.concatenate([b.points for b, _ in with_points]),
+                            np.concatenate([b.step_index + o for b, o in with_points]), int(offsets[-1]))
+
+    def counts(self):
+        """Number of contact points after each step, ``(T,)``."""
+        return np.bincount(self.step_index, minlength=self.n_steps)
+
+    def __len__(self):
+        return self.n_steps
+
+    def __getitem__(self, t):
+        if isinstance(t, slice):
+            return ContactBlock.from_arrays([self[i] for i in range(*t.indices(self.n_steps))])
+        n = self.n_steps
+        i = operator.index(t)
+        if i < 0:
+            i += n
+        if not 0 <= i < n:
+            raise IndexError("ContactBlock index %r out of range for %d steps" % (t, n))
+        if not len(self.points):
+            return _NO_CONTACTS
+        if self._bounds is None:
+            self._bounds = np.searchsorted(self.step_index, np.arange(n + 1))
+        return self.points[self._bounds[i]:self._bounds[i + 1]]
+
+    def __repr__(self):
+        return "ContactBlock(%d steps, %d points)" % (self.n_steps, len(self.points))
 
 
 class _BatchIO:
@@ -1250,44 +1347,43 @@ class _BatchIO:
         raw = self._buf[:t]
         poses = raw[:, self._pose_index[0], self._pose_index[1]]
         if self._object_id is None or not self._raw_steps:
-            return poses, [_NO_CONTACTS] * t
+            return poses, ContactBlock.empty(t)
         ints = np.frombuffer(b"".join(self._raw_ints), dtype=np.uint64).reshape(-1, 3)
         floats = np.frombuffer(b"".join(self._raw_floats), dtype=np.float64).reshape(-1, 8)
-        step_of = np.repeat([s for s, _ in self._raw_steps], [n for _, n in self._raw_steps])
-        return poses, self._split_contacts(t, ints, floats, step_of)
+        raw_steps = np.array(self._raw_steps, dtype=np.int64)
+        step_of = np.repeat(raw_steps[:, 0], raw_steps[:, 1])
+        return poses, self._contact_block(t, ints, floats, step_of)
 
-    def _split_contacts(self, t, ints, floats, step_of):
+    def _contact_block(self, t, ints, floats, step_of):
+        """The object's contact points (midpoints of each contact's two points), sorted by step."""
         oid = self._object_id
         mask = ((ints[:, 0] == oid) | (ints[:, 1] == oid)) & (ints[:, 2] > 0)
-        contacts = [_NO_CONTACTS] * t
         if not mask.any():
-            return contacts
+            return ContactBlock.empty(t)
         sel = floats[mask]
         count = ints[mask, 2]
         steps = step_of[mask]
         p1 = (sel[:, 0:2] + sel[:, 2:4]) / 2
         p2 = (sel[:, 4:6] + sel[:, 6:8]) / 2
         two = count >= 2
+        if not two.any():  # steps are sorted already
+            return ContactBlock._trusted(p1, steps.astype(np.int64), t)
         pts = np.concatenate([p1, p2[two]], axis=0)
         pst = np.concatenate([steps, steps[two]])
-        order = np.argsort(pst, kind="stable")
-        pts, pst = pts[order], pst[order]
-        bounds = np.searchsorted(pst, np.arange(t + 1))
-        for k in np.unique(pst):
-            contacts[k] = pts[bounds[k]:bounds[k + 1]]
-        return contacts
+        order = np.argsort(pst, kind="stable")  # per step: every first point, then every second point
+        return ContactBlock._trusted(pts[order], pst[order].astype(np.int64), t)
 
     def contacts(self):
         if self._object_id is None:
-            return _NO_CONTACTS
+            return np.zeros((0, 2))
         buf = self._arb_buf
         buf._float_arr.num = 0
         buf._int_arr.num = 0
         self._lib.cpSpaceEachCachedArbiter(self._space._space, self._arb_fn, self._arb_data)
         n = buf._int_arr.num // 3
         if n == 0:
-            return _NO_CONTACTS
+            return np.zeros((0, 2))
         ffi = self._ffi
         ints = np.frombuffer(ffi.buffer(buf._int_arr.arr, 24 * n)[:], dtype=np.uint64).reshape(n, 3)
         floats = np.frombuffer(ffi.buffer(buf._float_arr.arr, 64 * n)[:], dtype=np.float64).reshape(n, 8)
-        return self._split_contacts(1, ints, floats, np.zeros(n, dtype=np.int64))[0]
+        return np.array(self._contact_block(1, ints, floats, np.zeros(n, dtype=np.int64))[0])

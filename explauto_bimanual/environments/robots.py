@@ -30,7 +30,7 @@ import numpy as np
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 
-from .physics import BODIES, OBJECTS, ArmSpec, PusherWorld, TorsoWorld, WorldState, human_arm
+from .physics import BODIES, OBJECTS, ArmSpec, ContactBlock, PusherWorld, TorsoWorld, WorldState, human_arm
 from .sensing import SensorConfig, SIPSensor, SIPSpec, Trajectory
 
 __all__ = ["ArmSpec", "BimanualTorso", "ControlConfig", "GotoResult", "MobilePusher", "RobotState"]
@@ -151,7 +151,7 @@ class _Robot:
         else:
             steps = np.concatenate([b[0] for b in blocks])
             poses = np.concatenate([b[1] for b in blocks])
-            contacts = [c for b in blocks for c in b[2]]
+            contacts = ContactBlock.concatenate([b[2] for b in blocks])
         traj = self.sensor.process(steps, poses, contacts)
         start = self._command_start
         if traj.steps[-1] >= start:

@@ -29,10 +29,12 @@ from __future__ import annotations
 
 import collections.abc
 import dataclasses
+import math
 
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_real
+from .physics import ContactBlock
 
 __all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
 
@@ -382,7 +384,7 @@ class SIPSensor:
             World step index of each sample.
         poses : (T, n_bodies, 3) array
             Body poses after each step.
-        contacts : list of T arrays of shape (k_t, 2)
+        contacts : ContactBlock or sequence of T arrays of shape (k_t, 2)
             Object contact points after each step.
 
         Returns
@@ -420,16 +422,18 @@ class SIPSensor:
         ts = np.arange(1, T + 1, dtype=float)
         value = np.broadcast_to(self._hap_value, (T, n))
         age = self._hap_age[None, :] + ts[:, None]
-        lens = np.fromiter(map(len, contacts), dtype=np.int64, count=T)
-        if lens.any():
+        block = ContactBlock.from_arrays(contacts)
+        if len(block) != T:
+            raise ValueError("SIPSensor.process needs one contact array per pose; got %d poses and %d contact "
+                             "arrays" % (T, len(block)))
+        if len(block.points):
             # every step's contact points at once: (point, SIP) squared distances, then the minimum per step
-            with_c = np.flatnonzero(lens)
-            counts = lens[with_c]
-            pts = np.concatenate([contacts[t] for t in with_c.tolist()])
-            diff = pos[np.repeat(with_c, counts)] - pts[:, None, :]
+            step_of = block.step_index  # sorted
+            pts = block.points
+            diff = pos[step_of] - pts[:, None, :]
             d2 = np.einsum("ijk,ijk->ij", diff, diff)
-            starts = np.zeros(len(counts), dtype=np.int64)
-            np.cumsum(counts[:-1], out=starts[1:])
+            starts = np.flatnonzero(np.concatenate(([True], step_of[1:] != step_of[:-1])))
+            with_c = step_of[starts]
             dmin = np.full((T, n), np.inf)
             dmin[with_c] = np.sqrt(np.minimum.reduceat(d2, starts, axis=0))
             has = dmin < cfg.haptic_radius
@@ -441,7 +445,7 @@ class SIPSensor:
                 seen = last >= 0
                 value = np.where(seen, contact_value[safe, np.arange(n)[None, :]], value)
                 age = np.where(seen, (idx[:, None] - safe).astype(float), age)
-        hap = value * np.power(decay, -age)
+        hap = value * _decay_factors(decay, age)
 
         # Events: hysteresis state machines (vectorised), skipped when nothing can change.
         _frozen(pos)
@@ -511,6 +515,31 @@ class SIPSensor:
         return Observation(self.positions.copy(), self.velocities.copy(), self.haptics.copy(),
                            None if self.object_pose is None else self.object_pose.copy(), tuple(self.events),
                            self.names)
+
+
+_DECAY_TABLES = {}
+
+
+def _decay_factors(decay, age):
+    """``decay ** -age`` for integral ``age >= 0``, through a table of the same ``np.power`` values.
+
+    Bit-identical to ``np.power(decay, -age)`` (the table holds that function's
+    own results) at a fraction of its cost; the table runs up to the first age
+    whose factor underflows to 0.0, so older ages read that 0.0. Ages beyond a
+    table that never reaches 0 (``decay`` very close to 1) fall back to ``np.power``.
+    """
+    table = _DECAY_TABLES.get(decay)
+    if table is None:
+        # 2**-1074 is the smallest double: decay**-k is 0.0 from about k = 1075 ln 2 / ln(decay) on
+        size = 1 << 16 if decay <= 1.0 else int(min(1 << 16, math.ceil(1075 * math.log(2) / math.log(decay)) + 2))
+        table = np.power(decay, -np.arange(size, dtype=float))
+        _DECAY_TABLES[decay] = table
+    k = age.astype(np.intp)
+    if table[-1] == 0.0:
+        return table[np.minimum(k, len(table) - 1)]
+    if k.max(initial=0) < len(table):
+        return table[k]
+    return np.power(decay, -age)
 
 
 def _frozen(a):

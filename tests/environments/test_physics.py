@@ -337,3 +337,55 @@ def test_worlds_survive_a_collector_thread(tmp_path):
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, (out.returncode, out.stderr[-2000:])
     assert out.stdout.startswith("ok")
+
+
+# ---------------------------------------------------------------- ContactBlock
+def test_contact_block_is_a_sequence_of_per_step_arrays():
+    from explauto_bimanual.environments.physics import ContactBlock
+
+    per_step = [np.zeros((0, 2)), np.array([[1.0, 2.0], [3.0, 4.0]]), np.zeros((0, 2)), np.array([[5.0, 6.0]])]
+    block = ContactBlock.from_arrays(per_step)
+    assert len(block) == 4
+    for got, want in zip(block, per_step):
+        np.testing.assert_array_equal(got, want)
+        assert got.shape == want.reshape(-1, 2).shape
+    np.testing.assert_array_equal(block[-1], per_step[-1])
+    np.testing.assert_array_equal(block.counts(), [0, 2, 0, 1])
+    np.testing.assert_array_equal(block.step_index, [1, 1, 3])
+    assert not block.points.flags.writeable and not block[1].flags.writeable
+    sub = block[1:4]
+    assert isinstance(sub, ContactBlock) and len(sub) == 3
+    np.testing.assert_array_equal(sub[0], per_step[1])
+    with pytest.raises(IndexError):
+        block[4]
+    both = ContactBlock.concatenate([block, per_step[:2], ContactBlock.empty(2)])
+    assert len(both) == 8
+    np.testing.assert_array_equal(both.counts(), [0, 2, 0, 1, 0, 2, 0, 0])
+    np.testing.assert_array_equal(both[5], per_step[1])
+    assert ContactBlock.from_arrays(block) is block
+    assert len(ContactBlock.empty(3)) == 3 and len(ContactBlock.empty(3)[2]) == 0
+
+
+def test_contact_block_rejects_unsorted_or_mismatched_indices():
+    from explauto_bimanual.environments.physics import ContactBlock
+
+    with pytest.raises(ValueError, match="sorted"):
+        ContactBlock(np.zeros((2, 2)), [1, 0], 2)
+    with pytest.raises(ValueError, match=r"\[0, 2\)"):
+        ContactBlock(np.zeros((1, 2)), [2], 2)
+    with pytest.raises(ValueError, match="2 points"):
+        ContactBlock(np.zeros((2, 2)), [0], 2)
+
+
+def test_run_contacts_match_the_live_contact_points():
+    """The recorded block holds, step by step, what object_contacts() reports after that step."""
+    from explauto_bimanual.environments.physics import ContactBlock
+
+    w = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3))  # just beside the left forearm
+    w.set_motor_speeds(np.array([-3.0, 0.0, 0.0, 0.0, 0.0, 0.0]))  # swing the left arm into it
+    live = []
+    _, _, contacts = w.run(60, stop=lambda t: live.append(w.object_contacts()) and False)
+    assert isinstance(contacts, ContactBlock) and len(contacts) == 60
+    assert sum(len(c) for c in live) > 0
+    for got, want in zip(contacts, live):
+        np.testing.assert_array_equal(got, want)

@@ -201,3 +201,17 @@ def test_event_blocks_are_lazy_sequences_sorted_by_step():
     assert block.since(-1) is block and len(block.since(10**9)) == 0
     assert isinstance(robot.events, tuple) and isinstance(robot.observe().events, tuple)
     assert "EventBlock(%d events)" % n == repr(block)
+
+
+@pytest.mark.parametrize("decay", [1.0, 1.0001, 1.05, 1.3, 2.0])
+def test_decay_factors_are_numpys_power_bit_for_bit(decay):
+    from explauto_bimanual.environments.sensing import _decay_factors
+
+    rng = np.random.default_rng(3)
+    ages = np.concatenate([np.arange(5000.0), rng.integers(0, 10**6, 2000).astype(float), [2840.0, 2841.0, 1e9]])
+    for shape in [(len(ages),), (len(ages) // 7, 7)]:
+        a = ages[: np.prod(shape)].reshape(shape)
+        want = np.power(decay, -a)
+        got = _decay_factors(decay, a)
+        assert got.shape == want.shape
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
