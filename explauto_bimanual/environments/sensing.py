@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_real
+
 from .physics import ContactBlock
 
 __all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
