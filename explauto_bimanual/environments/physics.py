@@ -65,6 +65,8 @@ try:  # direct access to Chipmunk, bypassing pymunk's Python property layer
 
     _raw_set_motor_rate = _cp_lib.cpSimpleMotorSetRate
     _cp_remove = (_cp_lib.cpSpaceRemoveConstraint, _cp_lib.cpSpaceRemoveShape, _cp_lib.cpSpaceRemoveBody)
+    _cp_constraint_ops = (_cp_lib.cpSpaceAddConstraint, _cp_lib.cpSpaceRemoveConstraint, _cp_lib.cpConstraintGetSpace,
+                          _cp_lib.cpGearJointSetPhase)
 
     def _motor_handle(motor):
         return motor._constraint
@@ -85,6 +87,7 @@ except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
 
     _raw_set_motor_rate = _set_motor_rate
     _cp_remove = None
+    _cp_constraint_ops = None
 
     def _motor_handle(motor):
         return motor
@@ -421,7 +424,7 @@ class PhysicsWorld:
         if state is not None:
             self._apply_state(state)
         self._io.refresh()
-        self._finalizer = weakref.finalize(self, _detach_space, space)
+        self._finalizer = weakref.finalize(self, _detach_space, space, tuple(self.__dict__.get("_servos", ())))
         self._finalizer.atexit = False
 
     def _build_actuators(self, space):  # pragma: no cover - abstract
@@ -653,7 +656,8 @@ class PhysicsWorld:
     #: Attributes rebuilt from scratch by ``_build`` (pymunk objects, caches).
     _RUNTIME = frozenset(("_space", "_bodies", "_motors", "_motor_handles", "_fast_step", "_io", "_object_body",
                           "_object_shape", "_links", "_control", "_pusher", "_lin_factor", "_ang_factor",
-                          "_building_names", "_finalizer"))
+                          "_building_names", "_finalizer", "_servos", "_constraint_list", "_motor_slots",
+                          "_engaged"))
 
     def __setstate__(self, state):
         snapshot = state.pop("_snapshot")
@@ -661,8 +665,12 @@ class PhysicsWorld:
         self._build(snapshot)
 
 
-def _detach_space(space):
+def _detach_space(space, servos=()):
     """Take every constraint, shape and body out of a pymunk ``space``, in that order.
+
+    ``servos`` are constraints the world may have added to the space at the
+    C level (engaged position servos, see :meth:`TorsoWorld.engage_servos`);
+    those still attached are taken out first.
 
     A replaced or dropped world is cyclic garbage (pymunk's bodies and shapes
     reference each other), and the garbage collector frees its members in any
@@ -672,13 +680,17 @@ def _detach_space(space):
     assertions). Detached first, each object's free touches only itself.
     """
     try:
+        if servos:
+            _detach_servos(space, servos)
         constraints, shapes, bodies = list(space.constraints), list(space.shapes), list(space.bodies)
         if _cp_remove is not None:
             # straight to Chipmunk (a tenth of the cost of Space.remove): the Python Space is discarded, so
             # its own bookkeeping does not matter; the C objects are unlinked from the space and each other
             cp = space._space
+            get_space = _cp_constraint_ops[2]
             for c in constraints:
-                _cp_remove[0](cp, c._constraint)
+                if get_space(c._constraint) == cp:  # (a motor is out while its servo is engaged)
+                    _cp_remove[0](cp, c._constraint)
             for sh in shapes:
                 _cp_remove[1](cp, sh._shape)
             for b in bodies:
@@ -692,6 +704,30 @@ def _detach_space(space):
                 space.remove(*bodies)
     except Exception:  # pragma: no cover - at interpreter shutdown pymunk may already be torn down
         pass
+
+
+def _detach_servos(space, servos):
+    """Remove the C-level-attached ``servos`` from ``space`` (no-op for those not attached)."""
+    if _cp_constraint_ops is not None:
+        _, remove, get_space, _ = _cp_constraint_ops
+        cp = space._space
+        for c in servos:
+            if get_space(c._constraint) == cp:
+                remove(cp, c._constraint)
+    else:  # pragma: no cover - other pymunk builds
+        attached = [c for c in servos if c in space.constraints]
+        if attached:
+            space.remove(*attached)
+
+
+def _servo_error_bias(gain, h):
+    """Chipmunk ``error_bias`` making a constraint's correction speed ``gain * error`` for steps of ``h``.
+
+    Chipmunk corrects an error ``e`` at the speed ``(1 - error_bias**h) e / h``;
+    ``error_bias = (1 - gain h)**(1 / h)`` makes that ``gain * e`` (full
+    correction in one step when ``gain h >= 1``).
+    """
+    return max(0.0, 1.0 - gain * h) ** (1.0 / h)
 
 
 def _box_shape(body, half, centre=(0.0, 0.0)):
@@ -802,6 +838,12 @@ class TorsoWorld(PhysicsWorld):
                 shape._eb_role = "torso"
                 space.add(shape)
         self._links = []
+        self._servos = []
+        self._constraint_list = []  # in the order added: the order Chipmunk solves them in
+        self._motor_slots = []  # position of each joint's motor in _constraint_list
+        self._engaged = None
+        h = self.substep_dt
+        gains = self.p_gains
         angles = self._initial_angles
         for k, arm in enumerate(self.arms):
             base = arm.base
@@ -841,7 +883,17 @@ class TorsoWorld(PhysicsWorld):
                 # Correct joint and limit errors as firmly as overlaps (see collision_bias).
                 pivot.error_bias = limit.error_bias = space.collision_bias
                 space.add(pivot, limit, motor)
+                self._motor_slots.append(len(self._constraint_list) + 2)
+                self._constraint_list.extend((pivot, limit, motor))
                 self._motors.append(motor)
+                # The position servo that replaces the motor during position control (engage_servos):
+                # Chipmunk corrects its error (relative angle - phase) at the speed gain * error with at most
+                # the motor's torque, i.e. the original's P-control, motorSpeed = -K (angle - target), in C.
+                servo = pymunk.GearJoint(prev, body, 0.0, 1.0)
+                servo.max_force = self.motor_max_force
+                servo.error_bias = _servo_error_bias(float(gains[len(self._servos)]), h)
+                servo.collide_bodies = False
+                self._servos.append(servo)
                 self._links.append(body)
                 joint = joint + direction * length
                 prev, prev_len = body, length
@@ -851,6 +903,24 @@ class TorsoWorld(PhysicsWorld):
         """Relative joint angles (n_joints,), left arm first."""
         a = self._io.angles()[: self.n_joints]
         return a - np.where(self._has_parent, a[self._parent_index], 0.0)
+
+    def joint_angle_reader(self):
+        """A fast ``f()`` returning the current joint angles as a list of floats; for control loops.
+
+        Same values as :meth:`joint_angles`. Valid until the space is rebuilt
+        (:meth:`snapshot`, :meth:`restore`).
+        """
+        col, rows = self._io.angle_column()
+        child = [int(r) for r in rows[: self.n_joints]]
+        pairs = [(c, child[p] if p >= 0 else -1) for c, p in zip(child, self._parents.tolist())]
+        tolist = col.tolist
+
+        def read():
+            a = tolist()
+            a.append(0.0)  # index -1: the torso's angle
+            return [a[c] - a[p] for c, p in pairs]
+
+        return read
 
     def motor_setter(self, joints=None):
         """A fast ``f(speeds)`` setting the motor speeds of ``joints`` (all by default); for control loops.
@@ -865,6 +935,67 @@ class TorsoWorld(PhysicsWorld):
                 set_rate(h, -v)
 
         return set_speeds
+
+    def engage_servos(self, joints, targets):
+        """Hand ``joints`` to native position servos toward ``targets`` (relative angles, radians).
+
+        Each servo is the original's proportional position control,
+        motor speed ``-K_i (angle_i - target_i)`` with the motor's torque limit,
+        evaluated by Chipmunk inside every step (a gear joint whose error bias
+        gives the correction speed ``K_i * error``). It takes the place of the
+        joint's motor in the solver's constraint order, so the world steps the
+        same number of constraints. Stepping then needs no controller call.
+        Call :meth:`release_servos` to put the motors back. Targets are not
+        clipped here (see :meth:`BimanualTorso.goto`).
+        """
+        owner = "TorsoWorld.engage_servos"
+        js = [int(j) for j in np.asarray(joints).ravel()]
+        if not js or len(set(js)) != len(js) or min(js) < 0 or max(js) >= self.n_joints:
+            raise ValueError("The 'joints' parameter of %s must be distinct joint indices in [0, %d). Got %r instead."
+                             % (owner, self.n_joints, joints))
+        tgt = check_array(targets, "targets", shape=(len(js),), owner=owner)
+        self.release_servos()
+        order = list(self._constraint_list)
+        for j, a in zip(js, tgt.tolist()):
+            order[self._motor_slots[j]] = self._servos[j]
+            if _cp_constraint_ops is not None:
+                _cp_constraint_ops[3](self._servos[j]._constraint, a)
+            else:  # pragma: no cover - other pymunk builds
+                self._servos[j].phase = a
+        self._replace_constraints(self._constraint_list, order)
+        self._engaged = (self._space, order)
+
+    def release_servos(self):
+        """Put the motors back in place of any engaged servos (no-op when none is engaged)."""
+        engaged = self._engaged
+        if engaged is None:
+            return
+        self._engaged = None
+        space, order = engaged
+        if space is self._space:
+            self._replace_constraints(order, self._constraint_list)
+        # else: the space was rebuilt meanwhile (the old one was detached with its servos)
+
+    @property
+    def servos_engaged(self):
+        """Joints whose servo is engaged (an empty tuple when the motors drive every joint)."""
+        if self._engaged is None or self._engaged[0] is not self._space:
+            return ()
+        order = self._engaged[1]
+        return tuple(j for j, slot in enumerate(self._motor_slots) if order[slot] is self._servos[j])
+
+    def _replace_constraints(self, old, new):
+        """Swap the space's constraint sequence ``old`` for ``new``, keeping Chipmunk's solving order."""
+        if _cp_constraint_ops is not None:
+            add, remove = _cp_constraint_ops[0], _cp_constraint_ops[1]
+            cp = self._space._space
+            for c in old:
+                remove(cp, c._constraint)
+            for c in new:
+                add(cp, c._constraint)
+        else:  # pragma: no cover - other pymunk builds (pymunk's own bookkeeping)
+            self._space.remove(*old)
+            self._space.add(*new)
 
     def set_motor_speeds(self, speeds, joints=None):
         """Set the joints' motor speeds (rad/s, Box2D sign: positive = counter-clockwise)."""
@@ -1034,6 +1165,10 @@ class _PlainIO:
 
     def angles(self):
         return self._state[:, 2]
+
+    def angle_column(self):
+        """(column, rows): a view of every body's angle, updated in place each step, and each body's row in it."""
+        return self._state[:, 2], np.arange(len(self._bodies))
 
     def loop(self, n, before, stop, nsub, h, step, at=None):
         self._buf = buf = np.empty((n, len(self._bodies), 3))
@@ -1289,6 +1424,10 @@ class _BatchIO:
 
     def angles(self):
         return self._view[self._ang_index]
+
+    def angle_column(self):
+        """(column, rows): a view of every body's angle, updated in place each step, and each body's row in it."""
+        return self._view[:, self._ang_index[1]], self._rows
 
     def loop(self, n, before, stop, nsub, h, step, at=None):
         """The world loop with every per-step operation inlined (hot path)."""

@@ -25,6 +25,7 @@ values raise ``ValueError``/``TypeError`` and leave the robot unchanged.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -45,13 +46,27 @@ TORSO_SIP_NAMES = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
 
 @dataclasses.dataclass(frozen=True)
 class ControlConfig:
-    """Motor-control constants (the original code's)."""
+    """Motor-control constants (the original code's).
+
+    ``position_control`` chooses how :meth:`BimanualTorso.goto` and
+    :meth:`~BimanualTorso.track` run the original's P-control
+    (motor speed ``-K_i (angle_i - target_i)``, torque-limited):
+
+    * ``'servo'`` (default): Chipmunk evaluates it inside every step (a
+      gear-joint servo per joint, see :meth:`TorsoWorld.engage_servos`), from
+      the angle after the step's position update, as Box2D's motor saw it;
+      Python only runs the settling test;
+    * ``'python'``: Python sets the motor speeds before each step from the
+      angles it read after the previous one (one velocity update older);
+      what this package did before the servos; about 1.7x slower per step.
+    """
 
     goto_tolerance: float = 0.05
     goto_stall_steps: int = 15
     goto_stall_tolerance: float = 0.01
     goto_max_steps: int = 500
     goto_sequential: bool = False
+    position_control: str = "servo"
     delta_speed_gain: float = 12.0
     delta_hold_steps: int = 10
     delta_total_steps: int = 25
@@ -63,6 +78,7 @@ class ControlConfig:
         check_int(self.goto_stall_steps, "goto_stall_steps", low=1, high=100000, owner=o)
         check_real(self.goto_stall_tolerance, "goto_stall_tolerance", low=0.0, owner=o)
         check_int(self.goto_max_steps, "goto_max_steps", low=1, high=10**7, owner=o)
+        check_choice(self.position_control, "position_control", ("servo", "python"), owner=o)
         check_real(self.delta_speed_gain, "delta_speed_gain", low=0.0, owner=o)
         check_int(self.delta_hold_steps, "delta_hold_steps", low=0, high=10**6, owner=o)
         check_int(self.delta_total_steps, "delta_total_steps", low=1, high=10**6, owner=o)
@@ -424,6 +440,77 @@ class BimanualTorso(_Robot):
         return self._goto_groups(groups, tgt, joints=joints)
 
     def _goto_groups(self, groups, tgt, joints):
+        if self.control.position_control == "servo":
+            return self._goto_groups_servo(groups, tgt, joints)
+        return self._goto_groups_python(groups, tgt, joints)
+
+    def _goto_groups_servo(self, groups, tgt, joints):
+        """Position control by Chipmunk servos; Python only runs the settling test before each step."""
+        cc = self.control
+        world = self.world
+        others = self._others(joints)
+        world.set_motor_speeds(np.zeros(len(others)), others)
+        window = cc.goto_stall_steps
+        tol, stall_tol = cc.goto_tolerance, cc.goto_stall_tolerance
+        # the running window sums drift by far less than this; a sum this close to the threshold is redone exactly
+        near = stall_tol + 1e-9
+        read = world.joint_angle_reader()
+        jl = joints.tolist()
+        select = len(jl) != world.n_joints  # joints are sorted and distinct: all of them need no selection
+        tg = tgt.tolist()
+        # joints are sorted and each group is a contiguous run of them: spans of positions in `joints`
+        starts = np.searchsorted(joints, [g[0] for g in groups]).tolist()
+        spans = [(a, a + len(g)) for a, g in zip(starts, groups)]
+        hist = [[1.0] * window for _ in groups]  # seeded with 1: no stall within the first window steps
+        sums = [float(window)] * len(groups)
+        reasons = ["max_steps"] * len(groups)
+        active = list(range(len(groups)))
+        prev = [None]
+        sqrt, fsum = math.sqrt, math.fsum
+
+        def settled(t):
+            a = read()
+            q = [a[j] for j in jl] if select else a
+            if t > 0:
+                p = prev[0]
+                k = t % window
+                for g in list(active):
+                    lo, hi = spans[g]
+                    err = mv = 0.0
+                    for i in range(lo, hi):
+                        x = q[i]
+                        err += abs(x - tg[i])
+                        d = x - p[i]
+                        mv += d * d
+                    mv = sqrt(mv)
+                    h = hist[g]
+                    sums[g] += mv - h[k]
+                    h[k] = mv
+                    if err <= tol:
+                        reasons[g] = "converged"
+                        active.remove(g)
+                    elif sums[g] <= near:
+                        sums[g] = fsum(h)
+                        if sums[g] <= stall_tol:
+                            reasons[g] = "stalled"
+                            active.remove(g)
+                if not active:
+                    return True
+            prev[0] = q
+            return False
+
+        world.engage_servos(joints, tgt)
+        try:
+            n = self._run(cc.goto_max_steps, settled)
+        finally:
+            world.release_servos()
+        world.stop()
+        final = np.abs(self.joint_angles()[joints] - tgt).sum()
+        reason = "max_steps" if "max_steps" in reasons else "stalled" if "stalled" in reasons else "converged"
+        return GotoResult(n, float(final), reason)
+
+    def _goto_groups_python(self, groups, tgt, joints):
+        """Position control by motor speeds set from Python before each step (``position_control='python'``)."""
         cc = self.control
         world = self.world
         gains = world.p_gains[joints]
@@ -482,15 +569,25 @@ class BimanualTorso(_Robot):
         n = check_int(n_steps, "n_steps", low=0, high=10**7, owner=owner)
         tgt = np.clip(tgt, self.world.joint_mins[joints], self.world.joint_maxs[joints])
         world = self.world
-        neg_gains = -world.p_gains[joints]
-        set_speeds = world.motor_setter(joints)
-
-        def control(t):
-            set_speeds(neg_gains * (world.joint_angles()[joints] - tgt))
-            return False
-
         self._begin_command()
-        steps = self._run(n, control) if n else 0
+        if not n:
+            world.stop()
+            return 0
+        if self.control.position_control == "servo":
+            world.engage_servos(joints, tgt)
+            try:
+                steps = self._run(n)
+            finally:
+                world.release_servos()
+        else:
+            neg_gains = -world.p_gains[joints]
+            set_speeds = world.motor_setter(joints)
+
+            def control(t):
+                set_speeds(neg_gains * (world.joint_angles()[joints] - tgt))
+                return False
+
+            steps = self._run(n, control)
         world.stop()
         return steps
 

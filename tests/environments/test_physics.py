@@ -329,6 +329,11 @@ def test_worlds_survive_a_collector_thread(tmp_path):
         "    for _ in range(3):\n"
         "        robot.restore(robot.snapshot())\n"
         "        robot.delta([0.4, -0.3, 0.2, -0.4, 0.3, -0.2])\n"
+        "    robot.track([0.5, -0.5, -0.3, -0.5, 0.5, 0.3], 5)\n"
+        "    robot.world.engage_servos([0, 1, 2], [0.3, -0.3, -0.2])\n"  # dropped (or rebuilt) while engaged
+        "    robot.world.run(3)\n"
+        "    if i % 2:\n"
+        "        robot.restore(robot.snapshot())\n"
         "    np.random.rand(20000, 13).astype(np.float32) @ np.random.rand(13, 4).astype(np.float32)\n"
         "    del robot\n"
         "    i += 1\n"
@@ -389,3 +394,95 @@ def test_run_contacts_match_the_live_contact_points():
     assert sum(len(c) for c in live) > 0
     for got, want in zip(contacts, live):
         np.testing.assert_array_equal(got, want)
+
+
+# ---------------------------------------------------------------- position servos
+def _constraint_handles(world):
+    from pymunk._chipmunk import ffi, lib
+
+    seen = []
+    cb = ffi.callback("void(cpConstraint *, void *)", lambda c, data: seen.append(int(ffi.cast("uintptr_t", c))))
+    lib.cpSpaceEachConstraint(world._space._space, cb, ffi.NULL)
+    return seen
+
+
+def _handle(c):
+    from pymunk._chipmunk import ffi
+
+    return int(ffi.cast("uintptr_t", c._constraint))
+
+
+def test_servos_take_the_motors_place_in_the_solving_order_and_give_it_back():
+    w = TorsoWorld()
+    built = [_handle(c) for c in w._constraint_list]
+    assert _constraint_handles(w) == built
+    w.engage_servos([1, 4], [0.3, -0.2])
+    assert w.servos_engaged == (1, 4)
+    engaged = _constraint_handles(w)
+    assert len(engaged) == len(built)
+    for j, slot in enumerate(w._motor_slots):
+        assert engaged[slot] == (_handle(w._servos[j]) if j in (1, 4) else built[slot])
+    w.release_servos()
+    assert w.servos_engaged == () and _constraint_handles(w) == built
+    w.release_servos()  # no-op
+    assert _constraint_handles(w) == built
+
+
+def _relative_speeds(w):
+    vel = w.body_velocities()[: w.n_joints, 2]
+    return vel - np.where(w._has_parent, vel[w._parent_index], 0.0)
+
+
+def test_servo_is_the_original_p_control_evaluated_in_chipmunk():
+    """An engaged servo steps exactly like a motor whose speed is -K (angle - target), K = 7 (joint 0), 14 (joint 4).
+
+    The angle is the one after the step's position update (Chipmunk integrates
+    positions first): the angle read after the previous step plus dt times
+    the joint's speed. That is the angle Box2D's motor saw in the original.
+    """
+    gains = np.array([7.0, 14.0])
+    runs = {}
+    for mode in ("servo", "motor"):
+        w = TorsoWorld(self_collisions=False)
+        target = w.joint_angles()[[0, 4]] + [-0.3, 0.4]
+        if mode == "servo":
+            w.engage_servos([0, 4], target)
+        out = []
+        for _ in range(60):
+            if mode == "motor":
+                q = w.joint_angles() + w.dt * _relative_speeds(w)
+                speeds = np.zeros(6)
+                speeds[[0, 4]] = -gains * (q[[0, 4]] - target)
+                w.set_motor_speeds(speeds)
+            w.run(1)
+            out.append(np.r_[w.joint_angles(), _relative_speeds(w)])
+        runs[mode] = np.array(out)
+    np.testing.assert_allclose(runs["servo"], runs["motor"], rtol=0, atol=1e-12)
+    assert np.abs(runs["servo"][-1, [0, 4]] - target).max() < 0.5 * 0.4  # and it moves toward the target
+
+
+def test_servos_bad_input_leaves_the_world_unchanged():
+    w = TorsoWorld()
+    for joints, targets in (([0, 0], [0.1, 0.1]), ([6], [0.1]), ([], []), ([1], [np.nan]), ([1, 2], [0.1])):
+        with pytest.raises(ValueError):
+            w.engage_servos(joints, targets)
+        assert w.servos_engaged == ()
+        assert _constraint_handles(w) == [_handle(c) for c in w._constraint_list]
+
+
+def test_rebuilding_or_dropping_a_world_with_engaged_servos_is_safe():
+    import gc
+
+    w = TorsoWorld(obj="box")
+    w.engage_servos([0, 1, 2], [0.2, -0.3, -0.2])
+    w.run(5)
+    state = w.snapshot()  # rebuilds the space: the servos of the old one are detached with it
+    assert w.servos_engaged == ()
+    w.release_servos()  # stale: a no-op
+    w.run(5)
+    w.engage_servos([3], [-0.5])
+    w.restore(state)
+    assert w.servos_engaged == ()
+    w.engage_servos([5], [0.3])
+    del w
+    gc.collect()

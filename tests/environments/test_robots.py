@@ -249,3 +249,80 @@ def test_pusher_goto_and_delta():
     p.delta((1.0, 0.0))
     assert p.position()[0] - before[0] == pytest.approx(5.0 * 10 * 0.002, abs=0.02)
     assert p.sip_labels == ("p0", "s1", "s2")
+
+
+# ---------------------------------------------------------------- position control modes
+def _reference_goto_steps(q_init, poses, world, joints, tgt, cc):
+    """The original's errorMinWorldLoop, replayed on the recorded angles: steps taken and reason per arm."""
+    a = poses[:, : world.n_joints, 2]
+    q = a - np.where(world._has_parent, a[:, world._parent_index], 0.0)
+    Q = np.vstack([q_init, q])[:, joints]
+    groups = [np.flatnonzero((joints >= sl.start) & (joints < sl.stop)) for sl in world.arm_slices]
+    groups = [g for g in groups if len(g)]
+    reasons = ["max_steps"] * len(groups)
+    moves = np.ones((len(groups), cc.goto_stall_steps))
+    for t in range(len(Q)):
+        if t > 0:
+            for k, g in enumerate(groups):
+                moves[k, t % cc.goto_stall_steps] = np.linalg.norm(Q[t, g] - Q[t - 1, g])
+                if reasons[k] != "max_steps":
+                    continue
+                if np.abs(Q[t, g] - tgt[g]).sum() <= cc.goto_tolerance:
+                    reasons[k] = "converged"
+                elif moves[k].sum() <= cc.goto_stall_tolerance:
+                    reasons[k] = "stalled"
+            if "max_steps" not in reasons:
+                return t, reasons
+    return len(Q) - 1, reasons
+
+
+@pytest.mark.parametrize("mode", ["servo", "python"])
+def test_goto_stops_at_the_first_step_the_settling_rule_allows(mode):
+    cc = ControlConfig(position_control=mode)
+    r = BimanualTorso(obj="box", control_config=cc)
+    rng = np.random.default_rng(5)
+    seen = set()
+    for i in range(12):
+        arm = (None, "left", "right")[i % 3]
+        joints = r._joints_for(arm, "test")
+        tgt = rng.uniform(r.joint_mins[joints], r.joint_maxs[joints])
+        q_init = r.joint_angles()
+        res = r.goto(tgt, arm=arm)
+        traj = r.last_trajectory
+        assert len(traj.steps) == res.steps
+        steps, reasons = _reference_goto_steps(q_init, traj.body_poses, r.world, joints, tgt, cc)
+        assert res.steps == steps
+        worst = "max_steps" if "max_steps" in reasons else "stalled" if "stalled" in reasons else "converged"
+        assert res.reason == worst
+        seen.update(reasons)
+    assert {"converged", "stalled"} <= seen
+
+
+def test_servo_and_python_position_control_reach_the_same_postures():
+    target = np.array([0.6, -0.8, -0.5, -0.6, 0.8, 0.5])
+    out = {}
+    for mode in ("servo", "python"):
+        r = BimanualTorso(control_config=ControlConfig(position_control=mode))
+        res = r.goto(target)
+        r.track(target + 0.1, 40)
+        out[mode] = (res, r.joint_angles())
+        assert r.world.servos_engaged == ()
+    (rs, qs), (rp, qp) = out["servo"], out["python"]
+    assert rs.reason == rp.reason == "converged"
+    assert abs(rs.steps - rp.steps) <= 0.1 * rp.steps
+    np.testing.assert_allclose(qs, qp, atol=0.01)
+
+
+def test_position_control_mode_is_validated():
+    with pytest.raises(ValueError, match="position_control"):
+        ControlConfig(position_control="pid")
+
+
+def test_a_listener_snapshotting_during_goto_is_safe():
+    r = BimanualTorso(obj="box")  # listeners see each command block inside goto, servos still engaged
+    snaps = []
+    r.add_listener(lambda traj: snaps.append(r.snapshot()))
+    res = r.goto([0.6, -0.8, -0.5, -0.6, 0.8, 0.5])
+    assert snaps and res.steps > 0 and r.world.servos_engaged == ()
+    r.restore(snaps[0])
+    r.goto([0.5, -0.5, -0.3, -0.5, 0.5, 0.3])
