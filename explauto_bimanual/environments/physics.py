@@ -910,13 +910,12 @@ class TorsoWorld(PhysicsWorld):
         Same values as :meth:`joint_angles`. Valid until the space is rebuilt
         (:meth:`snapshot`, :meth:`restore`).
         """
-        col, rows = self._io.angle_column()
+        angles, rows = self._io.angle_reader()
         child = [int(r) for r in rows[: self.n_joints]]
         pairs = [(c, child[p] if p >= 0 else -1) for c, p in zip(child, self._parents.tolist())]
-        tolist = col.tolist
 
         def read():
-            a = tolist()
+            a = angles()
             a.append(0.0)  # index -1: the torso's angle
             return [a[c] - a[p] for c, p in pairs]
 
@@ -1166,9 +1165,9 @@ class _PlainIO:
     def angles(self):
         return self._state[:, 2]
 
-    def angle_column(self):
-        """(column, rows): a view of every body's angle, updated in place each step, and each body's row in it."""
-        return self._state[:, 2], np.arange(len(self._bodies))
+    def angle_reader(self):
+        """(f, rows): ``f()`` lists every body's current angle (also inside a loop); ``rows[i]`` is body i's."""
+        return self._state[:, 2].tolist, np.arange(len(self._bodies))
 
     def loop(self, n, before, stop, nsub, h, step, at=None):
         self._buf = buf = np.empty((n, len(self._bodies), 3))
@@ -1308,10 +1307,18 @@ class ContactBlock(collections.abc.Sequence):
 class _BatchIO:
     """Body and contact I/O through pymunk's batch API, with reused buffers.
 
-    One ``cpSpaceEachBody`` call reads position, angle and velocities of every
-    body into pymunk's own float array (viewed by numpy without copying); one
-    more writes the damping forces and torques (see :class:`_PlainIO`).
+    Per step, one ``cpSpaceEachBody`` call writes the damping forces and
+    torques (see :class:`_PlainIO`), one reads every body's velocities into a
+    fixed contiguous array (the next damping forces are one contiguous
+    multiply away) and one appends every body's pose to the command's
+    recording buffer, so nothing is copied in Python. Both reads go through
+    float arrays owned here (``pmFloatArray`` structs over numpy memory, sized
+    so that pymunk never reallocates them).
     """
+
+    #: floats of slack past the end of every array handed to pymunk: its push reallocates when
+    #: ``num`` comes within 2 of ``max``
+    _SLACK = 8
 
     def __init__(self, space, bodies, lin, ang, object_body, h):
         B = _batch
@@ -1325,24 +1332,24 @@ class _BatchIO:
         self._space = space
         self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
         self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
-        get_flags = B.BodyFields.POSITION | B.BodyFields.ANGLE | B.BodyFields.VELOCITY | B.BodyFields.ANGULAR_VELOCITY
+        pose_flags = B.BodyFields.POSITION | B.BodyFields.ANGLE
+        vel_flags = B.BodyFields.VELOCITY | B.BodyFields.ANGULAR_VELOCITY
         set_flags = B.BodyFields.FORCE | B.BodyFields.TORQUE
-        layout = B.get_body_layout(get_flags)
-        set_layout = B.get_body_layout(set_flags)
-        pos = layout[B.BodyFields.POSITION][0]
-        ang_c = layout[B.BodyFields.ANGLE][0]
-        vel = layout[B.BodyFields.VELOCITY][0]
-        w = layout[B.BodyFields.ANGULAR_VELOCITY][0]
-        if (w != vel + 2 or set_layout[B.BodyFields.FORCE][0] != 0 or set_layout[B.BodyFields.TORQUE][0] != 2
-                or set_layout.float_stride != 3):
+        pl, vl, sl = B.get_body_layout(pose_flags), B.get_body_layout(vel_flags), B.get_body_layout(set_flags)
+        pos, ang_c = pl[B.BodyFields.POSITION][0], pl[B.BodyFields.ANGLE][0]  # (pymunk 7.4: angle first)
+        self._pose_cols = np.array([pos, pos + 1, ang_c])
+        self._ang_col = ang_c
+        if (pl.float_stride != 3 or sorted((pos, pos + 1, ang_c)) != [0, 1, 2]
+                or (vl.float_stride, vl[B.BodyFields.VELOCITY][0], vl[B.BodyFields.ANGULAR_VELOCITY][0]) != (3, 0, 2)
+                or (sl.float_stride, sl[B.BodyFields.FORCE][0], sl[B.BodyFields.TORQUE][0]) != (3, 0, 2)):
             raise RuntimeError("unexpected pymunk batch layout")
-        self._stride = layout.float_stride
         # Body order: read the ids once.
         ids_buf = B.Buffer()
         B.get_space_bodies(space, B.BodyFields.BODY_ID, ids_buf)
         ids = list(memoryview(ids_buf.int_buf()).cast("P"))
         n_rows = len(ids)
         self._n_rows = n_rows
+        self._n3 = 3 * n_rows
         index = {b.id: i for i, b in enumerate(bodies)}
         rows = np.full(len(bodies), -1)
         coef = np.zeros((n_rows, 3))
@@ -1359,27 +1366,22 @@ class _BatchIO:
             raise RuntimeError("a world body is missing from the space")
         self._rows = rows
         self._coef = coef
-        self._get_buf = B.Buffer()
-        self._get_data = ffi.new("pmBatchedData *")
-        self._get_data.fields = get_flags.value
-        self._get_data.floatArray = self._get_buf._float_arr
-        self._get_data.intArray = self._get_buf._int_arr
-        # First read sizes pymunk's array; it never reallocates afterwards for
-        # the same number of bodies, so a numpy view on it stays valid.
-        self._fetch()
-        self._arr_addr = int(ffi.cast("uintptr_t", self._get_buf._float_arr.arr))
-        self._view = np.frombuffer(ffi.buffer(self._get_buf._float_arr.arr, 8 * n_rows * self._stride),
-                                   dtype=np.float64).reshape(n_rows, self._stride)
-        self._vel_view = self._view[:, vel:vel + 3]
-        self._pose_index = (rows[:, None], np.array([pos, pos + 1, ang_c])[None, :])
-        self._ang_index = (rows, ang_c)
-        self._set_array = np.zeros((n_rows, 3))
-        self._set_buf = B.Buffer()
-        self._set_buf.set_float_buf(self._set_array)
-        self._set_data = ffi.new("pmBatchedData *")
-        self._set_data.fields = set_flags.value
-        self._set_data.floatArray = self._set_buf._float_arr
-        self._set_data.intArray = self._set_buf._int_arr
+        self._no_ints = ffi.new("pmIntArray *")  # never written: no integer field is read or set
+        self._no_ints_mem = ffi.new("uintptr_t[]", self._SLACK)
+        self._no_ints.arr = self._no_ints_mem
+        self._no_ints.max = self._SLACK
+        # current state: pose and velocity of every body row
+        self._pose_mem = np.zeros(self._n3 + self._SLACK)
+        self._pose = self._pose_mem[: self._n3].reshape(n_rows, 3)
+        self._vel_mem = np.zeros(self._n3 + self._SLACK)
+        self._vel = self._vel_mem[: self._n3].reshape(n_rows, 3)
+        self._pose_fa, self._pose_data = self._reader(pose_flags, self._pose_mem)
+        self._vel_fa, self._vel_data = self._reader(vel_flags, self._vel_mem)
+        self._pose_home = self._pose_fa.arr
+        self._set_array = np.zeros(self._n3 + self._SLACK)
+        self._set_out = self._set_array[: self._n3].reshape(n_rows, 3)
+        self._set_fa, self._set_data = self._reader(set_flags, self._set_array)
+        self._rec = None  # the recording buffer while a loop runs
         self._object_id = None if object_body is None else object_body.id
         if object_body is not None:
             af = B.ArbiterFields
@@ -1395,44 +1397,79 @@ class _BatchIO:
             self._arb_data.intArray = self._arb_buf._int_arr
             self._arb_fn = ffi.addressof(lib, "pmSpaceArbiterIteratorFuncBatched")
         self._buf = None
+        self.refresh()
 
-    def _fetch(self):
-        self._get_buf._float_arr.num = 0
-        self._lib.cpSpaceEachBody(self._space._space, self._get_fn, self._get_data)
+    def _reader(self, flags, mem):
+        """A ``pmBatchedData`` whose float array is this object's, over the numpy array ``mem``."""
+        ffi = self._ffi
+        fa = ffi.new("pmFloatArray *")
+        fa.arr = ffi.cast("cpFloat *", ffi.from_buffer(mem))
+        fa.max = len(mem)
+        fa.num = 0
+        data = ffi.new("pmBatchedData *")
+        data.fields = flags.value
+        data.floatArray = fa
+        data.intArray = self._no_ints
+        return fa, data
 
     def _check(self):
-        arr = self._get_buf._float_arr
-        if int(self._ffi.cast("uintptr_t", arr.arr)) != self._arr_addr or arr.num != self._n_rows * self._stride:
-            raise RuntimeError("pymunk reallocated its batch buffer")  # pragma: no cover
+        if self._pose_fa.num != self._n3 or self._vel_fa.num != self._n3:
+            raise RuntimeError("pymunk's space has a different number of bodies than this world")  # pragma: no cover
 
     def refresh(self):
-        self._fetch()
+        each_body, cp = self._lib.cpSpaceEachBody, self._space._space
+        self._pose_fa.num = 0
+        each_body(cp, self._get_fn, self._pose_data)
+        self._vel_fa.num = 0
+        each_body(cp, self._get_fn, self._vel_data)
         self._check()
 
+    def _current_pose(self):
+        """(n_rows, 3) current poses: the last recorded row while a loop runs, else the fixed array."""
+        rec = self._rec
+        if rec is not None:
+            k = self._pose_fa.num
+            if k:
+                return rec[k - self._n3:k].reshape(self._n_rows, 3)
+        return self._pose
+
     def set_forces(self):
-        np.multiply(self._vel_view, self._coef, out=self._set_array)
-        self._set_buf._float_arr.num = 0
+        np.multiply(self._vel, self._coef, out=self._set_out)
+        self._set_fa.num = 0
         self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
 
     def clear_forces(self):
-        self._set_array[:] = 0.0
-        self._set_buf._float_arr.num = 0
+        self._set_out[:] = 0.0
+        self._set_fa.num = 0
         self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
 
     def poses(self):
-        return self._view[self._pose_index]
+        return self._current_pose()[self._rows[:, None], self._pose_cols[None, :]]
 
     def angles(self):
-        return self._view[self._ang_index]
+        return self._current_pose()[self._rows, self._ang_col]
 
-    def angle_column(self):
-        """(column, rows): a view of every body's angle, updated in place each step, and each body's row in it."""
-        return self._view[:, self._ang_index[1]], self._rows
+    def angle_reader(self):
+        """(f, rows): ``f()`` lists every body row's current angle (also inside a loop); ``rows[i]`` is body i's."""
+        fa, n3, a, home = self._pose_fa, self._n3, self._ang_col, self._pose[:, self._ang_col]
+
+        def angles():
+            rec = self._rec
+            k = fa.num
+            return home.tolist() if rec is None or not k else rec[k - n3 + a:k:3].tolist()
+
+        return angles, self._rows
 
     def loop(self, n, before, stop, nsub, h, step, at=None):
         """The world loop with every per-step operation inlined (hot path)."""
         self.refresh()
-        buf = self._buf = np.empty((n, self._n_rows, self._stride))
+        ffi = self._ffi
+        rec = np.empty(n * self._n3 + self._SLACK)
+        pfa = self._pose_fa
+        pfa.arr = ffi.cast("cpFloat *", ffi.from_buffer(rec))
+        pfa.max = len(rec)
+        pfa.num = 0
+        self._rec = rec
         self._raw_ints = raw_ints = []
         self._raw_floats = raw_floats = []
         self._raw_steps = raw_steps = []
@@ -1440,51 +1477,61 @@ class _BatchIO:
         each_body = lib.cpSpaceEachBody
         cp_step = lib.cpSpaceStep
         ptr = self._space._space
-        get_fn, get_data, set_fn, set_data = self._get_fn, self._get_data, self._set_fn, self._set_data
-        gfa = self._get_buf._float_arr
-        sfa = self._set_buf._float_arr
-        vel, coef, out = self._vel_view, self._coef, self._set_array
+        get_fn, set_fn, set_data = self._get_fn, self._set_fn, self._set_data
+        pose_data, vel_data = self._pose_data, self._vel_data
+        vfa, sfa = self._vel_fa, self._set_fa
+        vel, coef, out = self._vel, self._coef, self._set_out
         multiply = np.multiply
-        view = self._view
         track = self._object_id is not None
         if track:
             each_arb = lib.cpSpaceEachCachedArbiter
             arb_fn, arb_data = self._arb_fn, self._arb_data
             afa = self._arb_buf._float_arr
             aia = self._arb_buf._int_arr
-            buffer = self._ffi.buffer
+            buffer = ffi.buffer
         t = 0
-        while t < n:
-            if at is not None and t in at:
-                at[t]()
-            if before is not None and before(t):
-                break
-            for _ in range(nsub):
-                multiply(vel, coef, out=out)  # damping forces from the current velocities
-                sfa.num = 0
-                each_body(ptr, set_fn, set_data)
-                cp_step(ptr, h)
-                gfa.num = 0
-                each_body(ptr, get_fn, get_data)
-            buf[t] = view
-            if track:
-                afa.num = 0
-                aia.num = 0
-                each_arb(ptr, arb_fn, arb_data)
-                k = aia.num // 3
-                if k:
-                    raw_ints.append(buffer(aia.arr, 24 * k)[:])
-                    raw_floats.append(buffer(afa.arr, 64 * k)[:])
-                    raw_steps.append((t, k))
-            t += 1
-            if stop is not None and stop(t - 1):
-                break
-        sfa.num = out.size
+        try:
+            while t < n:
+                if at is not None and t in at:
+                    at[t]()
+                if before is not None and before(t):
+                    break
+                for _ in range(nsub):
+                    multiply(vel, coef, out=out)  # damping forces from the current velocities
+                    sfa.num = 0
+                    each_body(ptr, set_fn, set_data)
+                    cp_step(ptr, h)
+                    vfa.num = 0
+                    each_body(ptr, get_fn, vel_data)
+                each_body(ptr, get_fn, pose_data)  # appends this step's poses to the recording
+                if track:
+                    afa.num = 0
+                    aia.num = 0
+                    each_arb(ptr, arb_fn, arb_data)
+                    k = aia.num // 3
+                    if k:
+                        raw_ints.append(buffer(aia.arr, 24 * k)[:])
+                        raw_floats.append(buffer(afa.arr, 64 * k)[:])
+                        raw_steps.append((t, k))
+                t += 1
+                if stop is not None and stop(t - 1):
+                    break
+        finally:
+            # back to the fixed pose array, holding the last recorded poses
+            done = pfa.num // self._n3
+            self._rec = None
+            if done:
+                self._pose[...] = rec[(done - 1) * self._n3:done * self._n3].reshape(self._n_rows, 3)
+            pfa.arr = self._pose_home
+            pfa.max = len(self._pose_mem)
+            pfa.num = self._n3
+        self._buf = rec[: t * self._n3].reshape(t, self._n_rows, 3)
+        sfa.num = self._n3
         return t
 
     def recorded(self, t):
         raw = self._buf[:t]
-        poses = raw[:, self._pose_index[0], self._pose_index[1]]
+        poses = raw[:, self._rows[:, None], self._pose_cols[None, :]]
         if self._object_id is None or not self._raw_steps:
             return poses, ContactBlock.empty(t)
         ints = np.frombuffer(b"".join(self._raw_ints), dtype=np.uint64).reshape(-1, 3)

@@ -61,12 +61,39 @@ def test_damping_per_step_matches_box2d():
 
 
 def test_plain_io_matches_batch_io():
-    a = TorsoWorld(obj="box")
-    b = TorsoWorld(obj="box", batch_io=False)
+    from explauto_bimanual.environments.physics import _HAVE_BATCH, _BatchIO, _PlainIO
+
+    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3))
+    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), batch_io=False)
+    assert isinstance(b._io, _PlainIO)
+    if _HAVE_BATCH:  # the fast path must not fall back silently
+        assert isinstance(a._io, _BatchIO)
+    runs = []
     for w in (a, b):
-        w.set_motor_speeds(np.array([1.0, -2.0, 1.0, -1.0, 2.0, -1.0]))
-        w.run(40)
-    np.testing.assert_allclose(a.body_poses(), b.body_poses(), rtol=0, atol=1e-12)
+        w.set_motor_speeds(np.array([-3.0, -2.0, 1.0, -1.0, 2.0, -1.0]))
+        seen = []
+        read = w.joint_angle_reader()
+
+        def inside(t, w=w, seen=seen, read=read):  # state read inside the loop is the last step's
+            seen.append((w.joint_angles(), np.array(read()), w.body_poses()))
+            return False
+
+        steps, poses, contacts = w.run(40, before_step=inside)
+        runs.append((poses, contacts, seen, w.body_poses(), w.body_velocities(), w.joint_angles()))
+    (pa, ca, sa, fa, va, qa), (pb, cb, sb, fb, vb, qb) = runs
+    np.testing.assert_allclose(pa, pb, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fa, fb, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(va, vb, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-12)
+    assert sum(len(c) for c in ca) > 0 and ca.counts().tolist() == cb.counts().tolist()
+    np.testing.assert_allclose(ca.points, cb.points, rtol=0, atol=1e-12)
+    for t, ((ja, ra, ba), (jb, rb, bb)) in enumerate(zip(sa, sb)):
+        np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(ra, ja)
+        np.testing.assert_array_equal(rb, jb)
+        np.testing.assert_allclose(ba, bb, rtol=0, atol=1e-12)
+        if t:  # before step t: the poses recorded after step t - 1
+            np.testing.assert_array_equal(ba, pa[t - 1])
 
 
 def test_motor_sign_is_box2d_convention():
