@@ -904,22 +904,43 @@ class TorsoWorld(PhysicsWorld):
         a = self._io.angles()[: self.n_joints]
         return a - np.where(self._has_parent, a[self._parent_index], 0.0)
 
-    def joint_angle_reader(self):
-        """A fast ``f()`` returning the current joint angles as a list of floats; for control loops.
+    def joint_angle_reader(self, groups=None):
+        """A fast ``f()`` returning current joint angles as Python floats; for control loops.
 
-        Same values as :meth:`joint_angles`. Valid until the space is rebuilt
-        (:meth:`snapshot`, :meth:`restore`).
+        Without ``groups``, ``f()`` lists every joint's angle (the values of
+        :meth:`joint_angles`); with ``groups`` (sequences of joint indices) it
+        returns one list per group. Valid until the space is rebuilt
+        (:meth:`snapshot`, :meth:`restore`), also inside :meth:`run`.
+        """
+        angles, pairs = self.joint_angle_terms()
+        if groups is None:
+            def read():
+                a = angles()
+                a.append(0.0)  # index -1: the torso's angle
+                return [a[c] - a[p] for c, p in pairs]
+
+            return read
+        split = [[pairs[int(j)] for j in g] for g in groups]
+
+        def read_groups():
+            a = angles()
+            a.append(0.0)
+            return [[a[c] - a[p] for c, p in g] for g in split]
+
+        return read_groups
+
+    def joint_angle_terms(self):
+        """``(angles, pairs)`` for code that reads joint angles every step.
+
+        ``angles()`` lists the current angle of every body row (also inside
+        :meth:`run`) and joint ``j``'s angle is ``angles()[c] - angles()[p]``
+        for ``(c, p) = pairs[j]``, or ``angles()[c]`` when ``p`` is -1 (a
+        joint on the torso). Valid until the space is rebuilt.
         """
         angles, rows = self._io.angle_reader()
         child = [int(r) for r in rows[: self.n_joints]]
         pairs = [(c, child[p] if p >= 0 else -1) for c, p in zip(child, self._parents.tolist())]
-
-        def read():
-            a = angles()
-            a.append(0.0)  # index -1: the torso's angle
-            return [a[c] - a[p] for c, p in pairs]
-
-        return read
+        return angles, pairs
 
     def motor_setter(self, joints=None):
         """A fast ``f(speeds)`` setting the motor speeds of ``joints`` (all by default); for control loops.

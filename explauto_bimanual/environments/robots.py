@@ -44,6 +44,88 @@ _ANY = np.logical_or.reduce
 TORSO_SIP_NAMES = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
 
 
+def _settling_test(angles, group_pairs, group_targets, cc, reasons):
+    """``settled(t)``: the original's go-to stopping rule, run before each step ``t``; True ends the move.
+
+    Per group (arm) of commanded joints, as ``errorMinWorldLoop``: the group
+    is done once the sum of its ``|angle - target|`` is <= ``goto_tolerance``
+    ('converged') or the sum of its last ``goto_stall_steps`` per-step joint
+    displacement norms is <= ``goto_stall_tolerance`` ('stalled'; the
+    history is seeded with ones); the move ends when every group is done.
+    ``reasons`` (one entry per group) receives each group's reason.
+
+    Joint ``j``'s angle is ``a[c] - a[p]`` for ``(c, p)`` in ``group_pairs``
+    (``a[c]`` when ``p == -1``) with ``a = angles()``. The function is
+    straight-line Python generated for these joints (as ``namedtuple`` and
+    ``dataclasses`` generate theirs; only integer indices enter the source):
+    it runs before every step of every absolute move, and loops and list
+    comprehensions cost 2-3x more there. Sums run left to right; the window
+    sum is kept incrementally and recomputed exactly (``math.fsum``) when it
+    comes within 1e-9 of the threshold.
+    """
+    key = tuple(tuple(pairs) for pairs in group_pairs)
+    factory = _SETTLING_FACTORIES.get(key)
+    if factory is None:
+        factory = _SETTLING_FACTORIES[key] = _settling_factory(key)
+    window = cc.goto_stall_steps
+    # the running window sums drift by far less than 1e-9; a sum this close to the threshold is redone exactly
+    return factory(angles, math.sqrt, math.fsum, [[1.0] * window for _ in group_pairs],
+                   [float(window)] * len(group_pairs), reasons, window, cc.goto_tolerance,
+                   cc.goto_stall_tolerance, cc.goto_stall_tolerance + 1e-9,
+                   *[float(v) for targets in group_targets for v in targets])
+
+
+_SETTLING_FACTORIES = {}  # compiled settling tests by joint structure (compiling costs ~0.3 ms)
+
+
+def _settling_factory(group_pairs):
+    """Compile the factory of :func:`_settling_test` for one joint structure (see there)."""
+    nonlocals, body, target_names = [], [], []
+    for g, pairs in enumerate(group_pairs):
+        n = len(pairs)
+        qs = ["q%d_%d" % (g, i) for i in range(n)]
+        ps = ["p%d_%d" % (g, i) for i in range(n)]
+        ts = ["t%d_%d" % (g, i) for i in range(n)]
+        target_names += ts
+        nonlocals += ["act%d" % g] + ps
+        terms = ["a[%d]" % c if p < 0 else "a[%d] - a[%d]" % (c, p) for c, p in pairs]
+        body += ["    if act%d:" % g]
+        body += ["        %s = %s" % (q, e) for q, e in zip(qs, terms)]
+        body += ["        if t:"]
+        body += ["            d%d = %s - %s" % (i, q, p) for i, (q, p) in enumerate(zip(qs, ps))]
+        body += ["            mv = sqrt(%s)" % " + ".join("d%d * d%d" % (i, i) for i in range(n)),
+                 "            h = hist[%d]" % g,
+                 "            s = sums[%d] = sums[%d] + mv - h[k]" % (g, g),
+                 "            h[k] = mv",
+                 "            if %s <= tol:" % " + ".join("abs(%s - %s)" % (q, tn) for q, tn in zip(qs, ts)),
+                 "                reasons[%d] = 'converged'" % g,
+                 "                act%d = False" % g,
+                 "                left -= 1",
+                 "            elif s <= near:",
+                 "                s = sums[%d] = fsum(h)" % g,
+                 "                if s <= stall_tol:",
+                 "                    reasons[%d] = 'stalled'" % g,
+                 "                    act%d = False" % g,
+                 "                    left -= 1"]
+        body += ["        %s = %s" % (p, q) for p, q in zip(ps, qs)]
+    src = "\n".join(
+        ["def factory(angles, sqrt, fsum, hist, sums, reasons, window, tol, stall_tol, near, %s):"
+         % ", ".join(target_names)]
+        + ["    act%d = True" % g for g in range(len(group_pairs))]
+        + ["    %s = 0.0" % p for p in nonlocals if p.startswith("p")]
+        + ["    left = %d" % len(group_pairs),
+           "    def settled(t):",
+           "        nonlocal left, %s" % ", ".join(nonlocals),
+           "        a = angles()",
+           "        k = t % window"]
+        + ["    " + line for line in body]
+        + ["        return t > 0 and left == 0",
+           "    return settled"])
+    namespace = {}
+    exec(compile(src, "<goto settling test>", "exec"), namespace)  # noqa: S102 - generated from ints only
+    return namespace["factory"]
+
+
 @dataclasses.dataclass(frozen=True)
 class ControlConfig:
     """Motor-control constants (the original code's).
@@ -450,55 +532,10 @@ class BimanualTorso(_Robot):
         world = self.world
         others = self._others(joints)
         world.set_motor_speeds(np.zeros(len(others)), others)
-        window = cc.goto_stall_steps
-        tol, stall_tol = cc.goto_tolerance, cc.goto_stall_tolerance
-        # the running window sums drift by far less than this; a sum this close to the threshold is redone exactly
-        near = stall_tol + 1e-9
-        read = world.joint_angle_reader()
-        jl = joints.tolist()
-        select = len(jl) != world.n_joints  # joints are sorted and distinct: all of them need no selection
-        tg = tgt.tolist()
-        # joints are sorted and each group is a contiguous run of them: spans of positions in `joints`
-        starts = np.searchsorted(joints, [g[0] for g in groups]).tolist()
-        spans = [(a, a + len(g)) for a, g in zip(starts, groups)]
-        hist = [[1.0] * window for _ in groups]  # seeded with 1: no stall within the first window steps
-        sums = [float(window)] * len(groups)
+        angles, pairs = world.joint_angle_terms()
         reasons = ["max_steps"] * len(groups)
-        active = list(range(len(groups)))
-        prev = [None]
-        sqrt, fsum = math.sqrt, math.fsum
-
-        def settled(t):
-            a = read()
-            q = [a[j] for j in jl] if select else a
-            if t > 0:
-                p = prev[0]
-                k = t % window
-                for g in list(active):
-                    lo, hi = spans[g]
-                    err = mv = 0.0
-                    for i in range(lo, hi):
-                        x = q[i]
-                        err += abs(x - tg[i])
-                        d = x - p[i]
-                        mv += d * d
-                    mv = sqrt(mv)
-                    h = hist[g]
-                    sums[g] += mv - h[k]
-                    h[k] = mv
-                    if err <= tol:
-                        reasons[g] = "converged"
-                        active.remove(g)
-                    elif sums[g] <= near:
-                        sums[g] = fsum(h)
-                        if sums[g] <= stall_tol:
-                            reasons[g] = "stalled"
-                            active.remove(g)
-                if not active:
-                    return True
-            prev[0] = q
-            return False
-
+        settled = _settling_test(angles, [[pairs[int(j)] for j in g] for g in groups],
+                                 [tgt[np.isin(joints, g)].tolist() for g in groups], cc, reasons)
         world.engage_servos(joints, tgt)
         try:
             n = self._run(cc.goto_max_steps, settled)
