@@ -1417,7 +1417,15 @@ class _BatchIO:
             self._arb_data.floatArray = self._arb_buf._float_arr
             self._arb_data.intArray = self._arb_buf._int_arr
             self._arb_fn = ffi.addressof(lib, "pmSpaceArbiterIteratorFuncBatched")
+            # live queries (object_contacts(), also from callbacks inside a loop) have buffers of their own
+            self._live_arb_buf = B.Buffer()
+            self._live_arb_data = ffi.new("pmBatchedData *")
+            self._live_arb_data.fields = arb_flags.value
+            self._live_arb_data.floatArray = self._live_arb_buf._float_arr
+            self._live_arb_data.intArray = self._live_arb_buf._int_arr
         self._buf = None
+        self._arb_ints = self._arb_floats = None
+        self._marks = []
         self.refresh()
 
     def _reader(self, flags, mem):
@@ -1491,9 +1499,7 @@ class _BatchIO:
         pfa.max = len(rec)
         pfa.num = 0
         self._rec = rec
-        self._raw_ints = raw_ints = []
-        self._raw_floats = raw_floats = []
-        self._raw_steps = raw_steps = []
+        self._marks = marks = []  # after each step: the arbiter buffer's int count (3 per arbiter)
         lib = self._lib
         each_body = lib.cpSpaceEachBody
         cp_step = lib.cpSpaceStep
@@ -1505,11 +1511,15 @@ class _BatchIO:
         multiply = np.multiply
         track = self._object_id is not None
         if track:
+            # every step's arbiters are appended to pymunk's own arbiter buffer (which it may grow) and
+            # copied out once after the loop
             each_arb = lib.cpSpaceEachCachedArbiter
             arb_fn, arb_data = self._arb_fn, self._arb_data
             afa = self._arb_buf._float_arr
             aia = self._arb_buf._int_arr
-            buffer = ffi.buffer
+            afa.num = 0
+            aia.num = 0
+            mark = marks.append
         t = 0
         try:
             while t < n:
@@ -1526,14 +1536,8 @@ class _BatchIO:
                     each_body(ptr, get_fn, vel_data)
                 each_body(ptr, get_fn, pose_data)  # appends this step's poses to the recording
                 if track:
-                    afa.num = 0
-                    aia.num = 0
                     each_arb(ptr, arb_fn, arb_data)
-                    k = aia.num // 3
-                    if k:
-                        raw_ints.append(buffer(aia.arr, 24 * k)[:])
-                        raw_floats.append(buffer(afa.arr, 64 * k)[:])
-                        raw_steps.append((t, k))
+                    mark(aia.num)
                 t += 1
                 if stop is not None and stop(t - 1):
                     break
@@ -1548,18 +1552,24 @@ class _BatchIO:
             pfa.num = self._n3
         self._buf = rec[: t * self._n3].reshape(t, self._n_rows, 3)
         sfa.num = self._n3
+        if track:
+            n_int = aia.num
+            self._arb_ints = np.frombuffer(ffi.buffer(aia.arr, 8 * n_int)[:], dtype=np.uint64).reshape(-1, 3) \
+                if n_int else None
+            self._arb_floats = np.frombuffer(ffi.buffer(afa.arr, 8 * afa.num)[:], dtype=np.float64).reshape(-1, 8) \
+                if n_int else None
+            afa.num = 0
+            aia.num = 0
         return t
 
     def recorded(self, t):
         raw = self._buf[:t]
         poses = raw[:, self._rows[:, None], self._pose_cols[None, :]]
-        if self._object_id is None or not self._raw_steps:
+        if self._object_id is None or self._arb_ints is None:
             return poses, ContactBlock.empty(t)
-        ints = np.frombuffer(b"".join(self._raw_ints), dtype=np.uint64).reshape(-1, 3)
-        floats = np.frombuffer(b"".join(self._raw_floats), dtype=np.float64).reshape(-1, 8)
-        raw_steps = np.array(self._raw_steps, dtype=np.int64)
-        step_of = np.repeat(raw_steps[:, 0], raw_steps[:, 1])
-        return poses, self._contact_block(t, ints, floats, step_of)
+        per_step = np.diff(np.array(self._marks[:t], dtype=np.int64), prepend=0) // 3
+        step_of = np.repeat(np.arange(t, dtype=np.int64), per_step)
+        return poses, self._contact_block(t, self._arb_ints, self._arb_floats, step_of)
 
     def _contact_block(self, t, ints, floats, step_of):
         """The object's contact points (midpoints of each contact's two points), sorted by step."""
@@ -1583,10 +1593,10 @@ class _BatchIO:
     def contacts(self):
         if self._object_id is None:
             return np.zeros((0, 2))
-        buf = self._arb_buf
+        buf = self._live_arb_buf
         buf._float_arr.num = 0
         buf._int_arr.num = 0
-        self._lib.cpSpaceEachCachedArbiter(self._space._space, self._arb_fn, self._arb_data)
+        self._lib.cpSpaceEachCachedArbiter(self._space._space, self._arb_fn, self._live_arb_data)
         n = buf._int_arr.num // 3
         if n == 0:
             return np.zeros((0, 2))
