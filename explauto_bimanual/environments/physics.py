@@ -578,8 +578,8 @@ class PhysicsWorld:
             # worlds have no callbacks and no deferred additions/removals), so
             # let pymunk run its checks once on a zero-length step.
             space.step(0.0)
+        # (no force is left behind: Chipmunk clears forces and torques after integrating them)
         t = io.loop(n_steps, before_step, stop, self.n_substeps, self.substep_dt, self._fast_step, at)
-        io.clear_forces()
         self._steps += t
         steps = np.arange(self._steps - t + 1, self._steps + 1, dtype=np.int64)
         poses, contacts = io.recorded(t)
@@ -1233,6 +1233,7 @@ _NO_CONTACTS = np.zeros((0, 2))
 _NO_CONTACTS.flags.writeable = False
 _NO_STEPS = np.zeros(0, dtype=np.int64)
 _NO_STEPS.flags.writeable = False
+_EMPTY_BLOCKS = {}
 
 
 class ContactBlock(collections.abc.Sequence):
@@ -1272,7 +1273,14 @@ class ContactBlock(collections.abc.Sequence):
 
     @classmethod
     def empty(cls, n_steps):
-        return cls.__new__(cls)._set(_NO_CONTACTS, _NO_STEPS, int(n_steps))
+        """A block of ``n_steps`` steps without contacts (shared: blocks are immutable)."""
+        block = _EMPTY_BLOCKS.get(n_steps)
+        if block is None:
+            block = cls.__new__(cls)
+            block.points, block.step_index, block.n_steps, block._bounds = _NO_CONTACTS, _NO_STEPS, int(n_steps), None
+            if len(_EMPTY_BLOCKS) < 1024:
+                _EMPTY_BLOCKS[n_steps] = block
+        return block
 
     @classmethod
     def from_arrays(cls, contacts):
@@ -1386,6 +1394,7 @@ class _BatchIO:
         if (rows < 0).any():
             raise RuntimeError("a world body is missing from the space")
         self._rows = rows
+        self._identity_rows = bool(np.array_equal(rows, np.arange(len(rows))))
         self._coef = coef
         self._no_ints = ffi.new("pmIntArray *")  # never written: no integer field is read or set
         self._no_ints_mem = ffi.new("uintptr_t[]", self._SLACK)
@@ -1446,12 +1455,15 @@ class _BatchIO:
             raise RuntimeError("pymunk's space has a different number of bodies than this world")  # pragma: no cover
 
     def refresh(self):
+        self._read()
+        self._check()
+
+    def _read(self):
         each_body, cp = self._lib.cpSpaceEachBody, self._space._space
         self._pose_fa.num = 0
         each_body(cp, self._get_fn, self._pose_data)
         self._vel_fa.num = 0
         each_body(cp, self._get_fn, self._vel_data)
-        self._check()
 
     def _current_pose(self):
         """(n_rows, 3) current poses: the last recorded row while a loop runs, else the fixed array."""
@@ -1491,7 +1503,7 @@ class _BatchIO:
 
     def loop(self, n, before, stop, nsub, h, step, at=None):
         """The world loop with every per-step operation inlined (hot path)."""
-        self.refresh()
+        self._read()
         ffi = self._ffi
         rec = np.empty(n * self._n3 + self._SLACK)
         pfa = self._pose_fa
@@ -1564,7 +1576,11 @@ class _BatchIO:
 
     def recorded(self, t):
         raw = self._buf[:t]
-        poses = raw[:, self._rows[:, None], self._pose_cols[None, :]]
+        if self._identity_rows:
+            poses = raw[:, :, self._pose_cols] if self._n_rows == len(self._rows) else \
+                raw[:, : len(self._rows), self._pose_cols]
+        else:
+            poses = raw[:, self._rows[:, None], self._pose_cols[None, :]]
         if self._object_id is None or self._arb_ints is None:
             return poses, ContactBlock.empty(t)
         per_step = np.diff(np.array(self._marks[:t], dtype=np.int64), prepend=0) // 3

@@ -534,8 +534,11 @@ class BimanualTorso(_Robot):
         world.set_motor_speeds(np.zeros(len(others)), others)
         angles, pairs = world.joint_angle_terms()
         reasons = ["max_steps"] * len(groups)
+        # joints are sorted and each group is a contiguous run of them
+        starts = np.searchsorted(joints, [g[0] for g in groups]).tolist()
+        tl = tgt.tolist()
         settled = _settling_test(angles, [[pairs[int(j)] for j in g] for g in groups],
-                                 [tgt[np.isin(joints, g)].tolist() for g in groups], cc, reasons)
+                                 [tl[a:a + len(g)] for a, g in zip(starts, groups)], cc, reasons)
         world.engage_servos(joints, tgt)
         try:
             n = self._run(cc.goto_max_steps, settled)
