@@ -29,7 +29,7 @@ def _cmd_demo(args):
     from explauto_bimanual.study import run_study
 
     report = run_study(args.out, scale=args.scale, seed=args.seed, resume=True, force=args.force,
-                       progress=False if args.no_progress else None)
+                       progress=False if args.no_progress else None, restart_stale=True)
     print("Demo finished. Report: %s (figures in %s/figures)" % (report, args.out))
     return 0
 
@@ -113,7 +113,8 @@ def build_parser():
     study.add_argument("--no-progress", action="store_true", help="no progress bars")
     study.set_defaults(func=_cmd_study)
 
-    demo = sub.add_parser("demo", help="the study at quick scale (resumes a finished or interrupted demo)")
+    demo = sub.add_parser("demo", help="the study at quick scale (resumes a finished or interrupted demo made by "
+                                       "the same code, else starts again)")
     demo.add_argument("--out", default="demo-output", help="output directory (default: demo-output)")
     demo.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     demo.add_argument("--scale", choices=sorted(SCALES), default="quick", help=argparse.SUPPRESS)

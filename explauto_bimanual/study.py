@@ -103,7 +103,8 @@ class Study:
     scale : {'tiny', 'quick', 'paper'}
     seed : int
     resume : bool
-        Continue a run found in ``out`` (same scale and seed).
+        Continue a run found in ``out`` (same scale and seed, made by the same
+        code: see :func:`code_fingerprint`).
     force : bool
         Delete whatever ``out`` holds first.
     objects : sequence of {'box', 'circle', 'triangle'}
@@ -115,10 +116,13 @@ class Study:
         ``nearest_neighbor`` uses 1; single events are noisy, see docs/fidelity.md).
     progress : bool or None
         tqdm bars (None: on a TTY).
+    restart_stale : bool, default=False
+        When resuming a run made by other code, start again instead of
+        raising :class:`StudyDirectoryError` (``make demo`` does this).
     """
 
     def __init__(self, out, scale="quick", seed=0, resume=False, force=False, progress=None, objects=OBJECTS,
-                 bbb_delta="grasp_region", n_neighbors=3):
+                 bbb_delta="grasp_region", n_neighbors=3, restart_stale=False):
         self.scale = check_choice(scale, "scale", tuple(SCALES), owner="Study")
         self.seed = check_int(seed, "seed", low=0, high=2**31 - 1, owner="Study")
         self.out = os.fspath(out)
@@ -131,16 +135,17 @@ class Study:
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=100, owner="Study")
         self.metrics = {}
         self.timings = {}
-        self._prepare(resume, force)
+        self._prepare(resume, force, restart_stale)
 
     # ------------------------------------------------------------------ directory
     def _doc(self):
         from explauto_bimanual import __version__
 
         return {"study": "explauto-bimanual", "scale": self.scale, "seed": self.seed, "objects": list(self.objects),
-                "bbb_delta": self.bbb_delta, "n_neighbors": self.n_neighbors, "version": __version__}
+                "bbb_delta": self.bbb_delta, "n_neighbors": self.n_neighbors, "version": __version__,
+                "code": code_fingerprint()}
 
-    def _prepare(self, resume, force):
+    def _prepare(self, resume, force, restart_stale=False):
         path = os.path.join(self.out, "study.json")
         if os.path.exists(self.out) and os.listdir(self.out):
             if force:
@@ -157,6 +162,12 @@ class Study:
                 if not resume:
                     raise StudyDirectoryError("%r already holds this study's results; use --resume to continue it "
                                               "or --force to start again" % self.out)
+                if existing.get("code") != code_fingerprint():
+                    if not restart_stale:
+                        raise StudyDirectoryError(
+                            "%r holds results of other code (fingerprint %s, this code %s): resuming would mix "
+                            "them; use --force to start again" % (self.out, existing.get("code"), code_fingerprint()))
+                    shutil.rmtree(self.out)
         os.makedirs(self.out, exist_ok=True)
         os.makedirs(self._path("figures"), exist_ok=True)
         atomic_write_text(path, json.dumps(self._doc(), indent=2))
@@ -565,6 +576,35 @@ def _json(obj):
     raise TypeError(repr(obj))
 
 
-def run_study(out, scale="quick", seed=0, resume=False, force=False, progress=None, objects=OBJECTS):
+def run_study(out, scale="quick", seed=0, resume=False, force=False, progress=None, objects=OBJECTS,
+              restart_stale=False):
     """Run the study; returns the path of ``report.md``."""
-    return Study(out, scale, seed, resume=resume, force=force, progress=progress, objects=objects).run()
+    return Study(out, scale, seed, resume=resume, force=force, progress=progress, objects=objects,
+                 restart_stale=restart_stale).run()
+
+
+def code_fingerprint():
+    """SHA-256 (first 16 hex digits) of this package's Python sources, by relative path and content.
+
+    A study directory records it, so that resuming never mixes results of
+    different code (a changed controller changes every trajectory).
+    """
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        import hashlib
+
+        root = os.path.dirname(os.path.abspath(__file__))
+        h = hashlib.sha256()
+        for dirpath, dirnames, filenames in os.walk(root):
+            dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+            for name in sorted(filenames):
+                if name.endswith(".py"):
+                    path = os.path.join(dirpath, name)
+                    h.update(os.path.relpath(path, root).replace(os.sep, "/").encode() + b"\0")
+                    with open(path, "rb") as f:
+                        h.update(f.read() + b"\0")
+        _FINGERPRINT = h.hexdigest()[:16]
+    return _FINGERPRINT
+
+
+_FINGERPRINT = None

@@ -768,6 +768,11 @@ class TorsoWorld(PhysicsWorld):
         Initial joint angles (default: :meth:`rest_angles`).
     dt, n_substeps, iterations, gravity, friction, object_damping, angular_damping, walls
         See :class:`PhysicsWorld`.
+
+    Every joint has a pivot, a rotary limit and a torque-limited motor (speed
+    control, :meth:`set_motor_speeds`), plus a position servo that can take
+    the motor's place (:meth:`engage_servos`): the original's P-control run by
+    Chipmunk inside each step.
     """
 
     def __init__(self, arms=None, *, obj=None, object_pose=(0.0, 1.3, 0.0), link_damping=(70.0, 500.0),

@@ -74,3 +74,22 @@ def test_bad_input(tmp_path, capsys):
         Study(other, scale="tiny")
     assert (other / "thesis.tex").read_text() == "do not delete"
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_resuming_a_run_of_other_code_is_refused_or_restarted(tmp_path, monkeypatch):
+    """A study directory records a fingerprint of the code; resuming never mixes two codes' results."""
+    import explauto_bimanual.study as study
+
+    out = tmp_path / "run"
+    Study(out, scale="tiny", objects=("box",), progress=False).run(stages=("delta_maps",))
+    doc = json.loads((out / "study.json").read_text())
+    assert doc["code"] == study.code_fingerprint() and len(doc["code"]) == 16
+    Study(out, scale="tiny", objects=("box",), resume=True, progress=False)  # same code: resumes
+    assert (out / "stages" / "delta_maps" / "done.json").exists()
+    monkeypatch.setattr(study, "_FINGERPRINT", "0123456789abcdef")  # as if the code had changed
+    with pytest.raises(StudyDirectoryError, match="other code"):
+        Study(out, scale="tiny", objects=("box",), resume=True, progress=False)
+    assert (out / "stages" / "delta_maps" / "done.json").exists()  # refused: nothing touched
+    Study(out, scale="tiny", objects=("box",), resume=True, progress=False, restart_stale=True)
+    assert not (out / "stages" / "delta_maps").exists()  # started again
+    assert json.loads((out / "study.json").read_text())["code"] == "0123456789abcdef"
