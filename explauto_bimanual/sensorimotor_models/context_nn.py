@@ -98,8 +98,11 @@ class ContextNearestNeighbor(SensorimotorModel):
                  random_state=None, tail_size=512, bootstrap_random=True):
         SensorimotorModel.__init__(self, conf)
         owner = "ContextNearestNeighbor"
-        self.sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
-        self.normalize = bool(normalize)
+        self._plans = {}
+        self._plans_by_id = {}
+        self._fwd_plan = self._inv_plan = None
+        self._sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
+        self._normalize = bool(normalize)
         self.k = check_int(k, "k", low=1, high=10**6, owner=owner)
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
@@ -119,9 +122,36 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._store = NNStore(conf.ndims, tail_size=tail_size)
         self._plans = {}
         self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
+        self._fwd_plan = self._inv_plan = None  # forward_prediction's and inverse_prediction's
         self.t = 0
         self.bootstrapped_s = False
         self._first_s = None
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def sigma_explo_ratio(self):
+        """Exploration noise of motor outputs in 'explore' mode, as a fraction of each motor range."""
+        return self._sigma_explo_ratio
+
+    @sigma_explo_ratio.setter
+    def sigma_explo_ratio(self, value):
+        self._sigma_explo_ratio = check_real(value, "sigma_explo_ratio", low=0.0, owner="ContextNearestNeighbor")
+        self._forget_plans()  # plans hold the noise scale
+
+    @property
+    def normalize(self):
+        """Distances scaled by ``1 / (max - min)`` per dimension."""
+        return self._normalize
+
+    @normalize.setter
+    def normalize(self, value):
+        self._normalize = bool(value)
+        self._forget_plans()  # plans hold the distance weights
+
+    def _forget_plans(self):
+        self._plans = {}
+        self._plans_by_id = {}
+        self._fwd_plan = self._inv_plan = None
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -184,6 +214,27 @@ class ContextNearestNeighbor(SensorimotorModel):
                     self._plans_by_id.clear()
                 self._plans_by_id[(id(in_dims), id(out_dims))] = (in_dims, out_dims, list(in_dims),
                                                                    list(out_dims), plan)
+        return self._infer_plan(plan, x)
+
+    def forward_prediction(self, m):
+        """Expected sensory effect of ``m``: ``infer(conf.m_dims, conf.s_dims, m)`` (explauto's shortcut)."""
+        if type(self).infer is not ContextNearestNeighbor.infer:  # a subclass's infer keeps the last word
+            return self.infer(self.conf.m_dims, self.conf.s_dims, m)
+        plan = self._fwd_plan
+        if plan is None:
+            plan = self._fwd_plan = self._plan(self.conf.m_dims, self.conf.s_dims, "ContextNearestNeighbor.infer")
+        return self._infer_plan(plan, m)
+
+    def inverse_prediction(self, s_g):
+        """A motor command for the sensory goal ``s_g``: ``infer(conf.s_dims, conf.m_dims, s_g)``."""
+        if type(self).infer is not ContextNearestNeighbor.infer:
+            return self.infer(self.conf.s_dims, self.conf.m_dims, s_g)
+        plan = self._inv_plan
+        if plan is None:
+            plan = self._inv_plan = self._plan(self.conf.s_dims, self.conf.m_dims, "ContextNearestNeighbor.infer")
+        return self._infer_plan(plan, s_g)
+
+    def _infer_plan(self, plan, x):
         xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer")
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
@@ -382,6 +433,9 @@ class ContextNearestNeighbor(SensorimotorModel):
         return model
 
 
+_F8 = np.dtype(np.float64)
+
+
 def _fast_row(m, s, n_m, n_s):
     """``concatenate(m, s)`` as floats if both are finite numeric vectors of the right lengths, else None."""
     if isinstance(m, (str, bytes)) or isinstance(s, (str, bytes)):
@@ -398,7 +452,12 @@ def _fast_row(m, s, n_m, n_s):
 
 
 def _fast_vector(value, n, name, owner):
-    """A float vector of length ``n``, validated (fast path first, full messages on failure)."""
+    """A float vector of length ``n``, validated (fast path first, full messages on failure).
+
+    A finite float64 vector of the right length is returned as is (callers only read it).
+    """
+    if type(value) is np.ndarray and value.dtype == _F8 and value.shape == (n,) and all_finite(value):
+        return value
     if not isinstance(value, (str, bytes)):
         try:
             v = np.array(value, dtype=float)

@@ -264,3 +264,30 @@ def test_query_plans_follow_the_dims_not_the_list_objects():
     in_dims[:] = [6, 7, 8, 9]
     out_dims[:] = [0, 1, 2, 3, 4, 5]
     np.testing.assert_array_equal(ours.infer(in_dims, out_dims, s[7]), m[7])
+
+
+def test_changing_noise_or_normalisation_after_queries_takes_effect():
+    """Query plans cache the noise scale and distance weights; setting either forgets them."""
+    sm = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        m = rng.uniform(CONF.m_mins, CONF.m_maxs)
+        sm.update(m, np.r_[m[:2].sum(), m[0] - m[1], m[2] * m[3], m[4] - m[5]])
+    s_goal = np.zeros(CONF.s_ndims)
+    quiet = sm.inverse_prediction(s_goal)
+    np.testing.assert_array_equal(sm.inverse_prediction(s_goal), quiet)  # no noise
+    sm.sigma_explo_ratio = 0.2
+    noisy = sm.inverse_prediction(s_goal)
+    assert not np.array_equal(noisy, quiet)
+    sm.sigma_explo_ratio = 0.0
+    np.testing.assert_array_equal(sm.inverse_prediction(s_goal), quiet)
+    with pytest.raises(ValueError, match="sigma_explo_ratio"):
+        sm.sigma_explo_ratio = -1.0
+    assert sm.sigma_explo_ratio == 0.0
+    for flag in (True, False):
+        sm.normalize = flag
+        x = rng.uniform(CONF.m_mins, CONF.m_maxs)
+        w = 1.0 / (CONF.m_maxs - CONF.m_mins) if flag else np.ones(CONF.m_ndims)
+        data = sm.store.data[:, CONF.m_dims]
+        want = np.lexsort((np.arange(len(data)), np.linalg.norm((data - x) * w, axis=1)))[0]
+        np.testing.assert_array_equal(sm.forward_prediction(x), sm.store.data[want, CONF.s_dims])
