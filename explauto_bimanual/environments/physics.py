@@ -1537,26 +1537,34 @@ class _BatchIO:
             afa.num = 0
             aia.num = 0
             mark = marks.append
+        has_at, has_before, has_stop = at is not None, before is not None, stop is not None
+        extra = range(nsub - 1)  # substeps before the last one of each step
         t = 0
         try:
-            while t < n:
-                if at is not None and t in at:
-                    at[t]()
-                if before is not None and before(t):
+            for i in range(n):
+                if has_at and i in at:
+                    at[i]()
+                if has_before and before(i):
                     break
-                for _ in range(nsub):
+                for _ in extra:
                     multiply(vel, coef, out=out)  # damping forces from the current velocities
                     sfa.num = 0
                     each_body(ptr, set_fn, set_data)
                     cp_step(ptr, h)
                     vfa.num = 0
                     each_body(ptr, get_fn, vel_data)
+                multiply(vel, coef, out=out)
+                sfa.num = 0
+                each_body(ptr, set_fn, set_data)
+                cp_step(ptr, h)
+                vfa.num = 0
+                each_body(ptr, get_fn, vel_data)
                 each_body(ptr, get_fn, pose_data)  # appends this step's poses to the recording
                 if track:
                     each_arb(ptr, arb_fn, arb_data)
                     mark(aia.num)
-                t += 1
-                if stop is not None and stop(t - 1):
+                t = i + 1
+                if has_stop and stop(i):
                     break
         finally:
             # back to the fixed pose array, holding the last recorded poses

@@ -562,7 +562,7 @@ def _hysteresis(x, on, off, initial, first_valid):
     if not ((up.any(axis=0) & ~initial) | (down.any(axis=0) & initial)).any():
         return None
     T, n = x.shape
-    code = np.where(up, 1, np.where(down, 0, -1))
-    idx = np.where(code >= 0, np.arange(T)[:, None], -1)
+    # up and down exclude each other (off <= on): the state is whether the last of them was an up
+    idx = np.where(up | down, np.arange(T)[:, None], -1)
     last = np.maximum.accumulate(idx, axis=0)
-    return np.where(last >= 0, code[np.maximum(last, 0), np.arange(n)[None, :]] == 1, initial[None, :])
+    return np.where(last >= 0, up[np.maximum(last, 0), np.arange(n)[None, :]], initial[None, :])
