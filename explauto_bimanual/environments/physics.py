@@ -909,30 +909,20 @@ class TorsoWorld(PhysicsWorld):
         a = self._io.angles()[: self.n_joints]
         return a - np.where(self._has_parent, a[self._parent_index], 0.0)
 
-    def joint_angle_reader(self, groups=None):
-        """A fast ``f()`` returning current joint angles as Python floats; for control loops.
+    def joint_angle_reader(self):
+        """A fast ``f()`` listing the current joint angles as Python floats; for control loops.
 
-        Without ``groups``, ``f()`` lists every joint's angle (the values of
-        :meth:`joint_angles`); with ``groups`` (sequences of joint indices) it
-        returns one list per group. Valid until the space is rebuilt
+        The values of :meth:`joint_angles`. Valid until the space is rebuilt
         (:meth:`snapshot`, :meth:`restore`), also inside :meth:`run`.
         """
         angles, pairs = self.joint_angle_terms()
-        if groups is None:
-            def read():
-                a = angles()
-                a.append(0.0)  # index -1: the torso's angle
-                return [a[c] - a[p] for c, p in pairs]
 
-            return read
-        split = [[pairs[int(j)] for j in g] for g in groups]
-
-        def read_groups():
+        def read():
             a = angles()
-            a.append(0.0)
-            return [[a[c] - a[p] for c, p in g] for g in split]
+            a.append(0.0)  # index -1: the torso's angle
+            return [a[c] - a[p] for c, p in pairs]
 
-        return read_groups
+        return read
 
     def joint_angle_terms(self):
         """``(angles, pairs)`` for code that reads joint angles every step.
@@ -1179,11 +1169,6 @@ class _PlainIO:
                 b.force = (cl * row[3], cl * row[4])
             if ca:
                 b.torque = ca * row[5]
-
-    def clear_forces(self):
-        for b in self._bodies:
-            b.force = (0.0, 0.0)
-            b.torque = 0.0
 
     def poses(self):
         return self._state[:, :3].copy()
@@ -1478,16 +1463,6 @@ class _BatchIO:
             if k:
                 return rec[k - self._n3:k].reshape(self._n_rows, 3)
         return self._pose
-
-    def set_forces(self):
-        np.multiply(self._vel, self._coef, out=self._set_out)
-        self._set_fa.num = 0
-        self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
-
-    def clear_forces(self):
-        self._set_out[:] = 0.0
-        self._set_fa.num = 0
-        self._lib.cpSpaceEachBody(self._space._space, self._set_fn, self._set_data)
 
     def poses(self):
         return self._current_pose()[self._rows[:, None], self._pose_cols[None, :]]
