@@ -60,11 +60,12 @@ def test_damping_per_step_matches_box2d():
     assert b.angular_velocity == pytest.approx(2.0 * (1 / (1 + 0.002 * 50)) ** 5, rel=1e-9)
 
 
-def test_plain_io_matches_batch_io():
+@pytest.mark.parametrize("n_substeps", [1, 3])
+def test_plain_io_matches_batch_io(n_substeps):
     from explauto_bimanual.environments.physics import _HAVE_BATCH, _BatchIO, _PlainIO
 
-    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3))
-    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), batch_io=False)
+    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps)
+    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps, batch_io=False)
     assert isinstance(b._io, _PlainIO)
     if _HAVE_BATCH:  # the fast path must not fall back silently
         assert isinstance(a._io, _BatchIO)
