@@ -140,7 +140,8 @@ class ControlConfig:
       Python only runs the settling test;
     * ``'python'``: Python sets the motor speeds before each step from the
       angles it read after the previous one (one velocity update older);
-      what this package did before the servos; about 1.7x slower per step.
+      what this package did before the servos; absolute moves take about
+      twice as long.
     """
 
     goto_tolerance: float = 0.05
