@@ -36,10 +36,6 @@ from .sensing import SensorConfig, SIPSensor, SIPSpec, Trajectory
 
 __all__ = ["ArmSpec", "BimanualTorso", "ControlConfig", "GotoResult", "MobilePusher", "RobotState"]
 
-# ufunc reductions called directly: ndarray.sum/.any add a Python-level wrapper on every control step
-_SUM = np.add.reduce
-_ANY = np.logical_or.reduce
-
 #: SIP names of the torso, in the paper's order.
 TORSO_SIP_NAMES = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
 
@@ -523,12 +519,12 @@ class BimanualTorso(_Robot):
         return self._goto_groups(groups, tgt, joints=joints)
 
     def _goto_groups(self, groups, tgt, joints):
-        if self.control.position_control == "servo":
-            return self._goto_groups_servo(groups, tgt, joints)
-        return self._goto_groups_python(groups, tgt, joints)
+        """Run the P-control toward ``tgt`` until the original's settling rule ends the move.
 
-    def _goto_groups_servo(self, groups, tgt, joints):
-        """Position control by Chipmunk servos; Python only runs the settling test before each step."""
+        With ``position_control='servo'`` Chipmunk servos run the control and
+        Python only the settling test before each step; with ``'python'`` the
+        motor speeds are also set from Python before each step.
+        """
         cc = self.control
         world = self.world
         others = self._others(joints)
@@ -540,62 +536,29 @@ class BimanualTorso(_Robot):
         tl = tgt.tolist()
         settled = _settling_test(angles, [[pairs[int(j)] for j in g] for g in groups],
                                  [tl[a:a + len(g)] for a, g in zip(starts, groups)], cc, reasons)
-        world.engage_servos(joints, tgt)
-        try:
-            n = self._run(cc.goto_max_steps, settled)
-        finally:
-            world.release_servos()
+        if cc.position_control == "servo":
+            world.engage_servos(joints, tgt)
+            try:
+                n = self._run(cc.goto_max_steps, settled)
+            finally:
+                world.release_servos()
+        else:
+            neg_gains = -world.p_gains[joints]
+            set_speeds = world.motor_setter(joints)
+            all_joints = len(joints) == world.n_joints  # joints are sorted and distinct: then no selection
+            joint_angles = world.joint_angles
+
+            def control(t):
+                if settled(t):
+                    return True
+                a = joint_angles()
+                set_speeds(neg_gains * ((a if all_joints else a[joints]) - tgt))
+                return False
+
+            n = self._run(cc.goto_max_steps, control)
         world.stop()
         final = np.abs(self.joint_angles()[joints] - tgt).sum()
         reason = "max_steps" if "max_steps" in reasons else "stalled" if "stalled" in reasons else "converged"
-        return GotoResult(n, float(final), reason)
-
-    def _goto_groups_python(self, groups, tgt, joints):
-        """Position control by motor speeds set from Python before each step (``position_control='python'``)."""
-        cc = self.control
-        world = self.world
-        gains = world.p_gains[joints]
-        others = self._others(joints)
-        world.set_motor_speeds(np.zeros(len(others)), others)
-        window = cc.goto_stall_steps
-        n_groups = len(groups)
-        # joints are sorted and each group is a contiguous run of them
-        starts = np.searchsorted(joints, [g[0] for g in groups])
-        moves = np.ones((n_groups, window))  # seeded with 1: no stall within the first window steps
-        done = np.zeros(n_groups, dtype=bool)
-        reasons = np.array(["max_steps"] * n_groups, dtype=object)
-        tol, stall_tol = cc.goto_tolerance, cc.goto_stall_tolerance
-        prev = [None]
-        neg_gains = -gains
-        set_speeds = world.motor_setter(joints)
-        all_joints = len(joints) == world.n_joints  # joints are sorted and distinct: then no selection
-        joint_angles = world.joint_angles
-
-        def control(t):
-            angles = joint_angles() if all_joints else joint_angles()[joints]
-            err = angles - tgt
-            if t > 0:
-                d = angles - prev[0]
-                moves[:, t % window] = np.sqrt(np.add.reduceat(d * d, starts))
-                close = np.add.reduceat(np.abs(err), starts) <= tol
-                still = _SUM(moves, axis=1) <= stall_tol  # ndarray.sum without its Python wrapper
-                if _ANY(close) or _ANY(still):  # the bookkeeping only when a group may settle now
-                    conv = ~done & close
-                    stall = ~done & ~conv & still
-                    reasons[conv] = "converged"
-                    reasons[stall] = "stalled"
-                    done[conv | stall] = True
-                    if done.all():
-                        return True
-            prev[0] = angles
-            set_speeds(neg_gains * err)
-            return False
-
-        n = self._run(cc.goto_max_steps, control)
-        world.stop()
-        final = np.abs(self.joint_angles()[joints] - tgt).sum()
-        rs = list(reasons)
-        reason = "max_steps" if "max_steps" in rs else "stalled" if "stalled" in rs else "converged"
         return GotoResult(n, float(final), reason)
 
     def track(self, targets, n_steps, arm=None):
