@@ -132,8 +132,16 @@ def run(quick=False):
                          ratio=scale))
         print("%-44s %8s %29.2f" % (rows[-1]["benchmark"], "", scale))
 
-    # online loop: update + forward + inverse per step
-    n_total = 5000 if quick else 20000
+    rows += online_loop(5000 if quick else 20000, conf, M_all, S_all)
+    del rng
+    return rows
+
+
+def online_loop(n_total, conf=None, M_all=None, S_all=None):
+    """update + forward + inverse per step, growing to ``n_total`` tuples: ours vs explauto's, same steps."""
+    if conf is None:
+        conf, M_all, S_all = delta_tuples(n_total + 2)
+    rows = []
     checkpoints = [1000, n_total // 4, n_total // 2, n_total]
     abs_conf, abs_m, abs_s = absolute_tuples(n_total + 2)
     for label, c, MM, SS in (("delta map 12-D m, 8-D s", conf, M_all, S_all),
@@ -161,7 +169,6 @@ def run(quick=False):
                              speedup=t_e / t_o))
             print("%-44s %8d %12.2f s  %12.2f s  %8.1fx" % (rows[-1]["benchmark"], cp, totals["explauto"][cp],
                                                            totals["context_nn"][cp], rows[-1]["speedup"]))
-    del rng
     return rows
 
 

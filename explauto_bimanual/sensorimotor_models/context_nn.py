@@ -239,8 +239,9 @@ class ContextNearestNeighbor(SensorimotorModel):
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         if self.k == 1:
-            # fancy indexing: a copy, never a view of the store (the noise is added in place, callers own it)
-            out = self._store._data[self._store.nearest(plan.handle, xv, return_distance=False), plan.out_dims]
+            out = self._store._data[self._store.nearest(plan.handle, xv, return_distance=False), plan.out_index]
+            if plan.out_is_slice:  # a copy, never a view of the store (the noise is added in place, callers own it)
+                out = out.copy()
             if plan.all_motor and self.bootstrapped_s:  # the common inverse query: one fused path
                 if self.mode == "explore" and self.sigma_explo_ratio > 0:
                     out += self._rng.standard_normal(len(out)) * plan.sigma
@@ -471,12 +472,17 @@ def _fast_vector(value, n, name, owner):
 class _Plan:
     """A validated query shape: dims, motor-output mask, bounds, noise scale and store handle."""
 
-    __slots__ = ("in_dims", "out_dims", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi", "sigma",
-                 "handle")
+    __slots__ = ("in_dims", "out_dims", "out_index", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi",
+                 "sigma", "handle", "out_is_slice")
 
     def __init__(self, model, in_dims, out_dims):
         self.in_dims = np.array(in_dims)
         self.out_dims = np.array(out_dims)
+        # how a row's outputs are read: a slice for contiguous dims (the usual m_dims, s_dims), else fancy
+        # indexing; the caller copies a slice's values
+        ol = [int(v) for v in out_dims]
+        self.out_is_slice = ol == list(range(ol[0], ol[0] + len(ol)))
+        self.out_index = slice(ol[0], ol[-1] + 1) if self.out_is_slice else self.out_dims
         self.n_in = len(in_dims)
         self.motor_out = np.array([d in model._m_dims for d in out_dims])
         self.any_motor = bool(self.motor_out.any())

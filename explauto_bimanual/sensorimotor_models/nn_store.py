@@ -49,6 +49,8 @@ _F64_EPS = float(np.finfo(np.float64).eps) / 2
 _F32_SAFE = 1e30  # squared magnitudes beyond this switch an index's scan to float64
 STRATEGIES = ("auto", "tree", "scan")
 _MIN = np.minimum.reduce  # ndarray.min without its Python-level wrapper
+_DOT = np.dot  # module-level names of the hot path's calls (one lookup, no operator dispatch)
+_MATMUL = np.matmul
 
 
 def _row_norms(diff):
@@ -76,15 +78,16 @@ class _Index:
     """One (dims, weights) view: an optional kd-tree over rows ``[0, n_tree)`` and a scan block.
 
     The scan block ``cols`` holds rows ``[n_tree, n_tree + n_cols)`` of the
-    weighted, centred view times -2, column-major, with one extra row of
-    squared norms, so that ``[q - c, 1] @ cols`` is ``|x - c|^2 - 2 (x - c).(q - c)``. A
-    ``'scan'`` index keeps it in float32 (half the bytes to stream), a
+    weighted view centred on ``c``, times -2, column-major, with one extra row of
+    squared norms, so that ``[q - c, 1] @ cols`` is ``|x - c|^2 - 2 (x - c).(q - c)``.
+    A ``'scan'`` index keeps it in float32 (half the bytes to stream), a
     ``'tree'`` index's tail in float64 (it is short; the extra precision
     settles tree-versus-tail comparisons without re-scoring).
     """
 
     __slots__ = ("dims", "weights", "offset", "mode", "tree", "n_tree", "cols", "n_cols", "r2max", "r", "dtype",
-                 "next_decision", "d", "recent", "n_recent", "qa", "dim_list")
+                 "next_decision", "d", "recent", "n_recent", "qa", "qa_head", "qc", "stage", "stage_v", "b0", "b1",
+                 "tie_coef", "dim_list")
 
     def __init__(self, dims, weights, first_rows, mode):
         dl = [int(v) for v in dims]
@@ -106,7 +109,21 @@ class _Index:
         self.next_decision = 0
         self.recent = np.zeros((4, self.d))
         self.n_recent = 0
-        self.qa = None
+        self.qc = np.empty(self.d)  # q - c, float64 (scan_values' work buffer)
+        self.stage = np.empty(self.d + 1)  # one row's [-2 (x - c), |x - c|^2] in float64 (push_one's buffer)
+        self.stage_v = self.stage[: self.d]
+        self.tie_coef = 8.0 * (self.d + 4) * _F64_EPS
+        self._set_precision()
+
+    def _set_precision(self):
+        """(Re)build what depends on the scan precision and on the largest squared norm: query vector, bound."""
+        full = np.ones(self.d + 1, dtype=self.dtype)
+        self.qa, self.qa_head = full, full[: self.d]
+        # gemv rounding: gamma_{d+1} * sum |a_i b_i| <= (d + 1) u (2 |x| |q| + |x|^2), plus the conversions
+        # of x, |x|^2 and q to the scan precision; a factor 4 of slack on top: bound = b1 |q - c| + b0
+        c = 4.0 * (self.d + 4) * (_F32_EPS if self.dtype is np.float32 else _F64_EPS)
+        self.b1 = c * 2.0 * self.r
+        self.b0 = c * self.r2max + (self.d + 4) * 1e-37
 
     def view(self, rows):
         v = rows[:, self.dims]
@@ -123,6 +140,15 @@ class _Index:
             self.dtype = dtype
         if self.cols.dtype != self.dtype or self.cols.shape[1] > 2 * max(cap, 64):
             self.cols = np.empty((self.d + 1, max(cap, 64)), dtype=self.dtype)
+        self._set_precision()
+
+    def _raise_r2max(self, m):
+        self.r2max = m
+        self.r = float(np.sqrt(m))
+        if self.dtype is np.float32 and m > _F32_SAFE:
+            self.dtype = np.float64
+            self.cols = self.cols.astype(np.float64)
+        self._set_precision()
 
     def push(self, rows):
         """Append view rows to the scan block (growing it geometrically)."""
@@ -130,11 +156,7 @@ class _Index:
         sq = np.einsum("ij,ij->i", v, v)
         m = float(sq.max()) if len(sq) else 0.0
         if m > self.r2max:
-            self.r2max = m
-            self.r = float(np.sqrt(m))
-            if self.dtype is np.float32 and m > _F32_SAFE:
-                self.dtype = np.float64
-                self.cols = self.cols.astype(np.float64)
+            self._raise_r2max(m)
         need = self.n_cols + len(v)
         if need > self.cols.shape[1]:
             cap = max(need, 2 * self.cols.shape[1])
@@ -147,37 +169,30 @@ class _Index:
 
     def push_one(self, row):
         """:meth:`push` for a single row (the online case), without the batch machinery."""
-        v = row[self.dims]  # may be a view of the store: never modified in place
-        if self.weights is not None:
-            v = v * self.weights
-        v = v - self.offset
-        sq = float(v @ v)
-        if sq > self.r2max or self.n_cols == self.cols.shape[1]:
+        v = self.stage_v
+        if self.weights is None:
+            np.subtract(row[self.dims], self.offset, out=v)
+        else:
+            np.multiply(row[self.dims], self.weights, out=v)
+            np.subtract(v, self.offset, out=v)
+        sq = float(_DOT(v, v))
+        n = self.n_cols
+        if sq > self.r2max or n == self.cols.shape[1]:
             self.push(row[None, :])
             return
-        n = self.n_cols
-        self.cols[: self.d, n] = -2.0 * v
-        self.cols[self.d, n] = sq
+        v *= -2.0
+        self.stage[self.d] = sq
+        self.cols[:, n] = self.stage
         self.n_cols = n + 1
 
     def scan_values(self, q, n=None):
         """``(values, bound, |q - c|^2)``: ``values[j] = |x_j - c|^2 - 2 (x_j - c).(q - c)`` in the
         scan precision (first ``n`` rows of the block) and a rigorous bound on any value's error."""
-        qc = q - self.offset
-        d = self.d
-        qa = self.qa
-        if qa is None or qa[0].dtype != self.dtype:
-            full = np.ones(d + 1, dtype=self.dtype)
-            qa = self.qa = (full, full[:d])
-        qa[1][...] = qc  # the block holds -2 (x - c): scaling by a power of two is exact either side
-        qa = qa[0]
-        vals = qa @ self.cols[:, : self.n_cols if n is None else n]
-        qn2 = float(qc @ qc)
-        # gemv rounding: gamma_{d+1} * sum |a_i b_i| <= (d + 1) u (2 |x| |q| + |x|^2), plus the
-        # conversions of x, |x|^2 and q to the scan precision; a factor 4 of slack on top.
-        bound = (4.0 * (d + 4) * (_F32_EPS if self.dtype is np.float32 else _F64_EPS)
-                 * (2.0 * self.r * math.sqrt(qn2) + self.r2max) + (d + 4) * 1e-37)
-        return vals, bound, qn2
+        qc = np.subtract(q, self.offset, out=self.qc)
+        self.qa_head[...] = qc  # rounded to the scan precision
+        vals = _MATMUL(self.qa, self.cols[:, : self.n_cols if n is None else n])
+        qn2 = float(_DOT(qc, qc))
+        return vals, self.b1 * math.sqrt(qn2) + self.b0, qn2
 
     def threshold(self, v, bound, qn2):
         """Scan values up to which a row may tie with one of scan value ``v`` *by the brute-force formula*.
@@ -187,7 +202,7 @@ class _Index:
         ``(d + 3) u`` on a squared distance, with slack), which can make two
         distances that differ mathematically compare equal.
         """
-        return v + 2.0 * bound + 8.0 * (self.d + 4) * _F64_EPS * max(0.0, v + bound + qn2)
+        return v + 2.0 * bound + self.tie_coef * max(0.0, v + bound + qn2)
 
     def remember(self, q):
         self.recent[self.n_recent & 3] = q
@@ -403,6 +418,7 @@ class NNStore:
             ix.tree = None
             ix.n_tree = 0
             ix.cols, ix.n_cols, ix.r2max, ix.r, ix.dtype = scan.cols, scan.n_cols, scan.r2max, scan.r, scan.dtype
+            ix._set_precision()
 
     def index(self, dims, weights=None):
         """A handle for repeated queries over ``dims`` (validated once), see :meth:`nearest`."""
@@ -442,8 +458,8 @@ class NNStore:
             j = vals.argmin()
             vj = float(vals[j])
             vals[j] = np.inf
-            thr = ix.threshold(vj, bound, qn2)
-            if _MIN(vals) > thr:
+            thr = vj + 2.0 * bound + ix.tie_coef * max(0.0, vj + bound + qn2)  # ix.threshold(vj, bound, qn2)
+            if vals[vals.argmin()] > thr:  # the runner-up (argmin is faster than min)
                 best = ix.n_tree + int(j)
                 return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
             vals[j] = vj
