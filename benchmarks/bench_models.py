@@ -8,7 +8,10 @@ kind of low-dimensional manifold the learning produces).
   (a kd-tree built from Python lists at every call) vs ``infer`` of context_nn;
   and dm given (m, s, ds) (explauto's ``infer`` dM route, same rebuild);
 * **online loop**: update + forward + inverse per step, growing to 20k tuples;
-* **scaling**: context_nn query time at 50k vs 1k tuples, and memory vs raw data.
+* **scaling**: context_nn query time at 50k vs 1k tuples, and memory vs raw data;
+  for reference, the same growth for the low-dimensional absolute map, and for
+  scipy's compiled kd-tree on the context queries' data (see
+  :func:`scaling_references`).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import time
 import numpy as np
 from explauto import SensorimotorModel
 from explauto.utils.config import make_configuration
+from scipy.spatial import cKDTree
 
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.environments.torso_env import X_LIM, Y_LIM
@@ -131,9 +135,50 @@ def run(quick=False):
         rows.append(dict(benchmark="query %s time %dk / %dk" % (label, max(sizes) // 1000, min(sizes) // 1000),
                          ratio=scale))
         print("%-44s %8s %29.2f" % (rows[-1]["benchmark"], "", scale))
+    rows += scaling_references(sizes, M_all, S_all)
 
     rows += online_loop(5000 if quick else 20000, conf, M_all, S_all)
     del rng
+    return rows
+
+
+def scaling_references(sizes, M_all, S_all):
+    """Query-time growth where it can be small, and where nothing exact is: two references for the rows above.
+
+    * the absolute map f_abs (6-D m, 4-D s): low intrinsic dimension, where the
+      store's kd-trees pay off;
+    * scipy's compiled ``cKDTree`` on the context queries' own data and dims,
+      queried in one batch (no Python overhead): how an exact kd-tree grows on
+      10-12-D intrinsic data.
+    """
+    rows = []
+    lo, hi = min(sizes), max(sizes)
+    conf, am, asv = absolute_tuples(hi + 200)
+    t = {}
+    for n in (lo, hi):
+        model = SensorimotorModel.from_configuration(conf, "context_nn", "exact")
+        model.update_batch(am[:n], asv[:n])
+        qm, qs = am[n:n + 100], asv[n:n + 100]
+        for i in range(8):  # the store times tree against scan on the first queries at each size
+            model.forward_prediction(qm[i])
+            model.inverse_prediction(qs[i])
+        t["m -> s", n] = _time_per_call(model.forward_prediction, [(x,) for x in qm], 0.3)
+        t["s -> m", n] = _time_per_call(model.inverse_prediction, [(x,) for x in qs], 0.3)
+    for label in ("m -> s", "s -> m"):
+        rows.append(dict(benchmark="absolute map %s query time %dk / %dk" % (label, hi // 1000, lo // 1000),
+                         ours_lo_s=t[label, lo], ours_hi_s=t[label, hi], ratio=t[label, hi] / t[label, lo]))
+        print("%-44s %8s %29.2f" % (rows[-1]["benchmark"], "", rows[-1]["ratio"]))
+    X = np.hstack([M_all, S_all])
+    for label, dims in (("s | (m, dm, s)", list(range(16))), ("dm | (m, s, ds)", list(range(6)) + list(range(12, 20)))):
+        per = {}
+        for n in (lo, hi):
+            tree = cKDTree(X[:n, dims], leafsize=16, balanced_tree=False, compact_nodes=False)
+            Q = X[n:n + 200, dims]
+            per[n] = min(_time_per_call(lambda: tree.query(Q, k=2), [()], 0.1) for _ in range(3)) / len(Q)
+        rows.append(dict(benchmark="scipy cKDTree %s time %dk / %dk" % (label, hi // 1000, lo // 1000),
+                         lo_s=per[lo], hi_s=per[hi], ratio=per[hi] / per[lo]))
+        print("%-44s %8s %29.2f   (%.1f -> %.1f us, batched)" % (rows[-1]["benchmark"], "", rows[-1]["ratio"],
+                                                                  1e6 * per[lo], 1e6 * per[hi]))
     return rows
 
 
