@@ -119,6 +119,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._mins = np.asarray(conf.mins, dtype=float)
         self._maxs = np.asarray(conf.maxs, dtype=float)
         self._m_dims = set(conf.m_dims)
+        self._m_shape, self._s_shape = (conf.m_ndims,), (conf.s_ndims,)
         self._store = NNStore(conf.ndims, tail_size=tail_size)
         self._plans = {}
         self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
@@ -243,7 +244,7 @@ class ContextNearestNeighbor(SensorimotorModel):
             if plan.out_is_slice:  # a copy, never a view of the store (the noise is added in place, callers own it)
                 out = out.copy()
             if plan.all_motor and self.bootstrapped_s:  # the common inverse query: one fused path
-                if self.mode == "explore" and self.sigma_explo_ratio > 0:
+                if self.mode == "explore" and self._sigma_explo_ratio > 0:
                     out += self._rng.standard_normal(len(out)) * plan.sigma
                     np.minimum(np.maximum(out, plan.lo, out=out), plan.hi, out=out)
                 return out
@@ -355,6 +356,15 @@ class ContextNearestNeighbor(SensorimotorModel):
         owner = "ContextNearestNeighbor.update"
         row = None
         if threshold is None and self.update_threshold is None:
+            if (type(m) is np.ndarray and type(s) is np.ndarray and m.dtype == _F8 and s.dtype == _F8
+                    and m.shape == self._m_shape and s.shape == self._s_shape):
+                # float64 vectors of the right lengths: written straight into the store if finite
+                row = self._store.append_pair_unchecked(m, s)
+                if row is not None:
+                    self.t += 1
+                    if not self.bootstrapped_s:
+                        self._note_s(row[self._m_shape[0]:])
+                    return True
             row = _fast_row(m, s, self.conf.m_ndims, self.conf.s_ndims)
         if row is None:  # a threshold, or input the fast path cannot vouch for: validate everything
             mv = _fast_vector(m, self.conf.m_ndims, "m", owner)
@@ -367,12 +377,15 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._store.append_unchecked(row)
         self.t += 1
         if not self.bootstrapped_s:
-            sv = row[self.conf.m_ndims:]
-            if self._first_s is None:
-                self._first_s = sv.copy()
-            elif not np.array_equal(sv, self._first_s):
-                self.bootstrapped_s = True
+            self._note_s(row[self.conf.m_ndims:])
         return True
+
+    def _note_s(self, sv):
+        """explauto's bootstrap rule: remember the first sensory vector, note the first different one."""
+        if self._first_s is None:
+            self._first_s = sv.copy()
+        elif not np.array_equal(sv, self._first_s):
+            self.bootstrapped_s = True
 
     def update_batch(self, m_list, s_list):
         """Store many tuples at once (no threshold)."""

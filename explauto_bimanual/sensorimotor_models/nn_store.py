@@ -39,7 +39,7 @@ from collections import OrderedDict
 import numpy as np
 from scipy.spatial import cKDTree
 
-from explauto_bimanual._validation import check_array, check_choice, check_int
+from explauto_bimanual._validation import all_finite, check_array, check_choice, check_int
 
 __all__ = ["NNStore", "brute_force_knn"]
 
@@ -280,6 +280,24 @@ class NNStore:
         r = check_array(row, "row", shape=(self.n_dims,), owner="NNStore.append")
         return self.append_unchecked(r)
 
+    def append_pair_unchecked(self, a, b):
+        """Append the row ``(a, b)`` if all its values are finite; return it (a view), else None (nothing added).
+
+        ``a`` and ``b`` must be float vectors whose lengths add up to ``n_dims``
+        (not checked); the row is written in place, without a concatenated copy.
+        """
+        n = self._n
+        if n == len(self._data):
+            self._grow(n + 1)
+        r = self._data[n]
+        k = len(a)
+        r[:k] = a
+        r[k:] = b
+        if not all_finite(r):
+            return None  # row n is scratch space until _n moves past it
+        self._n = n + 1
+        return r
+
     def append_unchecked(self, row):
         """Append a row already known to be a finite float vector of length ``n_dims``."""
         if self._n == len(self._data):
@@ -452,9 +470,23 @@ class NNStore:
         if self._n == 0:
             raise ValueError("NNStore.nearest: the store is empty.")
         q = q_raw * w if w is not None else q_raw
-        ix = self._index(key, dims, w, q)
+        ix = self._indexes.get(key)
+        if ix is None or (self._n >= ix.next_decision and self.strategy == "auto"):
+            ix = self._index(key, dims, w, q)  # a new index, or a tree-or-scan decision due
+        else:  # what _index does otherwise, inline (the per-query path)
+            self._indexes.move_to_end(key)
+            missing = self._n - ix.n_tree - ix.n_cols
+            if missing == 1 and ix.mode == "scan":  # the online case: one row added since the last query
+                ix.push_one(self._data[self._n - 1])
+            elif missing:
+                self._refresh(ix)
         if ix.tree is None and ix.n_cols > 1:  # the scan alone: the lean common path
-            vals, bound, qn2 = ix.scan_values(q)
+            # ix.scan_values(q), inline
+            qc = np.subtract(q, ix.offset, out=ix.qc)
+            ix.qa_head[...] = qc
+            vals = _MATMUL(ix.qa, ix.cols[:, : ix.n_cols])
+            qn2 = float(_DOT(qc, qc))
+            bound = ix.b1 * math.sqrt(qn2) + ix.b0
             j = vals.argmin()
             vj = float(vals[j])
             vals[j] = np.inf
