@@ -171,6 +171,9 @@ def test_load_rejects_other_files(tmp_path):
 @pytest.mark.parametrize("call, exc, match", [
     (lambda sm: sm.update(np.zeros(5), np.zeros(4)), ValueError, "'m' parameter"),
     (lambda sm: sm.update(np.zeros(6), [0, 0, np.nan, 0]), ValueError, "'s' parameter"),
+    (lambda sm: sm.update(np.zeros(6), np.array([0, 0, np.nan, 0])), ValueError, "'s' parameter"),
+    (lambda sm: sm.update(np.array([0, np.inf, 0, 0, 0, 0]), np.zeros(4)), ValueError, "'m' parameter"),
+    (lambda sm: sm.update(np.zeros((6, 1)), np.zeros(4)), ValueError, "'m' parameter"),
     (lambda sm: sm.infer([0, 1], [1, 2], [0.0, 0.0]), ValueError, "must not overlap"),
     (lambda sm: sm.infer([0, 12], [1], [0.0, 0.0]), ValueError, "'in_dims' parameter"),
     (lambda sm: sm.infer([0, 1], [], [0.0, 0.0]), ValueError, "'out_dims' parameter"),
@@ -187,6 +190,23 @@ def test_bad_input(call, exc, match):
     with pytest.raises(exc, match=match):
         call(sm)
     assert sm.size() == 1
+
+
+def test_rejected_update_leaves_the_stored_tuples_alone():
+    # float64 vectors are written straight into the store's buffer; a rejected one must leave no trace
+    sm = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
+    sm.update(np.ones(6), np.ones(4))
+    with pytest.raises(ValueError, match="'s' parameter"):
+        sm.update(np.full(6, 2.0), np.array([0.0, np.nan, 0.0, 0.0]))
+    m, s = sm.tuples()
+    np.testing.assert_array_equal(m, np.ones((1, 6)))
+    np.testing.assert_array_equal(s, np.ones((1, 4)))
+    np.testing.assert_array_equal(sm.forward_prediction(np.full(6, 2.0)), np.ones(4))
+    assert not sm.bootstrapped_s
+    sm.update(np.full(6, 3.0), np.full(4, 3.0))
+    m, s = sm.tuples()
+    np.testing.assert_array_equal(m[1], np.full(6, 3.0))
+    assert sm.size() == 2 and sm.bootstrapped_s
 
 
 @pytest.mark.parametrize("config", ["default", "exact", "normalized"])
