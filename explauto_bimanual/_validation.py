@@ -81,17 +81,22 @@ def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float
 
 
 _ALL = np.logical_and.reduce  # ndarray.all without its Python-level wrapper (called per query and update)
-_DOT = np.dot
 _F8 = np.dtype(np.float64)
 _SCALE = np.full(1 << 15, 2.0**-15)  # a sum of n <= 2**15 values scaled by 2**-15 cannot overflow
+_SCALES = {n: _SCALE[:n] for n in range(65)}  # the short vectors' slices, made once
 
 
 def all_finite(arr):
     """True when no value of the float array ``arr`` is NaN or infinite."""
-    if arr.dtype == _F8 and arr.ndim == 1 and len(arr) <= len(_SCALE):
+    if arr.dtype == _F8 and arr.ndim == 1:
         # one BLAS call instead of two ufunc calls: 2**-15 sum(x) is finite exactly when every value is (it
         # cannot overflow; an inf or a NaN makes it inf or NaN)
-        return math.isfinite(_DOT(arr, _SCALE[: len(arr)]))
+        n = arr.shape[0]
+        scale = _SCALES.get(n)
+        if scale is not None:
+            return math.isfinite(arr.dot(scale))
+        if n <= len(_SCALE):
+            return math.isfinite(arr.dot(_SCALE[:n]))
     return bool(_ALL(np.isfinite(arr), axis=None))
 
 

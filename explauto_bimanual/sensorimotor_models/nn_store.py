@@ -49,8 +49,7 @@ _F64_EPS = float(np.finfo(np.float64).eps) / 2
 _F32_SAFE = 1e30  # squared magnitudes beyond this switch an index's scan to float64
 STRATEGIES = ("auto", "tree", "scan")
 _MIN = np.minimum.reduce  # ndarray.min without its Python-level wrapper
-_DOT = np.dot  # module-level names of the hot path's calls (one lookup, no operator dispatch)
-_MATMUL = np.matmul
+_MATMUL = np.matmul  # the ufunc itself: no operator dispatch (and ndarray.dot, not np.dot: no __array_function__)
 
 
 def _row_norms(diff):
@@ -175,7 +174,7 @@ class _Index:
         else:
             np.multiply(row[self.dims], self.weights, out=v)
             np.subtract(v, self.offset, out=v)
-        sq = float(_DOT(v, v))
+        sq = float(v.dot(v))
         n = self.n_cols
         if sq > self.r2max or n == self.cols.shape[1]:
             self.push(row[None, :])
@@ -191,7 +190,7 @@ class _Index:
         qc = np.subtract(q, self.offset, out=self.qc)
         self.qa_head[...] = qc  # rounded to the scan precision
         vals = _MATMUL(self.qa, self.cols[:, : self.n_cols if n is None else n])
-        qn2 = float(_DOT(qc, qc))
+        qn2 = float(qc.dot(qc))
         return vals, self.b1 * math.sqrt(qn2) + self.b0, qn2
 
     def threshold(self, v, bound, qn2):
@@ -485,7 +484,7 @@ class NNStore:
             qc = np.subtract(q, ix.offset, out=ix.qc)
             ix.qa_head[...] = qc
             vals = _MATMUL(ix.qa, ix.cols[:, : ix.n_cols])
-            qn2 = float(_DOT(qc, qc))
+            qn2 = float(qc.dot(qc))
             bound = ix.b1 * math.sqrt(qn2) + ix.b0
             j = vals.argmin()
             vj = float(vals[j])

@@ -23,13 +23,13 @@ def test_all_finite_survives_an_overflowing_sum():
                 check_array(bad, "x", owner="f")
 
 
-@pytest.mark.parametrize("n", [1, 2, 6, 12, 33])
+@pytest.mark.parametrize("n", [1, 2, 6, 12, 33, 64, 65, 1000, 40000])
 def test_all_finite_of_vectors_equals_the_elementwise_test(n):
     # 1-D float64 vectors take a scaled-sum shortcut: it must agree with np.isfinite everywhere, and valid
     # vectors, however large, must not raise floating-point warnings
     rng = np.random.default_rng(n)
     for bad in (np.nan, np.inf, -np.inf):
-        for pos in range(n):
+        for pos in sorted({0, n // 2, n - 1} | set(range(min(n, 40)))):
             x = rng.normal(size=n)
             x[pos] = bad
             assert not all_finite(x)
