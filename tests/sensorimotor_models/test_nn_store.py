@@ -72,6 +72,21 @@ def test_fast_nearest_equals_brute_force(problem):
         assert store.nearest(handle, q, return_distance=False) == i
 
 
+@settings(max_examples=150, deadline=None)
+@given(problems())
+def test_online_nearest_equals_brute_force(problem):
+    # one append, one query, as in an online learning loop (each query has exactly one row to take in)
+    data, dims, _, weights, queries, options, _ = problem
+    store = NNStore(data.shape[1], **options)
+    handle = store.index(dims, weights)
+    for r, row in enumerate(data):
+        store.append(row)
+        q = queries[r % len(queries)]
+        i, d = store.nearest(handle, q)
+        bi, bd = brute_force_knn(data[: r + 1], q, dims, 1, weights)
+        assert (i, d) == (bi[0], bd[0])
+
+
 @pytest.mark.parametrize("strategy", STRATEGIES)
 @pytest.mark.parametrize("scale", [1e-30, 1.0, 1e25])
 def test_exact_at_extreme_magnitudes(strategy, scale):
