@@ -124,6 +124,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._plans = {}
         self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
         self._fwd_plan = self._inv_plan = None  # forward_prediction's and inverse_prediction's
+        self._handles = {}  # tuple(in_dims) -> store index handle (nearest_index)
         self.t = 0
         self.bootstrapped_s = False
         self._first_s = None
@@ -152,6 +153,7 @@ class ContextNearestNeighbor(SensorimotorModel):
     def _forget_plans(self):
         self._plans = {}
         self._plans_by_id = {}
+        self._handles = {}
         self._fwd_plan = self._inv_plan = None
 
     # ------------------------------------------------------------------ helpers
@@ -325,6 +327,31 @@ class ContextNearestNeighbor(SensorimotorModel):
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         return self._store.knn(xv, in_dims, k=k, weights=self._weights(in_dims))
+
+    def nearest_index(self, in_dims, x):
+        """Index of the stored tuple nearest to the single query ``x`` on ``in_dims`` (the model's metric).
+
+        The same answer as ``nearest(in_dims, x)[0][0]`` (exact, ties by the
+        lowest index), through a cached index handle: for queries repeated
+        many times, e.g. a prediction error per observation.
+        """
+        owner = "ContextNearestNeighbor.nearest_index"
+        try:
+            key = tuple(in_dims)
+            handle = self._handles.get(key)
+        except TypeError:
+            key = handle = None
+        if handle is None:
+            dims = self._check_dim_list(in_dims, "in_dims", owner)
+            handle = self._store.index(dims, self._weights(dims))
+            if key is not None:
+                if len(self._handles) >= 64:
+                    self._handles.clear()
+                self._handles[key] = handle
+        xv = _fast_vector(x, len(handle[1]), "x", owner)
+        if self.t == 0:
+            raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
+        return self._store.nearest(handle, xv, return_distance=False)
 
     def tuples(self):
         """All stored tuples as ``(m, s)`` arrays (copies)."""

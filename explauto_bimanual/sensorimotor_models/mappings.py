@@ -40,7 +40,7 @@ import numpy as np
 from explauto.utils.config import make_configuration
 
 from explauto_bimanual._io import load_npz, save_npz
-from explauto_bimanual._validation import check_array, check_int, check_real
+from explauto_bimanual._validation import all_finite, check_array, check_int, check_real
 
 from .context_nn import ContextNearestNeighbor
 
@@ -65,6 +65,9 @@ ALPHA_LIM = np.pi / 4
 
 _FORMAT = "explauto-bimanual/sensorimotor-map"
 _VERSION = 1
+
+
+_F8 = np.dtype(np.float64)
 
 
 class Layout:
@@ -202,6 +205,24 @@ def _stack_batch(values, widths, owner):
     shape, e.g. (n_sips, 2)), batched when its trailing axes hold ``w``
     (shape (Q, ...)); single blocks are broadcast over the batch.
     """
+    # the common case, single blocks: converted as check_array does, one concatenation, one finiteness
+    # test; anything else (a batch, a bad value) is left to the general path below, which names the problem
+    parts = []
+    for v, w in zip(values, widths):
+        if type(v) is not np.ndarray or v.dtype != _F8:
+            if isinstance(v, (str, bytes)):
+                break
+            try:
+                v = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                break
+        if v.size != w:
+            break
+        parts.append(v.reshape(w))
+    else:
+        x = np.concatenate(parts)
+        if all_finite(x):
+            return x
     parts = []
     batch = None
     for v, w in zip(values, widths):
@@ -510,8 +531,12 @@ class SensoryMap(_Map):
         names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
         outs = ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
         x = _stack_batch(vals, [self.layout.width(n) for n in names], type(self).__name__)
-        idx, _ = self.model.nearest(self.layout.of(*names), x)
-        pred = self.model.store.data[int(np.ravel(idx)[0]), self.layout.of(*outs)]
+        in_dims = self.layout.of(*names)
+        if x.ndim == 1:
+            i = self.model.nearest_index(in_dims, x)
+        else:  # a batch: the first observation's error (as before)
+            i = int(np.ravel(self.model.nearest(in_dims, x)[0])[0])
+        pred = self.model.store.data[i, self.layout.of(*outs)]
         obs = [target_pos, target_vel] + ([[alpha]] if self.rotation else [])
         o = _stack_batch(obs, [self.layout.width(n) for n in outs], type(self).__name__)
         diff = pred - o
