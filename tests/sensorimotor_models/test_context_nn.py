@@ -311,3 +311,24 @@ def test_changing_noise_or_normalisation_after_queries_takes_effect():
         data = sm.store.data[:, CONF.m_dims]
         want = np.lexsort((np.arange(len(data)), np.linalg.norm((data - x) * w, axis=1)))[0]
         np.testing.assert_array_equal(sm.forward_prediction(x), sm.store.data[want, CONF.s_dims])
+
+
+def test_nearest_index_equals_nearest():
+    conf = make_configuration([-1.0] * 6, [1.0] * 6, [-20.0] * 4, [20.0] * 4)  # unequal ranges: weights matter
+    sm, _, m, s = fed(conf=conf, sigma_explo_ratio=0.0, random_state=0)
+    with pytest.raises(ExplautoBootstrapError):
+        ContextNearestNeighbor(conf).nearest_index([0, 1], [0.0, 0.0])
+    rng = np.random.default_rng(3)
+    dims = [0, 7, 2, 9]
+    for flag in (False, True, False):  # switching the metric must reach the cached handle
+        sm.normalize = flag
+        for _ in range(20):
+            x = rng.uniform(-1, 1, len(dims)) * np.where(np.array(dims) >= 6, 20.0, 1.0)
+            assert sm.nearest_index(dims, x) == sm.nearest(dims, x)[0][0]
+            assert sm.nearest_index(tuple(dims), list(x)) == sm.nearest(dims, x)[0][0]
+    for bad, exc, match in (([0.0, 0.0, 0.0], ValueError, "'x' parameter"), ([0, 0, np.nan, 0], ValueError, "'x'"),
+                            ("abcd", TypeError, "'x' parameter")):
+        with pytest.raises(exc, match=match):
+            sm.nearest_index(dims, bad)
+    with pytest.raises(ValueError, match="'in_dims' parameter"):
+        sm.nearest_index([0, 0, 1], [0.0, 0.0, 0.0])
