@@ -137,11 +137,16 @@ class _Map:
         self.model.mode = value
 
     def _query(self, in_names, in_values, out_names):
-        in_dims = self.layout.of(*in_names)
-        X = _stack_batch(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)
-        single = X.ndim == 1
-        out = self.model.infer_batch(in_dims, self.layout.of(*out_names), X[None] if single else X)
-        return out[0] if single else out
+        key = (tuple(in_names), tuple(out_names))
+        cache = self.__dict__.setdefault("_query_dims", {})
+        dims = cache.get(key)
+        if dims is None:  # the same list objects every time: the model's query plans are found by identity
+            dims = cache[key] = (self.layout.of(*in_names), self.layout.of(*out_names),
+                                 [self.layout.width(n) for n in in_names])
+        X = _stack_batch(in_values, dims[2], type(self).__name__)
+        if X.ndim == 1:
+            return self.model.infer(dims[0], dims[1], X)
+        return self.model.infer_batch(dims[0], dims[1], X)
 
     def _certainty(self, in_names, in_values, normalized=True):
         X = _stack_batch(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)

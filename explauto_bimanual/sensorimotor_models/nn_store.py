@@ -609,7 +609,7 @@ class NNStore:
         if ix.n_cols:
             vals, bound, qn2 = ix.scan_values(q)
             if len(vals) > k:
-                kth = float(np.partition(vals, k - 1)[k - 1])
+                kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])
                 part = np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))
             else:
                 part = np.arange(len(vals))
