@@ -1000,13 +1000,28 @@ class TorsoWorld(PhysicsWorld):
         return tuple(j for j, slot in enumerate(self._motor_slots) if order[slot] is self._servos[j])
 
     def _replace_constraints(self, old, new):
-        """Swap the space's constraint sequence ``old`` for ``new``, keeping Chipmunk's solving order."""
+        """Swap the space's constraint sequence ``old`` for ``new``, keeping Chipmunk's solving order.
+
+        Only the suffix from the first differing slot is touched. Chipmunk
+        deletes a constraint by moving its array's last entry into the gap;
+        while the whole old suffix goes, that only moves suffix entries (taken
+        from the end backwards, each removal is a pop). The common prefix stays
+        in place and the new suffix is appended in order: the same array as
+        removing and re-adding everything.
+        Adding and removing reset no constraint state; the order of the bodies'
+        constraint lists changes, and Chipmunk only uses those for sleeping and
+        for order-free "are these bodies jointed" tests.
+        """
         if _cp_constraint_ops is not None:
             add, remove = _cp_constraint_ops[0], _cp_constraint_ops[1]
             cp = self._space._space
-            for c in old:
+            k = 0
+            n = min(len(old), len(new))
+            while k < n and old[k] is new[k]:
+                k += 1
+            for c in reversed(old[k:]):
                 remove(cp, c._constraint)
-            for c in new:
+            for c in new[k:]:
                 add(cp, c._constraint)
         else:  # pragma: no cover - other pymunk builds (pymunk's own bookkeeping)
             self._space.remove(*old)

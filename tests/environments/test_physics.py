@@ -456,6 +456,25 @@ def test_servos_take_the_motors_place_in_the_solving_order_and_give_it_back():
     assert _constraint_handles(w) == built
 
 
+def test_servo_swaps_keep_the_solving_order_whatever_the_joint_sets():
+    # a swap only rewrites the constraint array from the first changed slot: check every kind of sequence
+    w = TorsoWorld()
+    built = [_handle(c) for c in w._constraint_list]
+    rng = np.random.default_rng(0)
+    for joints in ([3, 4, 5], [0, 1, 2], [5], [0], list(range(6)), [2, 3], [4, 5], [0, 5], [1]):
+        w.engage_servos(joints, rng.uniform(-0.5, 0.5, len(joints)))  # engaging releases the previous set first
+        want = [_handle(w._servos[j]) if j in joints else built[slot] for j, slot in enumerate(w._motor_slots)]
+        got = _constraint_handles(w)
+        assert [got[slot] for slot in w._motor_slots] == want
+        assert [h for i, h in enumerate(got) if i not in w._motor_slots] == \
+            [h for i, h in enumerate(built) if i not in w._motor_slots]
+        if rng.random() < 0.5:
+            w.release_servos()
+            assert _constraint_handles(w) == built
+    w.release_servos()
+    assert _constraint_handles(w) == built
+
+
 def _relative_speeds(w):
     vel = w.body_velocities()[: w.n_joints, 2]
     return vel - np.where(w._has_parent, vel[w._parent_index], 0.0)
