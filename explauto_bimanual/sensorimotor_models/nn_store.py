@@ -3,7 +3,7 @@
 :class:`NNStore` keeps rows of a fixed width in one growing numpy array
 (append is amortised O(1)). Queries name the dimensions to compare (any
 subset, in any order) and optional per-dimension weights; for each such
-(dims, weights) key the store keeps an *index* that answers in one of two ways:
+(dims, weights) key the store keeps an *index* that answers in one of three ways:
 
 * ``'tree'``: a :class:`scipy.spatial.cKDTree` over the rows seen when it was
   last built, plus a scan of the rows appended since (at most ``tail_size``;
@@ -11,16 +11,24 @@ subset, in any order) and optional per-dimension weights; for each such
   (logarithmic in the number of rows for low-dimensional data) plus the scan.
 * ``'scan'``: one matrix-vector product over every row, in float32, column-major
   (a BLAS ``gemv`` streaming ``4 (d + 1)`` bytes per row).
+* ``'slab'``: the same scan columns, sorted by the view coordinate of largest
+  spread (merged in from a tail of at most ``tail_size`` rows), and a 1-NN query
+  scans only the rows whose coordinate lies within ``r0`` of the query's, plus
+  the tail. A row outside that slab is farther than ``r0``; once the best
+  candidate is provably nearer than that, the answer is exact, else the whole
+  block is scanned. ``r0`` follows the recent nearest distances. In 4-6
+  dimensions this scans a quarter of the rows or less (k-NN queries scan all).
 
-Both scans compute ``|x|^2 - 2 x.q`` in float32 and keep every row within a
+All scans compute ``|x|^2 - 2 x.q`` in float32 and keep every row within a
 rigorous float32 error bound of the smallest value as a candidate; candidates
 are then re-scored in float64 with the brute-force formula, so float32 never
 decides an answer. In high intrinsic dimension a kd-tree has to visit most of
 its leaves (at 20 000 uniform 12-D rows cKDTree takes ~100 us per query, the
-scan ~17 us), in low dimension the tree wins at large sizes: with
-``strategy='auto'`` (default) an index starts as a scan and, each time its row
-count has doubled past ``auto_min_rows``, times both ways on a few probe queries
-and keeps the faster. The choice only changes speed, never an answer.
+scan ~17 us), in low dimension the tree or the slab wins at large sizes:
+with ``strategy='auto'`` (default) an index starts as a scan and, each time its
+row count has doubled past ``auto_min_rows``, times the ways (the slab only for
+views of at most 8 dims) on a few probe queries and keeps the fastest. The
+choice only changes speed, never an answer.
 
 Results are **exact**: the same neighbours, in the same order, as a brute-force
 scan ``d_i = sqrt(sum_d ((X[i, d] - q_d) w_d)^2)`` sorted by ``(d_i, i)``, i.e.
@@ -47,7 +55,8 @@ _REL_TOL = 1e-9
 _F32_EPS = float(np.finfo(np.float32).eps) / 2  # unit roundoff 2**-24
 _F64_EPS = float(np.finfo(np.float64).eps) / 2
 _F32_SAFE = 1e30  # squared magnitudes beyond this switch an index's scan to float64
-STRATEGIES = ("auto", "tree", "scan")
+STRATEGIES = ("auto", "tree", "scan", "slab")
+_SLAB_MAX_DIMS = 8  # 'auto' also times a slab index for views of at most this many dims
 _MIN = np.minimum.reduce  # ndarray.min without its Python-level wrapper
 _MATMUL = np.matmul  # the ufunc itself: no operator dispatch (and ndarray.dot, not np.dot: no __array_function__)
 
@@ -86,7 +95,7 @@ class _Index:
 
     __slots__ = ("dims", "weights", "offset", "mode", "tree", "n_tree", "cols", "n_cols", "r2max", "r", "dtype",
                  "next_decision", "d", "recent", "n_recent", "qa", "qa_head", "qc", "stage", "stage_v", "b0", "b1",
-                 "tie_coef", "dim_list")
+                 "tie_coef", "dim_list", "skey", "sorder", "scols", "kdim", "kbuf", "r0")
 
     def __init__(self, dims, weights, first_rows, mode):
         dl = [int(v) for v in dims]
@@ -100,7 +109,7 @@ class _Index:
         self.mode = mode
         self.tree = None
         self.n_tree = 0
-        self.dtype = np.float32 if mode == "scan" else np.float64
+        self.dtype = np.float64 if mode == "tree" else np.float32
         self.cols = np.empty((self.d + 1, 64), dtype=self.dtype)
         self.n_cols = 0
         self.r2max = 0.0
@@ -112,7 +121,15 @@ class _Index:
         self.stage = np.empty(self.d + 1)  # one row's [-2 (x - c), |x - c|^2] in float64 (push_one's buffer)
         self.stage_v = self.stage[: self.d]
         self.tie_coef = 8.0 * (self.d + 4) * _F64_EPS
+        # 'slab' mode: rows [0, n_tree) sorted by view coordinate kdim (keys skey, row indices sorder, scan
+        # columns scols); r0 is the slab half-width that the next query tries first
+        self.skey = self.sorder = self.scols = self.r0 = None
+        self.kdim = 0
+        self.kbuf = np.empty(2)
         self._set_precision()
+
+    def drop_slab(self):
+        self.skey = self.sorder = self.scols = self.r0 = None
 
     def _set_precision(self):
         """(Re)build what depends on the scan precision and on the largest squared norm: query vector, bound."""
@@ -146,7 +163,11 @@ class _Index:
         self.r = float(np.sqrt(m))
         if self.dtype is np.float32 and m > _F32_SAFE:
             self.dtype = np.float64
-            self.cols = self.cols.astype(np.float64)
+            cols = np.empty(self.cols.shape)
+            cols[:, : self.n_cols] = self.cols[:, : self.n_cols]  # (the rest is unwritten memory)
+            self.cols = cols
+            if self.scols is not None:
+                self.scols = self.scols.astype(np.float64)
         self._set_precision()
 
     def push(self, rows):
@@ -209,6 +230,8 @@ class _Index:
 
     def nbytes(self):
         total = self.cols.nbytes
+        if self.scols is not None:
+            total += self.scols.nbytes + self.skey.nbytes + self.sorder.nbytes
         if self.tree is not None:
             total += self.tree.data.nbytes + self.tree.indices.nbytes + _tree_node_bytes(self.tree)
         return total
@@ -222,16 +245,17 @@ class NNStore:
     n_dims : int
         Width of a row.
     tail_size : int, default=1024
-        In ``'tree'`` mode: rows appended since the tree was built that are
-        scanned; more trigger a rebuild at the next query of that index.
+        In ``'tree'`` and ``'slab'`` modes: rows appended since the tree was
+        built (the slab sorted) that are scanned; more trigger a rebuild (a
+        merge) at the next query of that index.
     max_indexes : int, default=16
         Indexes (one per distinct (dims, weights) queried) kept; the least
         recently used is dropped beyond that.
     leafsize : int, default=16
         cKDTree leaf size.
-    strategy : {'auto', 'tree', 'scan'}, default='auto'
+    strategy : {'auto', 'tree', 'scan', 'slab'}, default='auto'
         How indexes answer (see the module docstring). ``'auto'`` picks per
-        index by timing both on probe queries; answers are the same either way.
+        index by timing them on probe queries; answers are the same either way.
     auto_min_rows : int, default=4096
         With ``'auto'``, indexes below this many rows always scan; the first
         timing happens at this size, then at every doubling.
@@ -331,7 +355,7 @@ class NNStore:
         return self._data.nbytes + sum(ix.nbytes() for ix in self._indexes.values())
 
     def index_modes(self):
-        """``{(dims, weights): 'tree' or 'scan'}`` for the indexes currently kept (diagnostics)."""
+        """``{(dims, weights): 'tree', 'scan' or 'slab'}`` for the indexes currently kept (diagnostics)."""
         return {key: ix.mode for key, ix in self._indexes.items()}
 
     # ------------------------------------------------------------------ indexes
@@ -353,7 +377,8 @@ class NNStore:
     def _index(self, key, dims, weights, q):
         ix = self._indexes.get(key)
         if ix is None:
-            ix = _Index(np.array(dims), weights, self._data[: self._n], "tree" if self.strategy == "tree" else "scan")
+            mode = self.strategy if self.strategy in ("tree", "slab") else "scan"
+            ix = _Index(np.array(dims), weights, self._data[: self._n], mode)
             ix.next_decision = self.auto_min_rows
             self._indexes[key] = ix
             while len(self._indexes) > self.max_indexes:
@@ -377,6 +402,8 @@ class NNStore:
         covered = ix.n_tree + ix.n_cols
         if ix.mode == "tree" and n - ix.n_tree > self.tail_size:
             self._build_tree(ix)
+        elif ix.mode == "slab" and n - ix.n_tree > self.tail_size:
+            self._merge_slab(ix)
         elif n - covered == 1:
             ix.push_one(self._data[covered])
         else:
@@ -390,8 +417,106 @@ class NNStore:
         ix.tree = self._new_tree(ix)
         ix.clear_scan(self._n, np.float64, self.tail_size + 1)
 
+    def _slab_columns(self, ix, v):
+        """Scan columns ``[-2 (v - c); |v - c|^2]`` of view rows ``v`` (raising the index's bound first)."""
+        vc = v - ix.offset
+        sq = np.einsum("ij,ij->i", vc, vc)
+        m = float(sq.max()) if len(sq) else 0.0
+        if m > ix.r2max:
+            ix._raise_r2max(m)
+        block = np.empty((ix.d + 1, len(v)), dtype=ix.dtype)
+        block[: ix.d] = -2.0 * vc.T
+        block[ix.d] = sq
+        return block
+
+    def _build_slab(self, ix):
+        """Sort every row into ``ix``'s slab block, by the view coordinate of largest spread (empty tail)."""
+        n = self._n
+        v = ix.view(self._data[:n])
+        ix.kdim = int(np.argmax(v.std(axis=0))) if n > 1 else 0
+        keys = np.ascontiguousarray(v[:, ix.kdim])
+        order = np.argsort(keys, kind="stable")
+        ix.scols = self._slab_columns(ix, v[order])
+        ix.skey, ix.sorder = keys[order], order.astype(np.int64)
+        ix.n_tree, ix.n_cols = n, 0
+
+    def _merge_slab(self, ix):
+        """Move the tail's rows into the sorted slab block (a linear merge; a first build sorts everything)."""
+        if ix.skey is None:
+            self._build_slab(ix)
+            return
+        n0, n = ix.n_tree, self._n
+        v = ix.view(self._data[n0:n])
+        keys = np.ascontiguousarray(v[:, ix.kdim])
+        order = np.argsort(keys, kind="stable")
+        block = self._slab_columns(ix, v[order])
+        pos = ix.skey.searchsorted(keys[order], side="right")
+        ix.skey = np.insert(ix.skey, pos, keys[order])
+        ix.sorder = np.insert(ix.sorder, pos, order + n0)
+        ix.scols = np.insert(ix.scols, pos, block, axis=1)
+        ix.n_tree, ix.n_cols = n, 0
+
+    def _slab_nearest(self, ix, q_raw, q, return_distance=True):
+        """Exact 1-NN with a slab index: scan the sorted rows whose key is within ``r0`` of the query's, and the tail.
+
+        Every row outside the slab is farther than ``r0`` on one coordinate, so
+        farther than the best candidate once its distance is (provably, with
+        the scan's error bound) below ``r0``; otherwise the whole block is
+        scanned. ``r0`` follows the recent nearest distances (1.25x, decaying).
+        """
+        qc = np.subtract(q, ix.offset, out=ix.qc)
+        ix.qa_head[...] = qc
+        qn2 = float(qc.dot(qc))
+        bound = ix.b1 * math.sqrt(qn2) + ix.b0
+        nt, qa = ix.n_tree, ix.qa
+        r0 = ix.r0
+        vt = _MATMUL(qa, ix.cols[:, : ix.n_cols]) if ix.n_cols else None
+        jt = int(vt.argmin()) if vt is not None else -1
+        vtb = float(vt[jt]) if vt is not None else math.inf
+        if r0 is None:
+            lo, hi = 0, nt
+        else:
+            qk = float(q[ix.kdim])
+            buf = ix.kbuf
+            buf[0] = qk - r0
+            buf[1] = qk + r0
+            lo, hi = ix.skey.searchsorted(buf).tolist()
+        while True:
+            vs = _MATMUL(qa, ix.scols[:, lo:hi])
+            js = int(vs.argmin()) if hi > lo else -1
+            vsb = float(vs[js]) if js >= 0 else math.inf
+            vbest = min(vsb, vtb)
+            # an upper bound on the best candidate's squared distance
+            upper = (vbest + qn2 + bound + 1e-9 * (abs(vbest) + qn2)) * (1.0 + 1e-9) + 1e-300
+            if lo == 0 and hi == nt:
+                break
+            # rows outside the slab: |key - q_k| > r0, less the rounding of the keys and of q_k -+ r0
+            r_safe = r0 - 8.0 * _F64_EPS * (abs(qk) + r0)
+            if r_safe > 0.0 and upper < r_safe * r_safe:
+                break
+            lo, hi = 0, nt  # the slab was too narrow for this query: scan the whole block
+        d_best = math.sqrt(max(upper, 0.0))
+        ix.r0 = 2.0 * d_best if r0 is None else max(0.98 * r0, 1.25 * d_best)
+        thr = vbest + 2.0 * bound + ix.tie_coef * max(0.0, vbest + bound + qn2)
+        if vsb <= vtb:  # the runner-up: the slab's second or the tail's first
+            vs[js] = math.inf
+            second = min(float(vs[vs.argmin()]) if hi - lo > 1 else math.inf, vtb)
+            vs[js] = vsb
+        else:
+            vt[jt] = math.inf
+            second = min(float(vt[vt.argmin()]) if len(vt) > 1 else math.inf, vsb)
+            vt[jt] = vtb
+        if second > thr:
+            best = int(ix.sorder[lo + js]) if vsb <= vtb else nt + jt
+            return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
+        idx = ix.sorder[lo + np.flatnonzero(vs <= thr)]
+        if vt is not None:
+            idx = np.concatenate([idx, nt + np.flatnonzero(vt <= thr)])
+        best, dist = self._rescore_min(ix, idx, q_raw)
+        return (best, dist) if return_distance else best
+
     def _decide(self, ix):
-        """Time the tree and the scan on recent queries; keep the faster (answers are equal)."""
+        """Time tree, scan (and slab, in few dims) on recent queries; keep the fastest (answers are equal)."""
         n = self._n
         ix.next_decision = 2 * n
         tree = self._new_tree(ix)
@@ -405,6 +530,18 @@ class NNStore:
         # and misled: off the data's manifold a kd-tree can be 30x slower than on it.
         probes = ix.recent
         rounds = {"tree": [], "scan": []}
+        slab = None
+        if ix.d <= _SLAB_MAX_DIMS:
+            slab = _Index(ix.dim_list, ix.weights, self._data[:0], "slab")
+            slab.offset = ix.offset
+            self._build_slab(slab)
+            raw = probes if ix.weights is None else probes / ix.weights  # only rescoring reads them
+            rounds["slab"] = []
+
+            def run_slab():
+                for q, qr in zip(probes, raw):
+                    self._slab_nearest(slab, qr, q, return_distance=False)
+                    tail.scan_values(q)[0].argmin()
 
         def run_tree():
             for q in probes:
@@ -417,19 +554,29 @@ class NNStore:
                 vals.argmin()
                 vals.min()
 
-        for _ in range(2):  # warm both (a fresh tree is cold in cache, the scan block was just written)
-            run_tree()
-            run_scan()
+        runs = [("tree", run_tree), ("scan", run_scan)] + ([("slab", run_slab)] if slab is not None else [])
+        for _ in range(2):  # warm all (a fresh tree is cold in cache, the scan block was just written)
+            for _, fn in runs:
+                fn()
         for r in range(7):
-            for name, fn in (("tree", run_tree), ("scan", run_scan))[:: 1 if r % 2 else -1]:
+            for name, fn in runs[:: 1 if r % 2 else -1]:
                 t0 = time.perf_counter()
                 fn()
                 rounds[name].append(time.perf_counter() - t0)
-        t_tree, t_scan = float(np.median(rounds["tree"])), float(np.median(rounds["scan"]))
-        if t_tree < t_scan:
+        med = {name: float(np.median(t)) for name, t in rounds.items()}
+        choice = min(med, key=med.get)
+        ix.drop_slab()
+        if choice == "tree":
             ix.mode = "tree"
             ix.tree = tree
             ix.clear_scan(n, np.float64, self.tail_size + 1)
+        elif choice == "slab":
+            ix.mode = "slab"
+            ix.tree = None
+            ix.skey, ix.sorder, ix.scols, ix.kdim, ix.r0 = slab.skey, slab.sorder, slab.scols, slab.kdim, slab.r0
+            ix.n_tree, ix.n_cols, ix.r2max, ix.r, ix.dtype = n, 0, slab.r2max, slab.r, slab.dtype
+            ix.cols = np.empty((ix.d + 1, max(64, self.tail_size + 1)), dtype=ix.dtype)
+            ix._set_precision()
         else:
             ix.mode = "scan"
             ix.tree = None
@@ -479,7 +626,7 @@ class NNStore:
                 ix.push_one(self._data[self._n - 1])
             elif missing:
                 self._refresh(ix)
-        if ix.tree is None and ix.n_cols > 1:  # the scan alone: the lean common path
+        if ix.n_tree == 0 and ix.n_cols > 1:  # the scan alone: the lean common path
             # ix.scan_values(q), inline
             qc = np.subtract(q, ix.offset, out=ix.qc)
             ix.qa_head[...] = qc
@@ -496,6 +643,8 @@ class NNStore:
             vals[j] = vj
             best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
             return (best, dist) if return_distance else best
+        if ix.scols is not None:
+            return self._slab_nearest(ix, q_raw, q, return_distance)
         best = -1
         if ix.tree is not None:
             if ix.n_tree >= 2:
@@ -606,7 +755,16 @@ class NNStore:
                 else:
                     i = i[:k]
             cand.append(i)
-        if ix.n_cols:
+        if ix.scols is not None:  # a slab index: its sorted block and its tail, as one scan
+            vals, bound, qn2 = ix.scan_values(q)  # the tail (sets the query vector)
+            vals = np.concatenate([_MATMUL(ix.qa, ix.scols), vals])
+            rows = np.concatenate([ix.sorder, np.arange(ix.n_tree, ix.n_tree + ix.n_cols)])
+            if len(vals) > k:
+                kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])
+                cand.append(rows[np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))])
+            else:
+                cand.append(rows)
+        elif ix.n_cols:
             vals, bound, qn2 = ix.scan_values(q)
             if len(vals) > k:
                 kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])

@@ -130,21 +130,25 @@ def test_ties_made_by_the_reference_formulas_rounding(strategy):
         assert store.nearest(store.index([0, 1]), np.array(q))[0] == bi[0]
 
 
-def test_auto_strategy_answers_like_both_fixed_ones():
-    # 10-D uniform rows: whichever way 'auto' picks, every answer equals the fixed strategies' bit for bit
+@pytest.mark.parametrize("n_dims", [3, 10])
+def test_auto_strategy_answers_like_the_fixed_ones(n_dims):
+    # uniform rows: whichever way 'auto' picks, every answer equals the fixed strategies' bit for bit (in 3-D
+    # the slab is a candidate too)
     rng = np.random.default_rng(4)
-    data = rng.random((5000, 10))
-    queries = rng.random((30, 10))
+    data = rng.random((5000, n_dims))
+    queries = rng.random((30, n_dims))
     answers = []
     for strategy in STRATEGIES:
-        store = NNStore(10, strategy=strategy, auto_min_rows=500)
-        handle = store.index(range(10))
+        store = NNStore(n_dims, strategy=strategy, auto_min_rows=500)
+        handle = store.index(range(n_dims))
         for r in range(len(data)):
             store.append(data[r])
             if r % 250 == 0:
                 store.nearest(handle, queries[r % 30])
-        answers.append(([store.nearest(handle, q) for q in queries], store.knn(queries, range(10), k=4)))
-        assert set(store.index_modes().values()) <= {"tree", "scan"}
+        answers.append(([store.nearest(handle, q) for q in queries], store.knn(queries, range(n_dims), k=4)))
+        assert set(store.index_modes().values()) <= {"tree", "scan", "slab"}
+        if strategy != "auto":
+            assert set(store.index_modes().values()) == {strategy}
     for other in answers[1:]:
         assert other[0] == answers[0][0]
         np.testing.assert_array_equal(other[1][0], answers[0][1][0])
@@ -222,3 +226,29 @@ def test_empty_store():
 def test_unknown_strategy():
     with pytest.raises(ValueError, match="'strategy' parameter.*'kdtree'"):
         NNStore(2, strategy="kdtree")
+
+
+def test_slab_index_is_exact_when_its_radius_guess_fails():
+    rng = np.random.default_rng(7)
+    data = rng.random((3000, 5))
+    store = NNStore(5, strategy="slab", tail_size=40)
+    store.extend(data[:2900])
+    handle = store.index([0, 2, 4])
+    store.nearest(handle, data[0, [0, 2, 4]])
+    ix = store._indexes[handle[0]]
+    assert ix.mode == "slab" and ix.n_tree == 2900 and np.all(np.diff(ix.skey) >= 0)
+    assert sorted(ix.sorder.tolist()) == list(range(2900))
+    for r in range(2900, 3000):
+        store.append(data[r])
+        cases = ((rng.random(3), None), (rng.random(3), 1e-9), (rng.random(3) + 5.0, 0.01), (data[r, [0, 2, 4]], 0.0))
+        for q, r0 in cases:
+            if r0 is not None:
+                ix.r0 = r0  # a slab too narrow (or empty): the block must be scanned after all
+            bi, bd = brute_force_knn(data[: r + 1], q, [0, 2, 4])
+            assert store.nearest(handle, q) == (bi[0], bd[0])
+            i, d = store.knn(q, [0, 2, 4], k=3)
+            bi, bd = brute_force_knn(data[: r + 1], q, [0, 2, 4], k=3)
+            np.testing.assert_array_equal(i, bi)
+            np.testing.assert_array_equal(d, bd)
+    assert ix.n_tree > 2900  # the tail was merged in
+    assert store.nbytes() > store._data.nbytes + ix.scols.nbytes + ix.skey.nbytes + ix.sorder.nbytes - 1
