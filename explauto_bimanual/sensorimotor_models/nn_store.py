@@ -618,7 +618,7 @@ class NNStore:
         q = q_raw * w if w is not None else q_raw
         ix = self._indexes.get(key)
         if ix is None or (self._n >= ix.next_decision and self.strategy == "auto"):
-            ix = self._index(key, dims, w, q)  # a new index, or a tree-or-scan decision due
+            ix = self._index(key, dims, w, q)  # a new index, or a tree/scan/slab decision due
         else:  # what _index does otherwise, inline (the per-query path)
             self._indexes.move_to_end(key)
             missing = self._n - ix.n_tree - ix.n_cols
