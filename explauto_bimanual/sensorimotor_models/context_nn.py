@@ -98,9 +98,6 @@ class ContextNearestNeighbor(SensorimotorModel):
                  random_state=None, tail_size=512, bootstrap_random=True):
         SensorimotorModel.__init__(self, conf)
         owner = "ContextNearestNeighbor"
-        self._plans = {}
-        self._plans_by_id = {}
-        self._fwd_plan = self._inv_plan = None
         self._sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
         self._normalize = bool(normalize)
         self.k = check_int(k, "k", low=1, high=10**6, owner=owner)

@@ -116,6 +116,9 @@ class _Map:
         self.model = ContextNearestNeighbor(self.layout.conf(), sigma_explo_ratio=sigma_explo_ratio,
                                             normalize=normalize, k=k, update_threshold=update_threshold,
                                             random_state=random_state, bootstrap_random=False)
+        # (in names, out names) -> (in dims, out dims, in widths): the same list objects on every query, so
+        # that the model finds its query plans by identity
+        self._query_dims = {}
 
     # the explauto model's conf describes the layout
     @property
@@ -138,11 +141,10 @@ class _Map:
 
     def _query(self, in_names, in_values, out_names):
         key = (tuple(in_names), tuple(out_names))
-        cache = self.__dict__.setdefault("_query_dims", {})
-        dims = cache.get(key)
-        if dims is None:  # the same list objects every time: the model's query plans are found by identity
-            dims = cache[key] = (self.layout.of(*in_names), self.layout.of(*out_names),
-                                 [self.layout.width(n) for n in in_names])
+        dims = self._query_dims.get(key)
+        if dims is None:
+            dims = self._query_dims[key] = (self.layout.of(*in_names), self.layout.of(*out_names),
+                                            [self.layout.width(n) for n in in_names])
         X = _stack_batch(in_values, dims[2], type(self).__name__)
         if X.ndim == 1:
             return self.model.infer(dims[0], dims[1], X)

@@ -170,21 +170,28 @@ class _Index:
                 self.scols = self.scols.astype(np.float64)
         self._set_precision()
 
-    def push(self, rows):
-        """Append view rows to the scan block (growing it geometrically)."""
-        v = self.view(rows) - self.offset
-        sq = np.einsum("ij,ij->i", v, v)
+    def columns(self, v):
+        """Scan columns ``[-2 (v - c); |v - c|^2]`` of view rows ``v`` (raising the error bound first)."""
+        vc = v - self.offset
+        sq = np.einsum("ij,ij->i", vc, vc)
         m = float(sq.max()) if len(sq) else 0.0
         if m > self.r2max:
             self._raise_r2max(m)
-        need = self.n_cols + len(v)
+        block = np.empty((self.d + 1, len(v)), dtype=self.dtype)
+        block[: self.d] = -2.0 * vc.T
+        block[self.d] = sq
+        return block
+
+    def push(self, rows):
+        """Append view rows to the scan block (growing it geometrically)."""
+        block = self.columns(self.view(rows))
+        need = self.n_cols + block.shape[1]
         if need > self.cols.shape[1]:
             cap = max(need, 2 * self.cols.shape[1])
             new = np.empty((self.d + 1, cap), dtype=self.dtype)
             new[:, : self.n_cols] = self.cols[:, : self.n_cols]
             self.cols = new
-        self.cols[: self.d, self.n_cols:need] = -2.0 * v.T
-        self.cols[self.d, self.n_cols:need] = sq
+        self.cols[:, self.n_cols:need] = block
         self.n_cols = need
 
     def push_one(self, row):
@@ -417,18 +424,6 @@ class NNStore:
         ix.tree = self._new_tree(ix)
         ix.clear_scan(self._n, np.float64, self.tail_size + 1)
 
-    def _slab_columns(self, ix, v):
-        """Scan columns ``[-2 (v - c); |v - c|^2]`` of view rows ``v`` (raising the index's bound first)."""
-        vc = v - ix.offset
-        sq = np.einsum("ij,ij->i", vc, vc)
-        m = float(sq.max()) if len(sq) else 0.0
-        if m > ix.r2max:
-            ix._raise_r2max(m)
-        block = np.empty((ix.d + 1, len(v)), dtype=ix.dtype)
-        block[: ix.d] = -2.0 * vc.T
-        block[ix.d] = sq
-        return block
-
     def _build_slab(self, ix):
         """Sort every row into ``ix``'s slab block, by the view coordinate of largest spread (empty tail)."""
         n = self._n
@@ -436,7 +431,7 @@ class NNStore:
         ix.kdim = int(np.argmax(v.std(axis=0))) if n > 1 else 0
         keys = np.ascontiguousarray(v[:, ix.kdim])
         order = np.argsort(keys, kind="stable")
-        ix.scols = self._slab_columns(ix, v[order])
+        ix.scols = ix.columns(v[order])
         ix.skey, ix.sorder = keys[order], order.astype(np.int64)
         ix.n_tree, ix.n_cols = n, 0
 
@@ -449,7 +444,7 @@ class NNStore:
         v = ix.view(self._data[n0:n])
         keys = np.ascontiguousarray(v[:, ix.kdim])
         order = np.argsort(keys, kind="stable")
-        block = self._slab_columns(ix, v[order])
+        block = ix.columns(v[order])
         pos = ix.skey.searchsorted(keys[order], side="right")
         ix.skey = np.insert(ix.skey, pos, keys[order])
         ix.sorder = np.insert(ix.sorder, pos, order + n0)
@@ -464,15 +459,11 @@ class NNStore:
         the scan's error bound) below ``r0``; otherwise the whole block is
         scanned. ``r0`` follows the recent nearest distances (1.25x, decaying).
         """
-        qc = np.subtract(q, ix.offset, out=ix.qc)
-        ix.qa_head[...] = qc
-        qn2 = float(qc.dot(qc))
-        bound = ix.b1 * math.sqrt(qn2) + ix.b0
+        vt, bound, qn2 = ix.scan_values(q)  # the tail (it also sets the query vector qa)
         nt, qa = ix.n_tree, ix.qa
         r0 = ix.r0
-        vt = _MATMUL(qa, ix.cols[:, : ix.n_cols]) if ix.n_cols else None
-        jt = int(vt.argmin()) if vt is not None else -1
-        vtb = float(vt[jt]) if vt is not None else math.inf
+        jt = int(vt.argmin()) if len(vt) else -1
+        vtb = float(vt[jt]) if jt >= 0 else math.inf
         if r0 is None:
             lo, hi = 0, nt
         else:
@@ -497,7 +488,7 @@ class NNStore:
             lo, hi = 0, nt  # the slab was too narrow for this query: scan the whole block
         d_best = math.sqrt(max(upper, 0.0))
         ix.r0 = 2.0 * d_best if r0 is None else max(0.98 * r0, 1.25 * d_best)
-        thr = vbest + 2.0 * bound + ix.tie_coef * max(0.0, vbest + bound + qn2)
+        thr = ix.threshold(vbest, bound, qn2)
         if vsb <= vtb:  # the runner-up: the slab's second or the tail's first
             vs[js] = math.inf
             second = min(float(vs[vs.argmin()]) if hi - lo > 1 else math.inf, vtb)
@@ -509,9 +500,7 @@ class NNStore:
         if second > thr:
             best = int(ix.sorder[lo + js]) if vsb <= vtb else nt + jt
             return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
-        idx = ix.sorder[lo + np.flatnonzero(vs <= thr)]
-        if vt is not None:
-            idx = np.concatenate([idx, nt + np.flatnonzero(vt <= thr)])
+        idx = np.concatenate([ix.sorder[lo + np.flatnonzero(vs <= thr)], nt + np.flatnonzero(vt <= thr)])
         best, dist = self._rescore_min(ix, idx, q_raw)
         return (best, dist) if return_distance else best
 
@@ -627,16 +616,11 @@ class NNStore:
             elif missing:
                 self._refresh(ix)
         if ix.n_tree == 0 and ix.n_cols > 1:  # the scan alone: the lean common path
-            # ix.scan_values(q), inline
-            qc = np.subtract(q, ix.offset, out=ix.qc)
-            ix.qa_head[...] = qc
-            vals = _MATMUL(ix.qa, ix.cols[:, : ix.n_cols])
-            qn2 = float(qc.dot(qc))
-            bound = ix.b1 * math.sqrt(qn2) + ix.b0
+            vals, bound, qn2 = ix.scan_values(q)
             j = vals.argmin()
             vj = float(vals[j])
             vals[j] = np.inf
-            thr = vj + 2.0 * bound + ix.tie_coef * max(0.0, vj + bound + qn2)  # ix.threshold(vj, bound, qn2)
+            thr = ix.threshold(vj, bound, qn2)
             if vals[vals.argmin()] > thr:  # the runner-up (argmin is faster than min)
                 best = ix.n_tree + int(j)
                 return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
@@ -755,23 +739,16 @@ class NNStore:
                 else:
                     i = i[:k]
             cand.append(i)
-        if ix.scols is not None:  # a slab index: its sorted block and its tail, as one scan
-            vals, bound, qn2 = ix.scan_values(q)  # the tail (sets the query vector)
-            vals = np.concatenate([_MATMUL(ix.qa, ix.scols), vals])
-            rows = np.concatenate([ix.sorder, np.arange(ix.n_tree, ix.n_tree + ix.n_cols)])
+        if ix.n_cols or ix.scols is not None:
+            vals, bound, qn2 = ix.scan_values(q)  # the tail (it also sets the query vector qa)
+            rows = np.arange(ix.n_tree, ix.n_tree + ix.n_cols)
+            if ix.scols is not None:  # a slab index: its sorted block and its tail, as one scan
+                vals = np.concatenate([_MATMUL(ix.qa, ix.scols), vals])
+                rows = np.concatenate([ix.sorder, rows])
             if len(vals) > k:
                 kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])
-                cand.append(rows[np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))])
-            else:
-                cand.append(rows)
-        elif ix.n_cols:
-            vals, bound, qn2 = ix.scan_values(q)
-            if len(vals) > k:
-                kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])
-                part = np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))
-            else:
-                part = np.arange(len(vals))
-            cand.append(part + ix.n_tree)
+                rows = rows[np.flatnonzero(vals <= ix.threshold(kth, bound, qn2))]
+            cand.append(rows)
         idx = np.concatenate(cand) if len(cand) > 1 else cand[0]
         dist = self._distances(ix, idx, q_raw)  # exact re-scoring with the brute-force formula
         order = np.lexsort((idx, dist))[:k]
