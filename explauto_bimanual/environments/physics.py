@@ -237,11 +237,14 @@ class ObjectSpec:
 
     ``kind`` is 'box' (``size`` = side), 'circle' (``size`` = radius) or
     'triangle' (``size`` = base = height, isosceles, apex up). The body origin
-    is the bounding-box centre, as in the original (for the triangle that is
-    not the centroid). ``marker`` is the second object SIP (s7): a corner for
-    box and triangle, rotating with the object; for the circle a lateral point
-    at (-radius, 0) in *world* axes (it does not rotate, as in the original's
-    "laterals" mode), unless ``marker_rotates`` is set.
+    is the centre of mass (the centroid, for the triangle a third of the height
+    above the base): Chipmunk turns a body about its centre of gravity, and
+    only a body whose centre of gravity is its origin reads back exactly the
+    pose it was given. ``marker`` is the second object SIP (s7): a corner for
+    box and triangle (the bottom-left one), rotating with the object; for the
+    circle a lateral point at (-radius, 0) in *world* axes (it does not
+    rotate, as in the original's "laterals" mode), unless ``marker_rotates``
+    is set.
     """
 
     kind: str
@@ -256,8 +259,8 @@ class ObjectSpec:
             h = self.size / 2
             return [(-h, -h), (h, -h), (h, h), (-h, h)]
         if self.kind == "triangle":
-            h = self.size / 2
-            return [(-h, -h), (0.0, h), (h, -h)]
+            h, third = self.size / 2, self.size / 3  # the centroid lies a third of the height above the base
+            return [(-h, -third), (0.0, 2 * third), (h, -third)]
         return None
 
 
@@ -270,7 +273,7 @@ def make_object(kind, size=None, marker_rotates=None):
     if kind == "box":
         return ObjectSpec("box", size, (-size / 2, -size / 2), True if marker_rotates is None else marker_rotates)
     if kind == "triangle":
-        return ObjectSpec("triangle", size, (-size / 2, -size / 2),
+        return ObjectSpec("triangle", size, (-size / 2, -size / 3),
                           True if marker_rotates is None else marker_rotates)
     return ObjectSpec("circle", size, (-size, 0.0), False if marker_rotates is None else marker_rotates)
 
@@ -408,8 +411,7 @@ class PhysicsWorld:
         self._fast_step = _space_step_fn(space)
         if self.object_spec is not None:
             body = self._new_body("object", self.object_damping, self.angular_damping)
-            body.position = self._initial_object_pose[:2]
-            body.angle = self._initial_object_pose[2]
+            _set_pose(body, self._initial_object_pose)
             shape = _object_shape(body, self.object_spec)
             shape.density = self.object_spec.density
             shape.friction = self.friction
@@ -493,8 +495,7 @@ class PhysicsWorld:
 
     def _apply_state(self, state):
         for body, pose, vel in zip(self._bodies, state.poses, state.velocities):
-            body.position = (float(pose[0]), float(pose[1]))
-            body.angle = float(pose[2])
+            _set_pose(body, pose)
             body.velocity = (float(vel[0]), float(vel[1]))
             body.angular_velocity = float(vel[2])
         for motor, rate in zip(self._motors, state.motor_rates):
@@ -530,8 +531,7 @@ class PhysicsWorld:
                              "y in (%g, %g). Got %r instead." % (type(self).__name__, xmin, xmax, ymin, ymax,
                                                                  (x, y, a)))
         b = self._object_body
-        b.position = (x, y)
-        b.angle = a
+        _set_pose(b, (x, y, a))
         b.velocity = (0.0, 0.0)
         b.angular_velocity = 0.0
         self._space.reindex_shapes_for_body(b)
@@ -663,6 +663,17 @@ class PhysicsWorld:
         snapshot = state.pop("_snapshot")
         self.__dict__.update(state)
         self._build(snapshot)
+
+
+def _set_pose(body, pose):
+    """Put ``body``'s origin at (x, y) with ``angle``.
+
+    The angle goes first: Chipmunk turns a body about its centre of gravity,
+    so setting it after the position would move the origin of a body whose
+    centre of gravity is not its origin.
+    """
+    body.angle = float(pose[2])
+    body.position = (float(pose[0]), float(pose[1]))
 
 
 def _detach_space(space, servos=()):
@@ -866,8 +877,7 @@ class TorsoWorld(PhysicsWorld):
                 body = self._new_body("%s_link%d" % (side, i), damping, self.angular_damping)
                 phi += float(angles[self.arm_slices[k]][i])
                 direction = np.array([-math.sin(phi), math.cos(phi)])
-                body.position = tuple(joint + direction * length / 2)
-                body.angle = phi
+                _set_pose(body, (*(joint + direction * length / 2), phi))
                 w = length * arm.width_ratio
                 shape = _box_shape(body, (w / 2, length / 2))
                 shape.density = 1.0
@@ -1059,8 +1069,7 @@ class TorsoWorld(PhysicsWorld):
                 body = self._links[j]
                 phi += float(angles[j])
                 direction = np.array([-math.sin(phi), math.cos(phi)])
-                body.position = tuple(joint + direction * length / 2)
-                body.angle = phi
+                _set_pose(body, (*(joint + direction * length / 2), phi))
                 body.velocity = (0.0, 0.0)
                 body.angular_velocity = 0.0
                 self._space.reindex_shapes_for_body(body)

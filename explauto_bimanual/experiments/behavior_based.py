@@ -41,7 +41,7 @@ from .goal_babbling import ContextGoalBabbling
 __all__ = ["BehaviorBasedBabbling", "GRASP_DISTANCE"]
 
 #: Reflex hand distance from the object centre per object (half width at the centre's height).
-GRASP_DISTANCE = {"box": 0.35, "circle": 0.45, "triangle": 0.225}
+GRASP_DISTANCE = {"box": 0.35, "circle": 0.45, "triangle": 0.3}
 
 
 @register_experiment
