@@ -14,9 +14,15 @@ provides:
 * checkpoints to a directory and exact resume: :meth:`checkpoint` writes every
   component's state (npz + JSON, atomically, never pickle) every
   ``checkpoint_every`` iterations; :meth:`resume` rebuilds the experiment from
-  the directory's ``config.json`` and continues. The world is canonicalised at
-  every checkpoint (see ``PhysicsWorld.snapshot``), so an interrupted and
-  resumed run gives the same models and logs as an uninterrupted one.
+  the directory's ``config.json`` and continues.
+
+A run gives the same models and logs, bit for bit, with or without
+checkpoints and when killed and resumed: the world is rebuilt from its state
+(canonicalised, see ``PhysicsWorld.snapshot``) every ``canonical_every``
+iterations in every run, and checkpoints are written only there. A rebuilt
+world forgets Chipmunk's warm-start caches (contact and joint impulses), which
+no saved state can hold, so a checkpoint taken anywhere else would make the
+resumed run, or the run that wrote it, differ from one without checkpoints.
 
 Subclasses implement ``_iteration()`` (one step of the algorithm),
 ``_evaluate()`` (a list of per-test errors) and ``_components()`` (the
@@ -89,6 +95,9 @@ class BimanualExperiment(Experiment):
 
     #: Name of the experiment kind in ``config.json``.
     kind = "base"
+    #: Iterations between canonicalisations of the world (the only steps where checkpoints are written): a
+    #: rebuild costs about a millisecond, so the fast-iterating algorithms space them further apart.
+    canonical_every = 10
 
     def _setup_common(self, config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
                       th_error):
@@ -164,7 +173,7 @@ class BimanualExperiment(Experiment):
                 bar.update(1)
                 if self.log.eval_errors:
                     bar.set_postfix(error="%.3f" % np.mean(self.log.eval_errors[-1]), refresh=False)
-                if self.checkpoint_dir and self.checkpoint_every and self.current_step % self.checkpoint_every == 0:
+                if self.checkpoint_dir and self.checkpoint_every and self._checkpoint_due(self.current_step):
                     self.checkpoint()
                 if self.th_error is not None and self.log.eval_errors and \
                         np.mean(self.log.eval_errors[-1]) < self.th_error:
@@ -184,6 +193,19 @@ class BimanualExperiment(Experiment):
         self.notifications.queue.clear()
         self._iteration()
         self._update_logs()
+        if self.current_step % self.canonical_every == 0:
+            self._canonicalize()
+
+    def _checkpoint_due(self, step):
+        """Checkpoints go at the first canonical step at or after each multiple of ``checkpoint_every``."""
+        every, canonical = self.checkpoint_every, self.canonical_every
+        return step % canonical == 0 and step // every > (step - canonical) // every
+
+    def _canonicalize(self):
+        """Rebuild every world the run continues from out of its own state (see the module docstring)."""
+        robot = getattr(self, "robot", None)
+        if robot is not None:
+            robot.snapshot()
 
     # ------------------------------------------------------------------ to implement
     def _iteration(self):  # pragma: no cover - abstract

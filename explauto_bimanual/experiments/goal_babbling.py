@@ -89,6 +89,7 @@ class ContextGoalBabbling(BimanualExperiment):
     """
 
     kind = "context_goal_babbling"
+    canonical_every = 20  # an iteration is one delta command (~1.5 ms), a rebuild ~1 ms
 
     def __init__(self, environment_config="delta", sensorimotor_model=("context_nn", "default"),
                  interest_model=("context_discretized_progress", "default"), *, p_abs=1 / 6, schedule="random",

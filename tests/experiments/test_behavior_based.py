@@ -33,14 +33,21 @@ def test_reacher_inverse_is_accurate(reachers):
 
 
 def test_behavior_based_babbling_learns_the_bimanual_map():
-    xp = BehaviorBasedBabbling("box", random_state=0, eval_every=60, pretrain_iterations=1500)
-    xp.run(241)
-    errors = [float(np.mean(e)) for e in xp.log.eval_errors]
-    angles = [float(np.mean(a)) for a in xp.log.logs["eval_angle"]]
-    assert errors[-1] < 0.75 * errors[0]
-    assert angles[-1] < angles[0]
-    assert xp.bimanual.size() == 241
-    assert xp.log.counts["choice"] == 241
+    """Over three seeds (one seed's curve is an anecdote: a trajectory can lose its grasp for a while)."""
+    first, last, first_angle, last_angle = [], [], [], []
+    for seed in range(3):
+        xp = BehaviorBasedBabbling("box", random_state=seed, eval_every=60, pretrain_iterations=1500)
+        xp.run(241)
+        errors = [float(np.mean(e)) for e in xp.log.eval_errors]
+        angles = [float(np.mean(a)) for a in xp.log.logs["eval_angle"]]
+        first.append(errors[0])
+        last.append(errors[-1])
+        first_angle.append(angles[0])
+        last_angle.append(angles[-1])
+        assert xp.bimanual.size() == 241
+        assert xp.log.counts["choice"] == 241
+    assert np.mean(last) < 0.75 * np.mean(first)
+    assert np.mean(last_angle) < np.mean(first_angle)
 
 
 def test_original_options_run():

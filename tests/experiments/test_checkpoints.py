@@ -51,43 +51,60 @@ def model_arrays(xp):
     return {k: v for k, v in arrays.items() if not k.startswith("log/")}
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_resume_after_kill_is_exact(case, tmp_path):
-    cls_name, kwargs, n_iter, kill_at = CASES[case]
-    cls = {"ContextGoalBabbling": ContextGoalBabbling, "EventBasedLearning": EventBasedLearning,
-           "BehaviorBasedBabbling": BehaviorBasedBabbling}[cls_name]
-    reference = cls(checkpoint_dir=tmp_path / "uninterrupted", progress=False, **kwargs)
-    reference.run(n_iter)
-    killed_dir = tmp_path / "killed"
-    run_and_kill(cls_name, kwargs, killed_dir, kill_at)
-    resumed = BimanualExperiment.resume(killed_dir)
-    every = kwargs["checkpoint_every"]
-    assert resumed.current_step == (kill_at // every) * every
-    resumed.run(n_iter)
-    a, b = model_arrays(reference), model_arrays(resumed)
+def assert_same_run(a_xp, b_xp):
+    a, b = model_arrays(a_xp), model_arrays(b_xp)
     assert a.keys() == b.keys()
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    assert reference.log.eval_errors == resumed.log.eval_errors
-    assert reference.log.eval_at == resumed.log.eval_at
-    ref_logs, res_logs = reference.log.logs, resumed.log.logs
-    assert ref_logs.keys() == res_logs.keys()
-    for topic in ref_logs:
-        np.testing.assert_array_equal(ref_logs[topic], res_logs[topic], err_msg=topic)
+    assert a_xp.log.eval_errors == b_xp.log.eval_errors
+    assert a_xp.log.eval_at == b_xp.log.eval_at
+    a_logs, b_logs = a_xp.log.logs, b_xp.log.logs
+    assert a_logs.keys() == b_logs.keys()
+    for topic in a_logs:
+        np.testing.assert_array_equal(a_logs[topic], b_logs[topic], err_msg=topic)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_checkpointed_and_resumed_runs_equal_a_run_without_checkpoints(case, tmp_path):
+    cls_name, kwargs, n_iter, kill_at = CASES[case]
+    cls = {"ContextGoalBabbling": ContextGoalBabbling, "EventBasedLearning": EventBasedLearning,
+           "BehaviorBasedBabbling": BehaviorBasedBabbling}[cls_name]
+    plain = cls(progress=False, **{k: v for k, v in kwargs.items() if k != "checkpoint_every"})
+    plain.run(n_iter)
+    checkpointed = cls(checkpoint_dir=tmp_path / "uninterrupted", progress=False, **kwargs)
+    checkpointed.run(n_iter)
+    assert_same_run(plain, checkpointed)
+    killed_dir = tmp_path / "killed"
+    run_and_kill(cls_name, kwargs, killed_dir, kill_at)
+    resumed = BimanualExperiment.resume(killed_dir)
+    every, canonical = kwargs["checkpoint_every"], cls.canonical_every
+    written = [t for t in range(1, kill_at + 1) if t % canonical == 0 and t // every > (t - canonical) // every]
+    assert resumed.current_step == written[-1]
+    resumed.run(n_iter)
+    assert_same_run(plain, resumed)
+
+
+def test_checkpoints_go_to_the_first_canonical_step_after_each_period(tmp_path):
+    xp = EventBasedLearning("box", random_state=0, eval_every=0, n_tests=5, reacher_samples=500,
+                            checkpoint_dir=tmp_path / "run", checkpoint_every=7, progress=False)
+    assert xp.canonical_every == 10
+    assert [t for t in range(1, 60) if xp._checkpoint_due(t)] == [10, 20, 30, 40, 50]
+    xp.checkpoint_every = 25
+    assert [t for t in range(1, 110) if xp._checkpoint_due(t)] == [30, 50, 80, 100]
 
 
 def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
     d = tmp_path / "run"
     xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
-    xp.run(10)
+    xp.run(20)
     before = sorted(os.listdir(d))
     stamps = {f: os.path.getmtime(d / f) for f in before}
     other = ContextGoalBabbling(random_state=1, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
     with pytest.raises(CheckpointError, match="another configuration"):
-        other.run(10)
+        other.run(20)
     same = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
     with pytest.raises(CheckpointError, match="resume"):
-        same.run(10)
+        same.run(20)
     assert sorted(os.listdir(d)) == before
     assert {f: os.path.getmtime(d / f) for f in before} == stamps
     with pytest.raises(CheckpointError, match="not a checkpoint directory"):
@@ -99,11 +116,11 @@ def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
 def test_checkpoints_are_safe_npz_and_pruned(tmp_path):
     d = tmp_path / "run"
     xp = ContextGoalBabbling(random_state=0, eval_every=5, checkpoint_dir=d, checkpoint_every=5)
-    xp.run(30)
+    xp.run(60)
     ckpts = sorted(f for f in os.listdir(d) if f.startswith("ckpt-"))
-    assert ckpts == ["ckpt-000000025.npz", "ckpt-000000030.npz"]
+    assert ckpts == ["ckpt-000000040.npz", "ckpt-000000060.npz"]  # the canonical steps: every 20
     with np.load(d / ckpts[-1], allow_pickle=False) as data:
         assert "__meta__" in data.files
-    assert json.loads((d / "latest.json").read_text())["step"] == 30
+    assert json.loads((d / "latest.json").read_text())["step"] == 60
     with pytest.raises(Exception, match="random_state"):
         ContextGoalBabbling(random_state=None, checkpoint_dir=tmp_path / "x", checkpoint_every=5)
