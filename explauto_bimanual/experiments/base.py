@@ -81,7 +81,9 @@ class BimanualExperiment(Experiment):
     --------------------------------------
     random_state : int, optional
         Seed of the experiment; every component draws from its own stream
-        derived from it. Required for checkpointing (it must be reproducible).
+        derived from it. ``None`` draws one seed from numpy's global generator
+        (so ``numpy.random.seed`` makes the run reproducible). An int is
+        required for checkpointing (resume must replay the run).
     progress : bool or None, default=None
         tqdm bar: None = only on a TTY.
     checkpoint_dir : str, optional

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
@@ -122,7 +122,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
                       interest_model=[im_name, im_conf], reacher_samples=reacher_samples, normalize=bool(normalize),
                       n_neighbors=n_neighbors, eval_every=eval_every,
                       random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
-        seeds = _spawn(np.random.default_rng(random_state), 10)
+        seeds = _spawn(check_random_state(random_state, owner=owner), 10)
         robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
         self._robot = robot
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[0] % 2**31),

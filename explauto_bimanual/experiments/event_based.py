@@ -25,7 +25,7 @@ import itertools
 
 import numpy as np
 
-from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
 
@@ -332,7 +332,7 @@ class EventBasedLearning(BimanualExperiment):
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**6, owner=owner)
         self.test_events = check_choice(test_events, "test_events", ("contact", "all"), owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
-        seeds = _spawn(np.random.default_rng(random_state), 6)
+        seeds = _spawn(check_random_state(random_state, owner=owner), 6)
         env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
         robot = env.robot
         self.learner = EventLearner(robot.sensor.n_sips, targets=targets, actuators=actuators, triples_for=triples_for,

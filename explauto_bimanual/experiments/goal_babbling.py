@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
@@ -116,7 +116,7 @@ class ContextGoalBabbling(BimanualExperiment):
                                             owner=owner)
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
-        rng0 = np.random.default_rng(random_state)
+        rng0 = check_random_state(random_state, owner=owner)
         seeds = _spawn(rng0, 8)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         _check_delta_env(env, owner)
@@ -396,7 +396,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**5, owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
-        rng0 = np.random.default_rng(random_state)
+        rng0 = check_random_state(random_state, owner=owner)
         seeds = _spawn(rng0, 6)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         if getattr(env, "mode", None) != "absolute":
