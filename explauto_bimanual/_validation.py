@@ -8,6 +8,7 @@ helpers, so errors read the same everywhere::
 
 from __future__ import annotations
 
+import collections.abc
 import math
 import numbers
 
@@ -16,6 +17,7 @@ import numpy as np
 __all__ = [
     "check_array",
     "check_choice",
+    "check_dims",
     "check_int",
     "check_random_state",
     "check_real",
@@ -55,6 +57,9 @@ def _msg(name, owner, expected, value):
     return "The %r parameter%s must be %s. Got %s instead." % (name, where, expected, _fmt(value))
 
 
+_NUMERIC_KINDS = frozenset("biuf")
+
+
 def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float):
     """Validate a numeric array and return a fresh float copy.
 
@@ -65,13 +70,17 @@ def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float
     finite : bool
         Reject NaN and infinities.
     """
+    expected = "a numeric array" + ("" if shape is None else " of shape %s" % (shape,))
     if isinstance(value, (str, bytes)):
-        raise TypeError(_msg(name, owner, "a numeric array", value))
+        raise TypeError(_msg(name, owner, expected, value))
     try:
-        arr = np.array(value, dtype=dtype)
+        raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+        # numbers only: numpy would parse strings such as '0.5' (and object arrays hide anything)
+        if raw.dtype.kind not in _NUMERIC_KINDS:
+            raise TypeError
+        arr = np.array(raw, dtype=dtype)
     except (TypeError, ValueError):
-        raise TypeError(_msg(name, owner, "a numeric array" + ("" if shape is None else " of shape %s" % (shape,)),
-                             value)) from None
+        raise TypeError(_msg(name, owner, expected, value)) from None
     if shape is not None:
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
             raise ValueError(_msg(name, owner, _expected_array(finite, shape), value))
@@ -130,6 +139,24 @@ def check_int(value, name, *, low=None, high=None, owner=None):
     if (low is not None and v < low) or (high is not None and v > high):
         raise ValueError(_msg(name, owner, expected, value))
     return v
+
+
+def check_dims(values, name, *, n, owner=None, allow_empty=True):
+    """Validate a sequence of distinct integer indices in ``[0, n)``; return a list of ints.
+
+    Integers only (``range``, lists or arrays of ints): a float such as 0.5
+    is refused rather than truncated.
+    """
+    expected = "a sequence of distinct ints in [0, %d)%s" % (n, "" if allow_empty else ", not empty")
+    if isinstance(values, (str, bytes)) or not isinstance(values, (collections.abc.Iterable, np.ndarray)):
+        raise TypeError(_msg(name, owner, expected, values))
+    items = list(values)
+    if any(isinstance(v, bool) or not isinstance(v, numbers.Integral) for v in items):
+        raise TypeError(_msg(name, owner, expected, values))
+    dims = [int(v) for v in items]
+    if (not dims and not allow_empty) or len(set(dims)) != len(dims) or any(d < 0 or d >= n for d in dims):
+        raise ValueError(_msg(name, owner, expected, values))
+    return dims
 
 
 def check_choice(value, name, choices, *, owner=None):

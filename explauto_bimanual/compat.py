@@ -47,6 +47,8 @@ import types
 
 import numpy
 
+from explauto_bimanual._validation import check_dims
+
 __all__ = [
     "EXPLAUTO_VERSION",
     "SUPPORTED_PYTHON",
@@ -318,7 +320,7 @@ def _discrete_progress_sample_given_context(self, c, c_dims, space):
     from explauto.utils import discrete_random_draw
 
     n_dims = len(space.cardinalities)
-    c_dims = [int(d) for d in c_dims]
+    c_dims = check_dims(c_dims, "c_dims", n=n_dims, owner="DiscreteProgress.sample_given_context")
     free_dims = sorted(set(range(n_dims)) - set(c_dims))
     value = numpy.zeros(n_dims)
     value[c_dims] = c

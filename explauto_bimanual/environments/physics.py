@@ -121,6 +121,13 @@ WALLS = (
 #: Inner free arena (x_min, x_max, y_min, y_max).
 ARENA = (-3.0, 3.0, -0.8, 4.8)
 
+#: Bounds of the physical parameters a user may set: beyond them Chipmunk's solver diverges or asserts
+#: (the original's values are well inside: links 0.5-0.7, gravity 0.001, pusher radius 0.2).
+LINK_LENGTH_RANGE = (0.05, 3.0)
+MAX_GRAVITY = 100.0
+MAX_PUSHER_RADIUS = 1.0
+OBJECT_SIZE_RANGE = (0.05, 2.0)
+
 #: Collision group shared by the torso, the arm bases and the first links (Box2D group -1).
 _GROUP_TORSO = 1
 #: Group of every link when self-collisions are off.
@@ -159,7 +166,8 @@ class ArmSpec:
                 raise ValueError("The %r parameter of ArmSpec must have one entry per link (%d). Got %r instead."
                                  % (name, n, getattr(self, name)))
         for length in self.lengths:
-            check_real(length, "lengths", low=0.0, low_inclusive=False, owner="ArmSpec")
+            check_real(length, "lengths", low=LINK_LENGTH_RANGE[0], high=LINK_LENGTH_RANGE[1], owner="ArmSpec")
+        check_real(self.width_ratio, "width_ratio", low=0.0, low_inclusive=False, high=1.0, owner="ArmSpec")
         if any(lo >= hi for lo, hi in zip(self.joint_mins, self.joint_maxs)):
             raise ValueError("ArmSpec joint limits must satisfy joint_mins < joint_maxs. Got %r and %r instead."
                              % (self.joint_mins, self.joint_maxs))
@@ -253,6 +261,15 @@ class ObjectSpec:
     marker_rotates: bool = True
     density: float = 1.0
 
+    def __post_init__(self):
+        check_choice(self.kind, "kind", OBJECTS, owner="ObjectSpec")
+        check_real(self.size, "size", low=OBJECT_SIZE_RANGE[0], high=OBJECT_SIZE_RANGE[1], owner="ObjectSpec")
+        check_real(self.density, "density", low=0.0, low_inclusive=False, high=1e3, owner="ObjectSpec")
+        marker = check_array(self.marker, "marker", shape=(2,), owner="ObjectSpec")
+        if np.abs(marker).max() > 2 * self.size:
+            raise ValueError("The 'marker' parameter of ObjectSpec must lie on the object (within %g of its centre). "
+                             "Got %r instead." % (2 * self.size, self.marker))
+
     def vertices(self):
         """Polygon vertices in body coordinates (None for the circle)."""
         if self.kind == "box":
@@ -269,7 +286,7 @@ def make_object(kind, size=None, marker_rotates=None):
     check_choice(kind, "object", tuple(OBJECTS), owner="make_object")
     if size is None:
         size = {"box": 0.70, "circle": 0.45, "triangle": 0.9}[kind]
-    size = check_real(size, "object_size", low=0.0, low_inclusive=False, owner="make_object")
+    size = check_real(size, "object_size", low=OBJECT_SIZE_RANGE[0], high=OBJECT_SIZE_RANGE[1], owner="make_object")
     if kind == "box":
         return ObjectSpec("box", size, (-size / 2, -size / 2), True if marker_rotates is None else marker_rotates)
     if kind == "triangle":
@@ -338,7 +355,10 @@ class PhysicsWorld:
         self.dt = check_real(dt, "dt", low=0.0, low_inclusive=False, high=0.1, owner=owner)
         self.n_substeps = check_int(n_substeps, "n_substeps", low=1, high=1000, owner=owner)
         self.iterations = check_int(iterations, "iterations", low=1, high=10000, owner=owner)
-        self.gravity = tuple(check_array(gravity, "gravity", shape=(2,), owner=owner))
+        self.gravity = tuple(float(v) for v in check_array(gravity, "gravity", shape=(2,), owner=owner))
+        if np.hypot(*self.gravity) > MAX_GRAVITY:
+            raise ValueError("The 'gravity' parameter of %s must have a norm of at most %g (the original's is "
+                             "0.001). Got %r instead." % (owner, MAX_GRAVITY, self.gravity))
         self.friction = check_real(friction, "friction", low=0.0, owner=owner)
         self.object_damping = check_real(object_damping, "object_damping", low=0.0, owner=owner)
         self.angular_damping = check_real(angular_damping, "angular_damping", low=0.0, owner=owner)
@@ -351,6 +371,8 @@ class PhysicsWorld:
             raise TypeError("The 'obj' parameter of %s must be None, 'none', one of %s or an ObjectSpec. "
                             "Got %r instead." % (owner, list(OBJECTS), obj))
         self._initial_object_pose = tuple(check_array(object_pose, "object_pose", shape=(3,), owner=owner))
+        if self.walls and self.object_spec is not None:
+            _check_in_arena(self._initial_object_pose, "object_pose", owner)
         self.body_names = []
         self._steps = 0
         self._build(None)
@@ -491,6 +513,10 @@ class PhysicsWorld:
                              "this world needs (%d, 3), (%d, 3), (%d,)" % (
                                  type(self).__name__, state.poses.shape, state.velocities.shape,
                                  state.motor_rates.shape, n, n, len(self._motors)))
+        if not (np.all(np.isfinite(state.poses)) and np.all(np.isfinite(state.velocities))
+                and np.all(np.isfinite(state.motor_rates))) or state.steps < 0:
+            raise ValueError("The 'state' parameter of %s.restore must hold finite poses, velocities and motor rates "
+                             "and a non-negative step count" % type(self).__name__)
         self._build(state.copy())
 
     def _apply_state(self, state):
@@ -524,12 +550,10 @@ class PhysicsWorld:
         """Teleport the object to ``pose`` = (x, y, angle) and stop it."""
         if self._object_body is None:
             raise RuntimeError("this world has no object (obj=None)")
-        x, y, a = check_array(pose, "pose", shape=(3,), owner="%s.set_object_pose" % type(self).__name__)
-        xmin, xmax, ymin, ymax = ARENA
-        if self.walls and not (xmin < x < xmax and ymin < y < ymax):
-            raise ValueError("The 'pose' parameter of %s.set_object_pose must lie inside the arena x in (%g, %g), "
-                             "y in (%g, %g). Got %r instead." % (type(self).__name__, xmin, xmax, ymin, ymax,
-                                                                 (x, y, a)))
+        owner = "%s.set_object_pose" % type(self).__name__
+        x, y, a = check_array(pose, "pose", shape=(3,), owner=owner)
+        if self.walls:
+            _check_in_arena((x, y, a), "pose", owner)
         b = self._object_body
         _set_pose(b, (x, y, a))
         b.velocity = (0.0, 0.0)
@@ -663,6 +687,14 @@ class PhysicsWorld:
         snapshot = state.pop("_snapshot")
         self.__dict__.update(state)
         self._build(snapshot)
+
+
+def _check_in_arena(pose, name, owner):
+    xmin, xmax, ymin, ymax = ARENA
+    x, y = pose[0], pose[1]
+    if not (xmin < x < xmax and ymin < y < ymax):
+        raise ValueError("The %r parameter of %s must lie inside the arena x in (%g, %g), y in (%g, %g). Got %r "
+                         "instead." % (name, owner, xmin, xmax, ymin, ymax, tuple(float(v) for v in pose)))
 
 
 def _set_pose(body, pose):
@@ -1106,9 +1138,13 @@ class PusherWorld(PhysicsWorld):
 
     def __init__(self, *, obj="box", object_pose=(0.0, 1.3, 0.0), radius=0.2, start=(0.0, 0.3), max_force=1000.0,
                  **kwargs):
-        self.radius = check_real(radius, "radius", low=0.0, low_inclusive=False, owner="PusherWorld")
-        self.max_force = check_real(max_force, "max_force", low=0.0, low_inclusive=False, owner="PusherWorld")
+        self.radius = check_real(radius, "radius", low=0.0, low_inclusive=False, high=MAX_PUSHER_RADIUS,
+                                 owner="PusherWorld")
+        self.max_force = check_real(max_force, "max_force", low=0.0, low_inclusive=False, high=1e6,
+                                    owner="PusherWorld")
         self._start = tuple(check_array(start, "start", shape=(2,), owner="PusherWorld"))
+        if kwargs.get("walls", True):
+            _check_in_arena(self._start, "start", "PusherWorld")
         super().__init__(obj=obj, object_pose=object_pose, **kwargs)
 
     def _build_actuators(self, space):
@@ -1151,6 +1187,8 @@ class PusherWorld(PhysicsWorld):
     def set_pusher_position(self, position):
         """Teleport the disc (and its control body) to ``position``, at rest."""
         p = check_array(position, "position", shape=(2,), owner="PusherWorld.set_pusher_position")
+        if self.walls:
+            _check_in_arena(p, "position", "PusherWorld.set_pusher_position")
         for b in (self._control, self._pusher):
             b.position = (float(p[0]), float(p[1]))
             b.velocity = (0.0, 0.0)
@@ -1160,9 +1198,6 @@ class PusherWorld(PhysicsWorld):
 
     def motor_speeds(self):
         return np.array(self._control.velocity)
-
-    def _extra_state(self):
-        return {}
 
 
 class _PlainIO:

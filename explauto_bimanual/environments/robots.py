@@ -31,7 +31,17 @@ import numpy as np
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 
-from .physics import BODIES, OBJECTS, ArmSpec, ContactBlock, PusherWorld, TorsoWorld, WorldState, human_arm
+from .physics import (
+    BODIES,
+    LINK_LENGTH_RANGE,
+    OBJECTS,
+    ArmSpec,
+    ContactBlock,
+    PusherWorld,
+    TorsoWorld,
+    WorldState,
+    human_arm,
+)
 from .sensing import SensorConfig, SIPSensor, SIPSpec, Trajectory
 
 __all__ = ["ArmSpec", "BimanualTorso", "ControlConfig", "GotoResult", "MobilePusher", "RobotState"]
@@ -389,10 +399,11 @@ class BimanualTorso(_Robot):
                 check_choice(body, "body", tuple(BODIES), owner="BimanualTorso")
                 lengths = BODIES[body]
             else:
-                lengths = tuple(check_array(body, "body", shape=(None,), owner="BimanualTorso"))
-                if len(lengths) < 1 or min(lengths) <= 0:
-                    raise ValueError("The 'body' parameter of BimanualTorso must be a body name or positive link "
-                                     "lengths. Got %r instead." % (body,))
+                lengths = tuple(float(v) for v in check_array(body, "body", shape=(None,), owner="BimanualTorso"))
+                lo, hi = LINK_LENGTH_RANGE
+                if not 1 <= len(lengths) <= 10 or min(lengths) < lo or max(lengths) > hi:
+                    raise ValueError("The 'body' parameter of BimanualTorso must be one of %s or 1 to 10 link "
+                                     "lengths in [%g, %g]. Got %r instead." % (sorted(BODIES), lo, hi, body))
             arms = (human_arm("left", lengths), human_arm("right", lengths))
         if isinstance(obj, str) and obj != "none":
             check_choice(obj, "obj", OBJECTS + ("none",), owner="BimanualTorso")
@@ -637,7 +648,14 @@ class BimanualTorso(_Robot):
         return self.goto(self.world.rest_angles())
 
     def set_joint_angles(self, angles):
-        """Teleport the arms to ``angles`` (clipped to the limits), at rest; sensing restarts."""
+        """Teleport the arms to ``angles`` (clipped to the limits), at rest; sensing restarts.
+
+        Nothing checks that the new posture is free: arms teleported into each
+        other, the object or a wall are pushed apart by the contact solver at the
+        next step, as violently as they overlap (``world.max_penetration()``
+        tells), and arms teleported across each other are then driven through
+        one another by their motors.
+        """
         self._sync()
         self.world.set_joint_angles(angles)
         self._begin_command()

@@ -26,6 +26,7 @@ import itertools
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
+from explauto_bimanual.environments.sensing import EVENT_KINDS
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
 
@@ -83,7 +84,12 @@ class EventLearner:
             raise ValueError("The 'two_point' parameter of %s must be two SIPs (e.g. (6, 7)). Got %r instead."
                              % (owner, two_point))
         self.th_error = check_real(th_error, "th_error", low=0.0, owner=owner)
-        self.event_kinds = None if event_kinds is None else frozenset(event_kinds)
+        if event_kinds is not None:
+            if isinstance(event_kinds, str):
+                raise TypeError("The 'event_kinds' parameter of %s must be a sequence of event kinds (%s). Got %r "
+                                "instead." % (owner, list(EVENT_KINDS), event_kinds))
+            event_kinds = frozenset(check_choice(k, "event_kinds", EVENT_KINDS, owner=owner) for k in event_kinds)
+        self.event_kinds = event_kinds
         self.map_policy = check_choice(map_policy, "map_policy", ("causal", "event", "both", "none"), owner=owner)
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner)
         self.random_state = random_state

@@ -31,7 +31,7 @@ from explauto.interest_model.interest_model import InterestModel
 from explauto.utils.config import make_configuration
 
 from explauto_bimanual._io import load_npz, save_npz
-from explauto_bimanual._validation import check_array, check_int, check_random_state, check_real
+from explauto_bimanual._validation import check_array, check_dims, check_int, check_random_state, check_real
 
 __all__ = ["CONFIGURATIONS", "ContextDiscretizedProgress"]
 
@@ -79,16 +79,9 @@ class ContextDiscretizedProgress(InterestModel):
     def __init__(self, conf, expl_dims, x_card=400, win_size=10, eps_random=0.3, measure=competence_dist,
                  random_state=None):
         owner = "ContextDiscretizedProgress"
-        InterestModel.__init__(self, list(expl_dims))
+        dims = check_dims(expl_dims, "expl_dims", n=conf.ndims, owner=owner, allow_empty=False)
+        InterestModel.__init__(self, dims)
         self.conf = conf
-        try:
-            dims = [int(d) for d in expl_dims]
-        except (TypeError, ValueError):
-            raise TypeError("The 'expl_dims' parameter of %s must be a sequence of ints. Got %r instead."
-                            % (owner, expl_dims)) from None
-        if not dims or len(set(dims)) != len(dims) or min(dims) < 0 or max(dims) >= conf.ndims:
-            raise ValueError("The 'expl_dims' parameter of %s must be distinct dims in [0, %d). Got %r instead."
-                             % (owner, conf.ndims, list(expl_dims)))
         self.expl_dims = dims
         self.x_card = check_int(x_card, "x_card", low=1, high=10**9, owner=owner)
         self.win_size = check_int(win_size, "win_size", low=2, high=10**6, owner=owner)
@@ -197,12 +190,8 @@ class ContextDiscretizedProgress(InterestModel):
         """Flat indices of the cells whose bins on ``c_dims`` are those of the context values ``c``."""
         owner = "ContextDiscretizedProgress.sample_given_context"
         d = len(self.expl_dims)
-        try:
-            cd = [int(v) for v in c_dims]
-        except (TypeError, ValueError):
-            raise TypeError("The 'c_dims' parameter of %s must be a sequence of ints. Got %r instead."
-                            % (owner, c_dims)) from None
-        if len(set(cd)) != len(cd) or (cd and (min(cd) < 0 or max(cd) >= d)) or len(cd) >= d:
+        cd = check_dims(c_dims, "c_dims", n=d, owner=owner)
+        if len(cd) >= d:
             raise ValueError("The 'c_dims' parameter of %s must be distinct dims of the explored space [0, %d), "
                              "leaving at least one free dim. Got %r instead." % (owner, d, list(c_dims)))
         cv = check_array(c, "c", shape=(len(cd),), owner=owner)

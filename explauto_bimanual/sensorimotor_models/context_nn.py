@@ -128,6 +128,15 @@ class ContextNearestNeighbor(SensorimotorModel):
 
     # ------------------------------------------------------------------ parameters
     @property
+    def mode(self):
+        """'explore' (inverse answers get exploration noise) or 'exploit' (exact answers); set by explauto's Agent."""
+        return self._mode
+
+    @mode.setter
+    def mode(self, value):
+        self._mode = check_choice(value, "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
+
+    @property
     def sigma_explo_ratio(self):
         """Exploration noise of motor outputs in 'explore' mode, as a fraction of each motor range."""
         return self._sigma_explo_ratio
