@@ -130,8 +130,6 @@ OBJECT_SIZE_RANGE = (0.05, 2.0)
 
 #: Collision group shared by the torso, the arm bases and the first links (Box2D group -1).
 _GROUP_TORSO = 1
-#: Group of every link when self-collisions are off.
-_GROUP_NO_SELF = 1
 
 # Category bits, used by sensing/drawing to tell shapes apart.
 CAT_STATIC = 0b0001
@@ -608,13 +606,6 @@ class PhysicsWorld:
         steps = np.arange(self._steps - t + 1, self._steps + 1, dtype=np.int64)
         poses, contacts = io.recorded(t)
         return steps, poses, contacts
-
-    def bare_step(self, n=1):
-        """``n * n_substeps`` plain ``Space.step`` calls (no damping, no recording); for benchmarks."""
-        space = self._space
-        h = self.substep_dt
-        for _ in range(n * self.n_substeps):
-            space.step(h)
 
     # ------------------------------------------------------------------ contacts
     def object_contacts(self):

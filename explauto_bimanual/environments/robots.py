@@ -46,9 +46,6 @@ from .sensing import SensorConfig, SIPSensor, SIPSpec, Trajectory
 
 __all__ = ["ArmSpec", "BimanualTorso", "ControlConfig", "GotoResult", "MobilePusher", "RobotState"]
 
-#: SIP names of the torso, in the paper's order.
-TORSO_SIP_NAMES = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
-
 
 def _settling_test(angles, group_pairs, group_targets, cc, reasons):
     """``settled(t)``: the original's go-to stopping rule, run before each step ``t``; True ends the move.

@@ -40,7 +40,6 @@ import threading
 import numpy as np
 from explauto.agent.agent import Agent
 from explauto.experiment.experiment import Experiment
-from explauto.experiment.log import ExperimentLog
 
 from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
 from explauto_bimanual._validation import check_int, check_random_state, check_real
@@ -371,6 +370,3 @@ def _load_log(log, arrays, meta):
     log.eval_errors = [list(e) for e in meta["eval_errors"]]
     log.eval_at = list(meta["eval_at"])
 
-
-def new_log(conf, expl_dims, inf_dims):
-    return ExperimentLog(conf, expl_dims, inf_dims)
