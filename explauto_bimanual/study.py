@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import time
+import weakref
 
 import numpy as np
 
 from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
+from explauto_bimanual._lock import FolderLock, clear_folder, folder_entries
 from explauto_bimanual._validation import check_choice, check_int
 
 __all__ = ["SCALES", "Study", "StudyDirectoryError", "run_study"]
@@ -119,6 +120,10 @@ class Study:
     restart_stale : bool, default=False
         When resuming a run made by other code, start again instead of
         raising :class:`StudyDirectoryError` (``make demo`` does this).
+
+    The study holds the lock of ``out`` (see :mod:`explauto_bimanual._lock`)
+    from construction until :meth:`close` (or until it is garbage collected):
+    another process using ``out`` meanwhile gets ``FolderLockedError``.
     """
 
     def __init__(self, out, scale="quick", seed=0, resume=False, force=False, progress=None, objects=OBJECTS,
@@ -135,7 +140,23 @@ class Study:
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=100, owner="Study")
         self.metrics = {}
         self.timings = {}
-        self._prepare(resume, force, restart_stale)
+        lock = FolderLock(self.out, name="out", owner="Study").acquire()
+        try:
+            self._prepare(resume, force, restart_stale)
+        except BaseException:
+            lock.discard()  # a refused folder is left as it was found
+            raise
+        self._unlock = weakref.finalize(self, lock.release)
+
+    def close(self):
+        """Release the lock of the output directory (idempotent)."""
+        self._unlock()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     # ------------------------------------------------------------------ directory
     def _doc(self):
@@ -147,9 +168,9 @@ class Study:
 
     def _prepare(self, resume, force, restart_stale=False):
         path = os.path.join(self.out, "study.json")
-        if os.path.exists(self.out) and os.listdir(self.out):
+        if folder_entries(self.out):
             if force:
-                shutil.rmtree(self.out)
+                clear_folder(self.out)
             elif not os.path.exists(path):
                 raise StudyDirectoryError("%r is not empty and holds no study; refusing to write there (use "
                                           "--force to replace its contents)" % self.out)
@@ -167,7 +188,7 @@ class Study:
                         raise StudyDirectoryError(
                             "%r holds results of other code (fingerprint %s, this code %s): resuming would mix "
                             "them; use --force to start again" % (self.out, existing.get("code"), code_fingerprint()))
-                    shutil.rmtree(self.out)
+                    clear_folder(self.out)
         os.makedirs(self.out, exist_ok=True)
         os.makedirs(self._path("figures"), exist_ok=True)
         atomic_write_text(path, json.dumps(self._doc(), indent=2))
@@ -579,8 +600,9 @@ def _json(obj):
 def run_study(out, scale="quick", seed=0, resume=False, force=False, progress=None, objects=OBJECTS,
               restart_stale=False):
     """Run the study; returns the path of ``report.md``."""
-    return Study(out, scale, seed, resume=resume, force=force, progress=progress, objects=objects,
-                 restart_stale=restart_stale).run()
+    with Study(out, scale, seed, resume=resume, force=force, progress=progress, objects=objects,
+               restart_stale=restart_stale) as study:
+        return study.run()
 
 
 def code_fingerprint():

@@ -22,9 +22,14 @@ import time
 import numpy as np
 
 from explauto_bimanual._io import atomic_write_text
+from explauto_bimanual._lock import FolderLock, clear_folder, folder_entries
 from explauto_bimanual._validation import check_choice, check_int
 
-__all__ = ["ALGORITHMS", "SchedulerUnavailableError", "SweepDirectoryError", "parse_seeds", "run_one", "run_sweep"]
+__all__ = ["ALGORITHMS", "MAX_SEEDS", "SchedulerUnavailableError", "SweepDirectoryError", "parse_seeds", "run_one",
+           "run_sweep"]
+
+#: At most this many seeds in one :func:`parse_seeds` text (a typo such as 0-20000000 fails at once).
+MAX_SEEDS = 10_000
 
 #: The algorithms a sweep can run: name -> (class name, name of the first positional argument).
 ALGORITHMS = {
@@ -44,9 +49,12 @@ class SweepDirectoryError(RuntimeError):
 
 
 def parse_seeds(text):
-    """``'0-4'`` -> [0, 1, 2, 3, 4]; ``'1,5,9'``; ``'0-2,10'``; or an int n -> range(n) when given as int."""
+    """``'0-4'`` -> [0, 1, 2, 3, 4]; ``'1,5,9'``; ``'0-2,10'``; or an int n -> range(n) when given as int.
+
+    At most :data:`MAX_SEEDS` seeds, each in [0, 2**31 - 1].
+    """
     if isinstance(text, (int, np.integer)):
-        return list(range(check_int(text, "seeds", low=1, high=10**6, owner="parse_seeds")))
+        return list(range(check_int(text, "seeds", low=1, high=MAX_SEEDS, owner="parse_seeds")))
     seeds = []
     for part in str(text).split(","):
         part = part.strip()
@@ -55,14 +63,20 @@ def parse_seeds(text):
                 a, b = (int(x) for x in part.split("-", 1))
                 if b < a:
                     raise ValueError
+                if len(seeds) + (b - a + 1) > MAX_SEEDS:  # checked before expanding the range
+                    raise ValueError("parse_seeds: seeds=%r gives more than %d seeds" % (text, MAX_SEEDS))
                 seeds.extend(range(a, b + 1))
             else:
                 seeds.append(int(part))
-        except ValueError:
+        except ValueError as exc:
+            if "more than" in str(exc):
+                raise
             raise ValueError("parse_seeds: seeds=%r is not understood; expected e.g. '0-4', '1,5,9' or '0-2,10'"
                              % text) from None
-    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        raise ValueError("parse_seeds: seeds=%r must be distinct non-negative integers" % text)
+        if len(seeds) > MAX_SEEDS:
+            raise ValueError("parse_seeds: seeds=%r gives more than %d seeds" % (text, MAX_SEEDS))
+    if any(s < 0 or s > 2**31 - 1 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise ValueError("parse_seeds: seeds=%r must be distinct integers in [0, 2**31 - 1]" % text)
     return seeds
 
 
@@ -192,9 +206,10 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
         seconds raises :class:`SchedulerUnavailableError`.
     resume, force : bool
         Keep the runs found in ``out`` (skipping them) / delete ``out`` first.
-    """
-    import shutil
 
+    The sweep holds the lock of ``out`` while it runs (see :mod:`explauto_bimanual._lock`):
+    another process using ``out`` meanwhile gets ``FolderLockedError``.
+    """
     algorithm = check_choice(algorithm, "algorithm", tuple(ALGORITHMS), owner="run_sweep")
     configs = [str(c) for c in configs]
     if not configs or len(set(configs)) != len(configs):
@@ -206,37 +221,48 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
     params = dict(params or {})
     _validate_configs(algorithm, configs, params)
     doc = {"sweep": "explauto-bimanual", "algorithm": algorithm, "n_iter": n_iter, "params": params}
-    out = os.fspath(out)
+    lock = FolderLock(out, name="out", owner="run_sweep")
+    out = lock.path
     marker = os.path.join(out, "sweep-config.json")
     wipe = False
-    if os.path.exists(out) and os.listdir(out):
-        if force:
-            wipe = True
-        elif not os.path.exists(marker):
-            raise SweepDirectoryError("%r is not empty and holds no sweep; use --force to replace its contents" % out)
-        else:
-            with open(marker) as f:
-                existing = json.load(f)
-            if existing != json.loads(json.dumps(doc)):
-                raise SweepDirectoryError("%r holds another sweep (%s); use --force to replace it" % (out, existing))
-            if not resume:
-                raise SweepDirectoryError("%r already holds this sweep; use --resume to add the missing runs or "
-                                          "--force to start again" % out)
-    # connect before writing: a scheduler that does not answer leaves the output directory untouched
-    client = None if scheduler is None else _connect(scheduler, connect_timeout)
+    lock.acquire()
+    try:
+        if folder_entries(out):
+            if force:
+                wipe = True
+            elif not os.path.exists(marker):
+                raise SweepDirectoryError("%r is not empty and holds no sweep; use --force to replace its contents"
+                                          % out)
+            else:
+                with open(marker) as f:
+                    existing = json.load(f)
+                if existing != json.loads(json.dumps(doc)):
+                    raise SweepDirectoryError("%r holds another sweep (%s); use --force to replace it"
+                                              % (out, existing))
+                if not resume:
+                    raise SweepDirectoryError("%r already holds this sweep; use --resume to add the missing runs or "
+                                              "--force to start again" % out)
+        # connect before writing: a scheduler that does not answer leaves the output directory untouched
+        client = None if scheduler is None else _connect(scheduler, connect_timeout)
+    except BaseException:
+        lock.discard()
+        raise
     try:
         if wipe:
-            shutil.rmtree(out)
+            clear_folder(out)
         os.makedirs(os.path.join(out, "runs"), exist_ok=True)
         atomic_write_text(marker, json.dumps(doc, indent=2))
-        results = _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, progress)
+        try:
+            results = _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, progress)
+        finally:
+            if client is not None:
+                client.close()
+        summary = aggregate(results)
+        atomic_write_text(os.path.join(out, "sweep.json"), json.dumps({"sweep": doc, "configs": summary}, indent=2))
+        plot_sweep(summary, os.path.join(out, "sweep.png"), title="%s: %d seeds x %d configurations, %d iterations"
+                   % (algorithm, len(seeds), len(configs), n_iter))
     finally:
-        if client is not None:
-            client.close()
-    summary = aggregate(results)
-    atomic_write_text(os.path.join(out, "sweep.json"), json.dumps({"sweep": doc, "configs": summary}, indent=2))
-    plot_sweep(summary, os.path.join(out, "sweep.png"), title="%s: %d seeds x %d configurations, %d iterations"
-               % (algorithm, len(seeds), len(configs), n_iter))
+        lock.release()
     return summary
 
 

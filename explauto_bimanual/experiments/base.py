@@ -25,6 +25,7 @@ stateful parts), and keep their constructor arguments JSON-serialisable.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import json
 import os
@@ -37,6 +38,7 @@ from explauto.experiment.experiment import Experiment
 from explauto.experiment.log import ExperimentLog
 
 from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
+from explauto_bimanual._lock import FolderLock
 from explauto_bimanual._validation import check_int, check_random_state, check_real
 from explauto_bimanual.compat import log_topic_arrays, restore_log_topics
 
@@ -80,6 +82,8 @@ class BimanualExperiment(Experiment):
         tqdm bar: None = only on a TTY.
     checkpoint_dir : str, optional
         Where checkpoints go; with ``resume=False`` it must be empty or absent.
+        ``run`` and ``checkpoint`` hold its lock (see :mod:`explauto_bimanual._lock`):
+        another process writing there meanwhile gets ``FolderLockedError``.
     checkpoint_every : int, default=0
         Iterations between checkpoints (0 = never).
     th_error : float, optional
@@ -152,7 +156,17 @@ class BimanualExperiment(Experiment):
             self._run(n_iter)
         return self
 
+    def _checkpoint_lock(self):
+        """The lock of ``checkpoint_dir`` (nothing to lock without one)."""
+        if self.checkpoint_dir is None:
+            return contextlib.nullcontext()
+        return FolderLock(self.checkpoint_dir, name="checkpoint_dir", owner=type(self).__name__)
+
     def _run(self, n_iter):
+        with self._checkpoint_lock():
+            self._run_locked(n_iter)
+
+    def _run_locked(self, n_iter):
         from tqdm import tqdm
 
         self._prepare_checkpoint_dir()
@@ -282,6 +296,10 @@ class BimanualExperiment(Experiment):
             self.checkpoint_dir = os.fspath(directory)
         if self.checkpoint_dir is None:
             raise CheckpointError("no checkpoint directory: pass checkpoint_dir= or directory=")
+        with self._checkpoint_lock():
+            return self._write_checkpoint()
+
+    def _write_checkpoint(self):
         self._prepare_checkpoint_dir()
         arrays, meta = self.get_state()
         path = os.path.join(self.checkpoint_dir, "ckpt-%09d.npz" % self.current_step)

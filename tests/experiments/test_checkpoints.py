@@ -10,6 +10,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from explauto_bimanual._lock import LOCK_NAME
 from explauto_bimanual.experiments import (
     BehaviorBasedBabbling,
     BimanualExperiment,
@@ -81,7 +82,8 @@ def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
     xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
     xp.run(10)
     before = sorted(os.listdir(d))
-    stamps = {f: os.path.getmtime(d / f) for f in before}
+    # every file but the lock file, whose holder record each run rewrites
+    stamps = {f: os.path.getmtime(d / f) for f in before if f != LOCK_NAME}
     other = ContextGoalBabbling(random_state=1, eval_every=0, checkpoint_dir=d, checkpoint_every=5)
     with pytest.raises(CheckpointError, match="another configuration"):
         other.run(10)
@@ -89,7 +91,7 @@ def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
     with pytest.raises(CheckpointError, match="resume"):
         same.run(10)
     assert sorted(os.listdir(d)) == before
-    assert {f: os.path.getmtime(d / f) for f in before} == stamps
+    assert {f: os.path.getmtime(d / f) for f in before if f != LOCK_NAME} == stamps
     with pytest.raises(CheckpointError, match="not a checkpoint directory"):
         BimanualExperiment.resume(tmp_path / "nothing")
     with pytest.raises(CheckpointError, match="not a EventBasedLearning"):
