@@ -8,8 +8,11 @@ pymunk's separate debug-draw backends.
 from __future__ import annotations
 
 import os
+import tempfile
 
 import numpy as np
+
+from explauto_bimanual._io import _umask
 
 __all__ = ["animate", "draw_robot", "draw_world", "save_animation"]
 
@@ -153,7 +156,10 @@ def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
         writer = animation.FFMpegWriter(fps=fps)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    tmp = os.path.join(directory, ".tmp-" + os.path.basename(path))
+    # a unique temporary name (two processes may write the same path); it keeps the suffix, which picks the format
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix="-" + os.path.basename(path), dir=directory)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; the result gets the usual mode
     try:
         anim.save(tmp, writer=writer)
         os.replace(tmp, path)

@@ -30,10 +30,12 @@ saving frames with :meth:`LiveViewer.save` without a display.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 
 import numpy as np
 
+from explauto_bimanual._io import _umask
 from explauto_bimanual._validation import check_int, check_real
 
 __all__ = ["LiveViewer", "ViewerUnavailableError", "pygame_available"]
@@ -46,6 +48,7 @@ _COLORS = {"wall": (127, 127, 127), "torso": (77, 77, 77), "arm": (59, 110, 165)
            "pusher": (90, 158, 75)}
 _SIP_COLORS = {"arm": (31, 59, 115), "object": (140, 59, 12), "pusher": (47, 95, 39)}
 _BACKGROUND = (250, 250, 247)
+_OFFSCREEN_DRIVERS = ("offscreen", "dummy")  # SDL video drivers that open no window
 
 
 def pygame_available():
@@ -128,6 +131,12 @@ class LiveViewer:
             except pg.error as exc:
                 raise ViewerUnavailableError("LiveViewer could not open a window (%s); without a display use "
                                              "headless=True (or the CLI's --headless)." % exc) from None
+            driver = pg.display.get_driver()
+            if driver in _OFFSCREEN_DRIVERS and os.environ.get("SDL_VIDEODRIVER", "").lower() != driver:
+                # SDL fell back to drawing off-screen by itself: no window would appear
+                pg.display.quit()
+                raise ViewerUnavailableError("LiveViewer found no display (SDL video driver %r); without a display "
+                                             "use headless=True (or the CLI's --headless)." % driver)
             pg.display.set_caption(title)
         self._geometry = robot.world.geometry()
         self._groups = [s.group for s in robot.sensor.sips]
@@ -248,7 +257,17 @@ class LiveViewer:
             raise ValueError("The 'path' parameter of LiveViewer.save must end in .png. Got %r instead." % path)
         directory = os.path.dirname(os.path.abspath(path))
         os.makedirs(directory, exist_ok=True)
-        tmp = os.path.join(directory, ".tmp-" + os.path.basename(path))
-        self._pg.image.save(self._screen, tmp)
-        os.replace(tmp, path)
+        # a unique temporary name (two processes may write the same path), ending in .png (pygame's format choice)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix="-" + os.path.basename(path), dir=directory)
+        os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; the result gets the usual mode
+        try:
+            self._pg.image.save(self._screen, tmp)
+            os.replace(tmp, path)
+        except BaseException as exc:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            if isinstance(exc, self._pg.error):
+                raise OSError("LiveViewer.save could not write %r (%s)" % (path, exc)) from None
+            raise
         return path
