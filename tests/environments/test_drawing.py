@@ -56,6 +56,17 @@ def test_save_gif_animation(tmp_path):
     assert not any(p.name.startswith(".tmp-") for p in tmp_path.iterdir())
 
 
+def test_animation_temporary_file_is_unique(tmp_path):
+    """Another process writing the same GIF meanwhile has its own temporary file: neither clobbers the other's."""
+    r = BimanualTorso(obj="box")
+    r.goto([0.8, -0.8, -0.5, -0.8, 0.8, 0.5])
+    theirs = tmp_path / ".tmp-move.gif"  # the fixed name every writer used
+    theirs.write_bytes(b"frames of another process")
+    save_animation(r, r.last_trajectory, str(tmp_path / "move.gif"), every=40, fps=10)
+    assert theirs.read_bytes() == b"frames of another process"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-move.gif", "move.gif"]
+
+
 def test_velocities_and_haptics_are_drawn():
     p = MobilePusher(obj="box", start=(0.0, 0.5))
     p.push((0.0, 4.0), 40)

@@ -65,6 +65,28 @@ def test_bad_input(kwargs, exc, match):
     assert robot._listeners == []  # nothing left attached
 
 
+def test_saved_frame_temporary_file_is_unique(tmp_path):
+    theirs = tmp_path / ".tmp-frame.png"  # the fixed name every writer used: another process's file
+    theirs.write_bytes(b"another process's frame")
+    with LiveViewer(BimanualTorso(), headless=True) as viewer:
+        viewer.save(tmp_path / "frame.png")
+    assert theirs.read_bytes() == b"another process's frame"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-frame.png", "frame.png"]
+
+
+def test_no_window_when_sdl_falls_back_to_offscreen(monkeypatch):
+    """Without a display SDL quietly picks its off-screen driver; a viewer asked for a window says so."""
+    import pygame
+
+    monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
+    monkeypatch.setattr(pygame.display, "set_mode", lambda size: pygame.Surface(size))
+    monkeypatch.setattr(pygame.display, "get_driver", lambda: "offscreen")
+    robot = BimanualTorso()
+    with pytest.raises(ViewerUnavailableError, match="no display"):
+        LiveViewer(robot)
+    assert robot._listeners == []
+
+
 def test_bad_robot_and_path(tmp_path):
     with pytest.raises(TypeError, match="'robot' parameter"):
         LiveViewer(object(), headless=True)
