@@ -67,6 +67,8 @@ BAD = [
     (["study", "--out", ""], None, "empty string"),
     (["study", "--out", "   "], None, "empty string"),
     (["study", "--out", "{D}"], "file", "is a file"),
+    (["study", "--out", "{D}/sub"], "file", "Not a directory"),
+    (["study", "--out", "/proc/explauto-bimanual-test"], None, "/proc/explauto-bimanual-test"),
     (["study", "--out", "{D}", "--scale", "huge"], None, "invalid choice: 'huge'"),
     (["study", "--out", "{D}", "--seed", "-1"], None, "--seed: expected an integer in [0, 2147483647]"),
     (["study", "--out", "{D}", "--seed", "2147483648"], None, "--seed"),
@@ -94,6 +96,7 @@ BAD = [
     (["sweep"], None, "required: --out"),
     (["sweep", "--out", ""], None, "empty string"),
     (["sweep", "--out", "{D}"], "file", "is a file"),
+    (["sweep", "--out", "{D}/sub", "--configs", "delta_left", "--seeds", "0"], "file", "Not a directory"),
     (["sweep", "--out", "{D}", "--algorithm", "nope"], None, "invalid choice: 'nope'"),
     (["sweep", "--out", "{D}", "--configs"], None, "expected at least one argument"),
     (["sweep", "--out", "{D}", "--configs", ""], None, "--configs: expected a non-empty value"),
@@ -275,7 +278,9 @@ def test_ctrl_c_is_one_line_and_130_and_the_folder_resumes_also_after_kill_9(tmp
     out = tmp_path / "run"
     args = ["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]
     cmd = [sys.executable, "-m", "explauto_bimanual", *args]
-    first = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT as a terminal sends it, even when this test runs where SIGINT is ignored (a background job)
+    first = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_for(out / "stages" / "delta_maps" / "both" / "ckpt-000000020.npz", first)  # learning, mid-stage
         first.send_signal(signal.SIGINT)
