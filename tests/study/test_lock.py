@@ -221,5 +221,5 @@ def test_an_experiment_holds_its_checkpoint_directory_while_running(tmp_path):
         holder.kill()
         holder.wait(timeout=TIMEOUT)
     assert xp.current_step == 4
-    xp.run(6)
-    assert json.loads((d / "latest.json").read_text())["step"] == 6
+    xp.run(20)  # checkpoints go at the canonical steps (every 20 for this experiment)
+    assert json.loads((d / "latest.json").read_text())["step"] == 20
