@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "check_array",
+    "check_bound",
     "check_choice",
     "check_int",
     "check_random_state",
@@ -98,6 +99,24 @@ def all_finite(arr):
         if n <= len(_SCALE):
             return math.isfinite(arr.dot(_SCALE[:n]))
     return bool(_ALL(np.isfinite(arr), axis=None))
+
+
+def check_bound(arr, limit, name, owner=None, what=""):
+    """Refuse a finite float array with a value beyond ``+-limit`` (a scalar or an array broadcasting to it).
+
+    The message names the parameter, the first offending value and the bound.
+    """
+    over = np.abs(arr) > limit
+    if _ALL(~over, axis=None):
+        return arr
+    j = tuple(int(v) for v in np.argwhere(over)[0])
+    lim = limit if np.ndim(limit) == 0 else np.broadcast_to(limit, arr.shape)[j]
+    where = " of %s" % owner if owner else ""
+    lims = np.asarray(limit, dtype=float)
+    bound = "+-%g" % lims.max() if lims.min() == lims.max() else "+-%s" % _fmt(lims)
+    raise ValueError("The %r parameter%s must have every |value|%s within %s. Got %r at index %s (bound %g there) "
+                     "in %s instead." % (name, where, what, bound, float(arr[j]), j if len(j) > 1 else j[0],
+                                         float(lim), _fmt(arr)))
 
 
 def _expected_array(finite, shape):

@@ -132,8 +132,9 @@ class ContextDiscretizedProgress(InterestModel):
     # ------------------------------------------------------------------ discretisation
     def cell_multi_index(self, x):
         """Bin index per explored dim of points ``x`` (..., d); values outside the bounds go to the edge bins."""
-        k = np.floor((np.asarray(x, dtype=float) - self.mins) / self.bin_widths).astype(np.int64)
-        return np.clip(k, 0, self.cardinalities[0] - 1)
+        # clipped as floats, then cast: a huge value's bin (beyond int64) must not wrap to the other edge
+        k = np.floor((np.asarray(x, dtype=float) - self.mins) / self.bin_widths)
+        return np.clip(k, 0, self.cardinalities[0] - 1).astype(np.int64)
 
     def cell_index(self, x):
         """Flat cell index of explored-space point(s) ``x``."""
@@ -208,7 +209,7 @@ class ContextDiscretizedProgress(InterestModel):
         cv = check_array(c, "c", shape=(len(cd),), owner=owner)
         card = self.cardinalities[0]
         free = [k for k in range(d) if k not in cd]
-        ctx_bins = np.clip(np.floor((cv - self.mins[cd]) / self.bin_widths[cd]).astype(np.int64), 0, card - 1)
+        ctx_bins = np.clip(np.floor((cv - self.mins[cd]) / self.bin_widths[cd]), 0, card - 1).astype(np.int64)
         base = int(ctx_bins @ self._strides[cd]) if cd else 0
         grids = np.indices((card,) * len(free)).reshape(len(free), -1)
         return base + self._strides[free] @ grids, free

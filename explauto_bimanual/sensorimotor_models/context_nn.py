@@ -14,23 +14,23 @@ through :class:`~.nn_store.NNStore` (no kd-tree rebuilt per query).
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
 from explauto.sensorimotor_model.sensorimotor_model import SensorimotorModel
-from explauto.utils.config import make_configuration
 
-from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._io import conf_from_meta, expect_array, expect_meta, file_contents, load_npz, save_npz
 from explauto_bimanual._validation import (
-    all_finite,
     check_array,
+    check_bound,
     check_choice,
     check_int,
     check_random_state,
     check_real,
 )
 
-from .nn_store import NNStore
+from .nn_store import MAX_ABS, NNStore
 
 __all__ = ["CONFIGURATIONS", "ContextNearestNeighbor"]
 
@@ -70,6 +70,12 @@ class ContextNearestNeighbor(SensorimotorModel):
     bootstrap_random : bool, default=True
         explauto's rule: until two distinct sensory vectors were stored, motor
         outputs are uniform random.
+
+    Every value ``x_i`` of ``m``, ``s`` and of a query (on dim ``i``, range
+    ``r_i = max_i - min_i``) must satisfy ``|x_i| <= 1e150 * min(1, r_i)``: in
+    raw and in normalised units within the store's bound
+    :data:`~.nn_store.MAX_ABS`, so that no distance can overflow. Values
+    beyond it are refused with a ``ValueError`` before anything is stored.
 
     Attributes
     ----------
@@ -113,6 +119,10 @@ class ContextNearestNeighbor(SensorimotorModel):
             raise ValueError("The 'conf' parameter of %s must have finite bounds with mins < maxs. Got ranges %r."
                              % (owner, ranges))
         self._ranges = ranges
+        # per-dim bound on |values|: within MAX_ABS raw and normalised (the weights 1 / range); a vector of
+        # norm <= _fast_norm is within it everywhere (the fast paths' one-dot test)
+        self._max_abs = MAX_ABS * np.minimum(1.0, ranges)
+        self._fast_norm = float(self._max_abs.min())
         self._mins = np.asarray(conf.mins, dtype=float)
         self._maxs = np.asarray(conf.maxs, dtype=float)
         self._m_dims = set(conf.m_dims)
@@ -235,7 +245,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         return self._infer_plan(plan, s_g)
 
     def _infer_plan(self, plan, x):
-        xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer")
+        xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer", plan.max_abs, self._fast_norm)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         if self.k == 1:
@@ -286,6 +296,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         """:meth:`infer` for the rows of ``X`` (n_queries, len(in_dims)) -> (n_queries, len(out_dims))."""
         in_dims, out_dims = self._check_dims(in_dims, out_dims, "ContextNearestNeighbor.infer_batch")
         Xv = check_array(X, "X", shape=(None, len(in_dims)), owner="ContextNearestNeighbor.infer_batch")
+        check_bound(Xv, self._max_abs[in_dims], "X", "ContextNearestNeighbor.infer_batch")
         return self._infer(in_dims, out_dims, Xv)
 
     def _infer(self, in_dims, out_dims, X):
@@ -310,6 +321,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         if xv.shape[-1:] != (len(in_dims),) or xv.ndim > 2:
             raise ValueError("The 'x' parameter of %s must have %d values per query. Got shape %s instead."
                              % (owner, len(in_dims), xv.shape))
+        check_bound(xv, self._max_abs[in_dims], "x", owner)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         w = 1.0 / self._ranges[in_dims] if normalized else None
@@ -321,6 +333,8 @@ class ContextNearestNeighbor(SensorimotorModel):
         owner = "ContextNearestNeighbor.nearest"
         in_dims = self._check_dim_list(in_dims, "in_dims", owner)
         xv = check_array(x, "x", owner=owner)
+        if xv.shape[-1:] == (len(in_dims),):  # (other shapes: the store's error)
+            check_bound(xv, self._max_abs[in_dims], "x", owner)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         return self._store.knn(xv, in_dims, k=k, weights=self._weights(in_dims))
@@ -340,12 +354,13 @@ class ContextNearestNeighbor(SensorimotorModel):
             key = handle = None
         if handle is None:
             dims = self._check_dim_list(in_dims, "in_dims", owner)
-            handle = self._store.index(dims, self._weights(dims))
+            handle = (self._store.index(dims, self._weights(dims)), self._max_abs[dims])
             if key is not None:
                 if len(self._handles) >= 64:
                     self._handles.clear()
                 self._handles[key] = handle
-        xv = _fast_vector(x, len(handle[1]), "x", owner)
+        handle, max_abs = handle
+        xv = _fast_vector(x, len(handle[1]), "x", owner, max_abs, self._fast_norm)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         return self._store.nearest(handle, xv, return_distance=False)
@@ -360,6 +375,8 @@ class ContextNearestNeighbor(SensorimotorModel):
         """|forward(m) - s| (normalised like the distances); inf while empty."""
         mv = check_array(m, "m", shape=(self.conf.m_ndims,), owner="ContextNearestNeighbor.prediction_error")
         sv = check_array(s, "s", shape=(self.conf.s_ndims,), owner="ContextNearestNeighbor.prediction_error")
+        check_bound(mv, self._max_abs[self.conf.m_dims], "m", "ContextNearestNeighbor.prediction_error")
+        check_bound(sv, self._max_abs[self.conf.s_dims], "s", "ContextNearestNeighbor.prediction_error")
         if self.t == 0:
             return np.inf
         mode, self.mode = self.mode, "exploit"
@@ -383,16 +400,16 @@ class ContextNearestNeighbor(SensorimotorModel):
             if (type(m) is np.ndarray and type(s) is np.ndarray and m.dtype == _F8 and s.dtype == _F8
                     and m.shape == self._m_shape and s.shape == self._s_shape):
                 # float64 vectors of the right lengths: written straight into the store if finite
-                row = self._store.append_pair_unchecked(m, s)
+                row = self._store.append_pair_unchecked(m, s, self._fast_norm)
                 if row is not None:
                     self.t += 1
                     if not self.bootstrapped_s:
                         self._note_s(row[self._m_shape[0]:])
                     return True
-            row = _fast_row(m, s, self.conf.m_ndims, self.conf.s_ndims)
+            row = _fast_row(m, s, self.conf.m_ndims, self.conf.s_ndims, self._fast_norm)
         if row is None:  # a threshold, or input the fast path cannot vouch for: validate everything
-            mv = _fast_vector(m, self.conf.m_ndims, "m", owner)
-            sv = _fast_vector(s, self.conf.s_ndims, "s", owner)
+            mv = _fast_vector(m, self.conf.m_ndims, "m", owner, self._max_abs[self.conf.m_dims], self._fast_norm)
+            sv = _fast_vector(s, self.conf.s_ndims, "s", owner, self._max_abs[self.conf.s_dims], self._fast_norm)
             th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0,
                                                                              owner=owner)
             if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
@@ -416,6 +433,8 @@ class ContextNearestNeighbor(SensorimotorModel):
         owner = "ContextNearestNeighbor.update_batch"
         M = check_array(m_list, "m_list", shape=(None, self.conf.m_ndims), owner=owner)
         S = check_array(s_list, "s_list", shape=(len(M), self.conf.s_ndims), owner=owner)
+        check_bound(M, self._max_abs[self.conf.m_dims], "m_list", owner)
+        check_bound(S, self._max_abs[self.conf.s_dims], "s_list", owner)
         if not len(M):
             return
         self._store.extend(np.hstack([M, S]))
@@ -443,16 +462,29 @@ class ContextNearestNeighbor(SensorimotorModel):
         return arrays, meta
 
     def set_state(self, arrays, meta):
-        rows = np.array(arrays["rows"], dtype=float)
+        """Restore :meth:`get_state`'s output; everything is checked first (on error the model is unchanged)."""
+        owner = "ContextNearestNeighbor.set_state"
+        rows = check_array(arrays["rows"], "rows", owner=owner)
         if rows.ndim != 2 or rows.shape[1] != self.conf.ndims:
-            raise ValueError("ContextNearestNeighbor.set_state: rows of width %d expected, got shape %s"
-                             % (self.conf.ndims, rows.shape))
+            raise ValueError("The 'rows' parameter of %s must have shape (n, %d). Got shape %s instead."
+                             % (owner, self.conf.ndims, rows.shape))
+        check_bound(rows, self._max_abs, "rows", owner)
+        fs = check_array(arrays["first_s"], "first_s", owner=owner)
+        if fs.shape not in ((0,), (self.conf.s_ndims,)) or (len(rows) > 0) != (fs.size > 0):
+            raise ValueError("The 'first_s' parameter of %s must have shape (%d,) (or (0,) with no rows). "
+                             "Got shape %s with %d rows instead." % (owner, self.conf.s_ndims, fs.shape, len(rows)))
+        bootstrapped = meta["bootstrapped_s"]
+        if not isinstance(bootstrapped, bool):
+            raise TypeError("The 'bootstrapped_s' entry of %s must be a bool. Got %r instead."
+                            % (owner, bootstrapped))
+        mode = check_choice(meta["mode"], "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
+        rng = np.random.Generator(type(self._rng.bit_generator)())
+        _set_rng_state(rng, meta["rng"])  # tried on a scratch generator first
         self._store.set_state({"rows": rows})
         self.t = len(rows)
-        fs = np.array(arrays["first_s"], dtype=float)
         self._first_s = fs if fs.size else None
-        self.bootstrapped_s = bool(meta["bootstrapped_s"])
-        self.mode = check_choice(meta["mode"], "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
+        self.bootstrapped_s = bootstrapped
+        self.mode = mode
         _set_rng_state(self._rng, meta["rng"])
 
     def save(self, path):
@@ -464,18 +496,22 @@ class ContextNearestNeighbor(SensorimotorModel):
     def load(cls, path, random_state=None):
         """Read a model written by :meth:`save` (never unpickles anything)."""
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
-        c = meta["conf"]
-        conf = make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
-        model = cls(conf, random_state=random_state, **meta["params"])
-        model.set_state(arrays, meta)
+        conf = conf_from_meta(meta.get("conf"), path)
+        params = expect_meta(meta, "params", path, dict)
+        expect_array(arrays, "rows", path, shape=(None, conf.ndims))
+        expect_array(arrays, "first_s", path, ndim=1)
+        with file_contents(path, "context_nn model file"):
+            model = cls(conf, random_state=random_state, **params)
+            model.set_state(arrays, meta)
         return model
 
 
 _F8 = np.dtype(np.float64)
 
 
-def _fast_row(m, s, n_m, n_s):
-    """``concatenate(m, s)`` as floats if both are finite numeric vectors of the right lengths, else None."""
+def _fast_row(m, s, n_m, n_s, max_norm):
+    """``concatenate(m, s)`` as floats if both are numeric vectors of the right lengths and the row's norm is
+    at most ``max_norm`` (so finite, and within the bound), else None."""
     if isinstance(m, (str, bytes)) or isinstance(s, (str, bytes)):
         return None
     try:
@@ -486,31 +522,35 @@ def _fast_row(m, s, n_m, n_s):
     if mv.shape != (n_m,) or sv.shape != (n_s,):
         return None
     row = np.concatenate((mv, sv))
-    return row if all_finite(row) else None
+    return row if math.hypot(*row.tolist()) <= max_norm else None
 
 
-def _fast_vector(value, n, name, owner):
-    """A float vector of length ``n``, validated (fast path first, full messages on failure).
+def _fast_vector(value, n, name, owner, max_abs, max_norm):
+    """A float vector of length ``n``, finite, every ``|value| <= max_abs``, validated (fast path first, full
+    messages on failure).
 
-    A finite float64 vector of the right length is returned as is (callers only read it).
+    A float64 vector of the right length and of norm at most ``max_norm`` (``<= min(max_abs)``: within the
+    bound everywhere) is returned as is (callers only read it). ``math.hypot`` cannot overflow (no warning
+    for huge values) and is False for NaN.
     """
-    if type(value) is np.ndarray and value.dtype == _F8 and value.shape == (n,) and all_finite(value):
+    if (type(value) is np.ndarray and value.dtype == _F8 and value.shape == (n,)
+            and math.hypot(*value.tolist()) <= max_norm):
         return value
     if not isinstance(value, (str, bytes)):
         try:
             v = np.array(value, dtype=float)
         except (TypeError, ValueError):
             v = None
-        if v is not None and v.shape == (n,) and all_finite(v):
+        if v is not None and v.shape == (n,) and math.hypot(*v.tolist()) <= max_norm:
             return v
-    return check_array(value, name, shape=(n,), owner=owner)
+    return check_bound(check_array(value, name, shape=(n,), owner=owner), max_abs, name, owner)
 
 
 class _Plan:
     """A validated query shape: dims, motor-output mask, bounds, noise scale and store handle."""
 
     __slots__ = ("in_dims", "out_dims", "out_index", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi",
-                 "sigma", "handle", "out_is_slice")
+                 "sigma", "handle", "out_is_slice", "max_abs")
 
     def __init__(self, model, in_dims, out_dims):
         self.in_dims = np.array(in_dims)
@@ -528,6 +568,7 @@ class _Plan:
         self.hi = model._maxs[self.out_dims]
         self.sigma = (model.sigma_explo_ratio * (self.hi - self.lo))[self.motor_out]
         self.handle = model._store.index(in_dims, model._weights(in_dims))
+        self.max_abs = model._max_abs[self.in_dims]
 
 
 def _rng_state(rng):
@@ -538,10 +579,19 @@ def _rng_state(rng):
 def _set_rng_state(rng, state):
     if state is None:
         return
-    if state.get("bit_generator") != type(rng.bit_generator).__name__:
-        raise ValueError("random state of a %s generator cannot be loaded into a %s generator"
-                         % (state.get("bit_generator"), type(rng.bit_generator).__name__))
-    rng.bit_generator.state = state
+    if not isinstance(state, dict) or state.get("bit_generator") != type(rng.bit_generator).__name__:
+        raise ValueError("random state %s cannot be loaded into a %s generator"
+                         % (_short(state), type(rng.bit_generator).__name__))
+    try:
+        rng.bit_generator.state = state
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise ValueError("random state %s cannot be loaded into a %s generator: %s"
+                         % (_short(state), type(rng.bit_generator).__name__, exc)) from None
+
+
+def _short(value, limit=120):
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 #: Registered configurations of ``'context_nn'``.

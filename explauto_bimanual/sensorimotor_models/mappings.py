@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 from explauto.utils.config import make_configuration
 
-from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._io import FileFormatError, expect_array, expect_meta, file_contents, load_npz, save_npz
 from explauto_bimanual._validation import all_finite, check_array, check_int, check_real
 
 from .context_nn import ContextNearestNeighbor
@@ -180,14 +180,18 @@ class _Map:
     @classmethod
     def load(cls, path):
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
-        info = meta["map"]
+        info = expect_meta(meta, "map", path, dict)
         classes = {c.__name__: c for c in (AbsoluteMap, DeltaMotorMap, SensoryMap)}
-        if info["class"] not in classes:
-            raise ValueError("%r holds an unknown mapping class %r" % (path, info["class"]))
-        obj = classes[info["class"]](**_json_to_init(info["init"]))
-        if cls is not _Map and not isinstance(obj, cls):
-            raise ValueError("%r holds a %s, not a %s" % (path, info["class"], cls.__name__))
-        obj.model.set_state(arrays, meta)
+        name = info.get("class")
+        if not isinstance(name, str) or name not in classes:
+            raise FileFormatError("%r holds an unknown mapping class %.100r" % (path, name))
+        if cls is not _Map and not issubclass(classes[name], cls):
+            raise FileFormatError("%r holds a %s, not a %s" % (path, name, cls.__name__))
+        init = expect_meta(info, "init", path, dict)
+        with file_contents(path, "%s file" % name):
+            obj = classes[name](**_json_to_init(init))
+            expect_array(arrays, "rows", path, shape=(None, obj.model.conf.ndims))
+            obj.model.set_state(arrays, meta)
         return obj
 
     def _common_init(self):

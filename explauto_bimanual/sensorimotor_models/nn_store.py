@@ -36,6 +36,16 @@ ties are broken by the lowest row index, and the distances returned are that
 formula's values for the rows found (bit-identical whichever way was used).
 Whenever two tree candidates are within a relative 1e-9 of each other (a tie,
 or a near-tie rounding could flip), every such candidate is re-scored too.
+
+**Magnitude bound.** Every value of a stored row and of a query, times its
+weight, must lie within ``[-MAX_ABS, MAX_ABS]`` (``MAX_ABS = 1e150``). Then no
+computation can overflow: a squared distance is at most ``4e300 * len(dims)``,
+below ``1.8e308`` for the ``<= 10**6`` dims a store can have. Rows and queries
+beyond the bound are refused with a ``ValueError`` before anything is stored
+(``append``, ``extend``, ``set_state``, ``knn``); with weights above 1 a view
+whose weighted values exceed it refuses queries, naming the weights, and stays
+as it was. A query far outside a float32 scan's safe range (``|q - c| > 1e15``)
+is answered by the brute-force formula itself.
 """
 
 from __future__ import annotations
@@ -47,14 +57,16 @@ from collections import OrderedDict
 import numpy as np
 from scipy.spatial import cKDTree
 
-from explauto_bimanual._validation import all_finite, check_array, check_choice, check_int
+from explauto_bimanual._validation import check_array, check_bound, check_choice, check_int
 
-__all__ = ["NNStore", "brute_force_knn"]
+__all__ = ["MAX_ABS", "NNStore", "brute_force_knn"]
 
 _REL_TOL = 1e-9
 _F32_EPS = float(np.finfo(np.float32).eps) / 2  # unit roundoff 2**-24
 _F64_EPS = float(np.finfo(np.float64).eps) / 2
 _F32_SAFE = 1e30  # squared magnitudes beyond this switch an index's scan to float64
+MAX_ABS = 1e150  # |value * weight| of any stored row or query (see the module docstring)
+_MAX_SQ = MAX_ABS * MAX_ABS
 STRATEGIES = ("auto", "tree", "scan", "slab")
 _SLAB_MAX_DIMS = 8  # 'auto' also times a slab index for views of at most this many dims
 _MIN = np.minimum.reduce  # ndarray.min without its Python-level wrapper
@@ -82,6 +94,10 @@ def brute_force_knn(data, query, dims, k=1, weights=None):
     return order, d[order]
 
 
+class _UnsafeQuery(Exception):
+    """Internal: a query too far from a float32 scan block to be scanned safely (answered by brute force)."""
+
+
 class _Index:
     """One (dims, weights) view: an optional kd-tree over rows ``[0, n_tree)`` and a scan block.
 
@@ -95,7 +111,7 @@ class _Index:
 
     __slots__ = ("dims", "weights", "offset", "mode", "tree", "n_tree", "cols", "n_cols", "r2max", "r", "dtype",
                  "next_decision", "d", "recent", "n_recent", "qa", "qa_head", "qc", "stage", "stage_v", "b0", "b1",
-                 "tie_coef", "dim_list", "skey", "sorder", "scols", "kdim", "kbuf", "r0")
+                 "tie_coef", "dim_list", "skey", "sorder", "scols", "kdim", "kbuf", "r0", "eps", "r2lim", "q2safe")
 
     def __init__(self, dims, weights, first_rows, mode):
         dl = [int(v) for v in dims]
@@ -121,6 +137,9 @@ class _Index:
         self.stage = np.empty(self.d + 1)  # one row's [-2 (x - c), |x - c|^2] in float64 (push_one's buffer)
         self.stage_v = self.stage[: self.d]
         self.tie_coef = 8.0 * (self.d + 4) * _F64_EPS
+        # squared norms |v - c|^2 that values within MAX_ABS (and c, their mean) cannot exceed, with slack
+        self.r2lim = 4.01 * _MAX_SQ * self.d
+        self.eps = _F64_EPS if self.dtype is np.float64 else _F32_EPS  # the coarsest precision the block holds
         # 'slab' mode: rows [0, n_tree) sorted by view coordinate kdim (keys skey, row indices sorder, scan
         # columns scols); r0 is the slab half-width that the next query tries first
         self.skey = self.sorder = self.scols = self.r0 = None
@@ -137,9 +156,11 @@ class _Index:
         self.qa, self.qa_head = full, full[: self.d]
         # gemv rounding: gamma_{d+1} * sum |a_i b_i| <= (d + 1) u (2 |x| |q| + |x|^2), plus the conversions
         # of x, |x|^2 and q to the scan precision; a factor 4 of slack on top: bound = b1 |q - c| + b0
-        c = 4.0 * (self.d + 4) * (_F32_EPS if self.dtype is np.float32 else _F64_EPS)
+        c = 4.0 * (self.d + 4) * self.eps
         self.b1 = c * 2.0 * self.r
         self.b0 = c * self.r2max + (self.d + 4) * 1e-37
+        # a float32 scan of a query farther than this from c could overflow (|x - c|^2 <= _F32_SAFE too)
+        self.q2safe = _F32_SAFE if self.dtype is np.float32 else self.r2lim
 
     def view(self, rows):
         v = rows[:, self.dims]
@@ -154,11 +175,16 @@ class _Index:
         self.r2max = self.r = 0.0
         if dtype is not None:
             self.dtype = dtype
+        self.eps = _F64_EPS if self.dtype is np.float64 else _F32_EPS
         if self.cols.dtype != self.dtype or self.cols.shape[1] > 2 * max(cap, 64):
             self.cols = np.empty((self.d + 1, max(cap, 64)), dtype=self.dtype)
         self._set_precision()
 
     def _raise_r2max(self, m):
+        if not m <= self.r2lim:
+            raise ValueError("The 'weights' parameter of NNStore.knn times the stored values over dims %s must lie "
+                             "within +-%g (a squared norm of at most %g). Got a row of squared norm %g instead."
+                             % (self.dim_list, MAX_ABS, self.r2lim, m))
         self.r2max = m
         self.r = float(np.sqrt(m))
         if self.dtype is np.float32 and m > _F32_SAFE:
@@ -166,6 +192,7 @@ class _Index:
             cols = np.empty(self.cols.shape)
             cols[:, : self.n_cols] = self.cols[:, : self.n_cols]  # (the rest is unwritten memory)
             self.cols = cols
+            # eps stays float32's: the converted columns keep their float32 rounding errors
             if self.scols is not None:
                 self.scols = self.scols.astype(np.float64)
         self._set_precision()
@@ -216,9 +243,15 @@ class _Index:
         """``(values, bound, |q - c|^2)``: ``values[j] = |x_j - c|^2 - 2 (x_j - c).(q - c)`` in the
         scan precision (first ``n`` rows of the block) and a rigorous bound on any value's error."""
         qc = np.subtract(q, self.offset, out=self.qc)
+        qn2 = float(qc.dot(qc))
+        if not qn2 <= self.q2safe:
+            if qn2 <= self.r2lim:
+                raise _UnsafeQuery
+            raise ValueError("The 'query' parameter of NNStore.knn, times the weights, must lie within +-%g over "
+                             "dims %s (a squared distance of at most %g from the rows' mean). Got %r instead."
+                             % (MAX_ABS, self.dim_list, self.r2lim, q))
         self.qa_head[...] = qc  # rounded to the scan precision
         vals = _MATMUL(self.qa, self.cols[:, : self.n_cols if n is None else n])
-        qn2 = float(qc.dot(qc))
         return vals, self.b1 * math.sqrt(qn2) + self.b0, qn2
 
     def threshold(self, v, bound, qn2):
@@ -306,15 +339,19 @@ class NNStore:
         return self._data[i].copy()
 
     def append(self, row):
-        """Append one row (validated); returns its index."""
+        """Append one row (validated, every ``|value| <= MAX_ABS``); returns its index."""
         r = check_array(row, "row", shape=(self.n_dims,), owner="NNStore.append")
+        check_bound(r, MAX_ABS, "row", "NNStore.append")
         return self.append_unchecked(r)
 
-    def append_pair_unchecked(self, a, b):
-        """Append the row ``(a, b)`` if all its values are finite; return it (a view), else None (nothing added).
+    def append_pair_unchecked(self, a, b, max_norm=MAX_ABS):
+        """Append the row ``(a, b)`` if its norm is at most ``max_norm``; return it (a view), else None.
 
-        ``a`` and ``b`` must be float vectors whose lengths add up to ``n_dims``
-        (not checked); the row is written in place, without a concatenated copy.
+        None means nothing was added: a value is NaN or infinite, or the row
+        is too large for this quick test (a caller then checks each value).
+        ``max_norm`` must be at most ``MAX_ABS``. ``a`` and ``b`` must be
+        float vectors whose lengths add up to ``n_dims`` (not checked); the row
+        is written in place, without a concatenated copy.
         """
         n = self._n
         if n == len(self._data):
@@ -323,13 +360,13 @@ class NNStore:
         k = len(a)
         r[:k] = a
         r[k:] = b
-        if not all_finite(r):
+        if not math.hypot(*r.tolist()) <= max_norm:  # False for NaN; hypot cannot overflow (no warning)
             return None  # row n is scratch space until _n moves past it
         self._n = n + 1
         return r
 
     def append_unchecked(self, row):
-        """Append a row already known to be a finite float vector of length ``n_dims``."""
+        """Append a row already known to be a float vector of length ``n_dims``, every ``|value| <= MAX_ABS``."""
         if self._n == len(self._data):
             self._grow(self._n + 1)
         self._data[self._n] = row
@@ -339,6 +376,7 @@ class NNStore:
     def extend(self, rows):
         """Append several rows (validated together; nothing is added if any is invalid)."""
         r = check_array(rows, "rows", shape=(None, self.n_dims), owner="NNStore.extend")
+        check_bound(r, MAX_ABS, "rows", "NNStore.extend")
         if self._n + len(r) > len(self._data):
             self._grow(self._n + len(r))
         self._data[self._n:self._n + len(r)] = r
@@ -398,7 +436,10 @@ class NNStore:
             if self._n >= ix.next_decision:  # a decision is due: it is timed on the next 4 queries
                 ix.remember(q)
                 if ix.n_recent >= 4:
-                    self._decide(ix)
+                    try:
+                        self._decide(ix)
+                    except _UnsafeQuery:
+                        pass  # a probe too far for a float32 scan: the index keeps its way until the next doubling
                     ix.n_recent = 0
         elif ix.n_tree + ix.n_cols != self._n:
             self._refresh(ix)
@@ -514,7 +555,7 @@ class NNStore:
         scan.push(self._data[:n])
         tail = _Index(ix.dim_list, ix.weights, self._data[:0], "tree")
         tail.offset = ix.offset
-        tail.push(self._data[: max(1, self.tail_size // 2)])  # a tree also scans a half-full tail on average
+        tail.push(self._data[: max(1, min(n, self.tail_size // 2))])  # a tree also scans a half-full tail on average
         # probes: the index's last 4 queries (decisions wait for them). Midpoints of stored rows were tried
         # and misled: off the data's manifold a kd-tree can be 30x slower than on it.
         probes = ix.recent
@@ -563,7 +604,7 @@ class NNStore:
             ix.mode = "slab"
             ix.tree = None
             ix.skey, ix.sorder, ix.scols, ix.kdim, ix.r0 = slab.skey, slab.sorder, slab.scols, slab.kdim, slab.r0
-            ix.n_tree, ix.n_cols, ix.r2max, ix.r, ix.dtype = n, 0, slab.r2max, slab.r, slab.dtype
+            ix.n_tree, ix.n_cols, ix.r2max, ix.r, ix.dtype, ix.eps = n, 0, slab.r2max, slab.r, slab.dtype, slab.eps
             ix.cols = np.empty((ix.d + 1, max(64, self.tail_size + 1)), dtype=ix.dtype)
             ix._set_precision()
         else:
@@ -571,6 +612,7 @@ class NNStore:
             ix.tree = None
             ix.n_tree = 0
             ix.cols, ix.n_cols, ix.r2max, ix.r, ix.dtype = scan.cols, scan.n_cols, scan.r2max, scan.r, scan.dtype
+            ix.eps = scan.eps
             ix._set_precision()
 
     def index(self, dims, weights=None):
@@ -605,63 +647,67 @@ class NNStore:
         if self._n == 0:
             raise ValueError("NNStore.nearest: the store is empty.")
         q = q_raw * w if w is not None else q_raw
-        ix = self._indexes.get(key)
-        if ix is None or (self._n >= ix.next_decision and self.strategy == "auto"):
-            ix = self._index(key, dims, w, q)  # a new index, or a tree/scan/slab decision due
-        else:  # what _index does otherwise, inline (the per-query path)
-            self._indexes.move_to_end(key)
-            missing = self._n - ix.n_tree - ix.n_cols
-            if missing == 1 and ix.mode == "scan":  # the online case: one row added since the last query
-                ix.push_one(self._data[self._n - 1])
-            elif missing:
-                self._refresh(ix)
-        if ix.n_tree == 0 and ix.n_cols > 1:  # the scan alone: the lean common path
-            vals, bound, qn2 = ix.scan_values(q)
-            j = vals.argmin()
-            vj = float(vals[j])
-            vals[j] = np.inf
-            thr = ix.threshold(vj, bound, qn2)
-            if vals[vals.argmin()] > thr:  # the runner-up (argmin is faster than min)
-                best = ix.n_tree + int(j)
-                return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
-            vals[j] = vj
-            best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
-            return (best, dist) if return_distance else best
-        if ix.scols is not None:
-            return self._slab_nearest(ix, q_raw, q, return_distance)
-        best = -1
-        if ix.tree is not None:
-            if ix.n_tree >= 2:
-                d, i = ix.tree.query(q, k=2)
-                if d[1] <= d[0] * (1 + _REL_TOL) + 1e-12:
-                    return self._exact_one(ix, q_raw, q, return_distance)
-                best, bd = int(i[0]), float(d[0])
-            else:
-                bd, best = ix.tree.query(q, k=1)
-                best, bd = int(best), float(bd)
-        if ix.n_cols:
-            vals, bound, qn2 = ix.scan_values(q)
-            j = int(vals.argmin())
-            vj = float(vals[j])
-            thr = ix.threshold(vj, bound, qn2)
-            unique = True
-            if ix.n_cols > 1:
+        try:
+            ix = self._indexes.get(key)
+            if ix is None or (self._n >= ix.next_decision and self.strategy == "auto"):
+                ix = self._index(key, dims, w, q)  # a new index, or a tree/scan/slab decision due
+            else:  # what _index does otherwise, inline (the per-query path)
+                self._indexes.move_to_end(key)
+                missing = self._n - ix.n_tree - ix.n_cols
+                if missing == 1 and ix.mode == "scan":  # the online case: one row added since the last query
+                    ix.push_one(self._data[self._n - 1])
+                elif missing:
+                    self._refresh(ix)
+            if ix.n_tree == 0 and ix.n_cols > 1:  # the scan alone: the lean common path
+                vals, bound, qn2 = ix.scan_values(q)
+                j = vals.argmin()
+                vj = float(vals[j])
                 vals[j] = np.inf
-                unique = _MIN(vals) > thr
+                thr = ix.threshold(vj, bound, qn2)
+                if vals[vals.argmin()] > thr:  # the runner-up (argmin is faster than min)
+                    best = ix.n_tree + int(j)
+                    return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
                 vals[j] = vj
-            if best < 0:  # a single row, no tree
-                best = ix.n_tree
-            else:
-                # the scanned rows' squared distances are vals + |q - c|^2, each within `bound`
-                dj2, bd2 = vj + qn2, bd * bd
-                slack = bound + 1e-9 * (bd2 + abs(dj2)) + 1e-300
-                if not bd2 < dj2 - slack:  # unless the tree's row is strictly nearer than every scanned one
-                    if not (unique and bd2 > dj2 + slack):
-                        idx = np.append(np.flatnonzero(vals <= thr) + ix.n_tree, best)
-                        best, dist = self._rescore_min(ix, idx, q_raw)
-                        return (best, dist) if return_distance else best
-                    best = ix.n_tree + j
-        return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
+                best, dist = self._rescore_min(ix, np.flatnonzero(vals <= thr) + ix.n_tree, q_raw)
+                return (best, dist) if return_distance else best
+            if ix.scols is not None:
+                return self._slab_nearest(ix, q_raw, q, return_distance)
+            best = -1
+            if ix.tree is not None:
+                if ix.n_tree >= 2:
+                    d, i = ix.tree.query(q, k=2)
+                    if d[1] <= d[0] * (1 + _REL_TOL) + 1e-12:
+                        return self._exact_one(ix, q_raw, q, return_distance)
+                    best, bd = int(i[0]), float(d[0])
+                else:
+                    bd, best = ix.tree.query(q, k=1)
+                    best, bd = int(best), float(bd)
+            if ix.n_cols:
+                vals, bound, qn2 = ix.scan_values(q)
+                j = int(vals.argmin())
+                vj = float(vals[j])
+                thr = ix.threshold(vj, bound, qn2)
+                unique = True
+                if ix.n_cols > 1:
+                    vals[j] = np.inf
+                    unique = _MIN(vals) > thr
+                    vals[j] = vj
+                if best < 0:  # a single row, no tree
+                    best = ix.n_tree
+                else:
+                    # the scanned rows' squared distances are vals + |q - c|^2, each within `bound`
+                    dj2, bd2 = vj + qn2, bd * bd
+                    slack = bound + 1e-9 * (bd2 + abs(dj2)) + 1e-300
+                    if not bd2 < dj2 - slack:  # unless the tree's row is strictly nearer than every scanned one
+                        if not (unique and bd2 > dj2 + slack):
+                            idx = np.append(np.flatnonzero(vals <= thr) + ix.n_tree, best)
+                            best, dist = self._rescore_min(ix, idx, q_raw)
+                            return (best, dist) if return_distance else best
+                        best = ix.n_tree + j
+            return (best, float(self._distances(ix, [best], q_raw)[0])) if return_distance else best
+        except _UnsafeQuery:  # too far from a float32 scan block: the brute-force formula answers
+            i, d = self._brute(self._indexes[key], q_raw, 1)
+            return (int(i[0]), float(d[0])) if return_distance else int(i[0])
 
     def _distances(self, ix, idx, q_raw):
         """The brute-force formula's distances ``|(x - q) w|`` of rows ``idx`` over ``ix``'s dims."""
@@ -706,6 +752,9 @@ class NNStore:
             raise ValueError("The 'query' parameter of NNStore.knn must have %d values per query (one per dim). "
                              "Got shape %s instead." % (len(dims), q.shape))
         w = self._check_weights(weights, len(dims), "NNStore.knn")
+        check_bound(q2, MAX_ABS, "query", "NNStore.knn")
+        if w is not None:
+            check_bound(q2 * w, MAX_ABS, "query", "NNStore.knn", " (times the weights)")
         if self._n == 0:
             raise ValueError("NNStore.knn: the store is empty.")
         if k > self._n:
@@ -716,10 +765,20 @@ class NNStore:
         out_i = np.empty((len(qs), k), dtype=np.int64)
         out_d = np.empty((len(qs), k))
         for r in range(len(qs)):
-            out_i[r], out_d[r] = self._query_one(ix, q2[r], qs[r], k)
+            try:
+                out_i[r], out_d[r] = self._query_one(ix, q2[r], qs[r], k)
+            except _UnsafeQuery:
+                out_i[r], out_d[r] = self._brute(ix, q2[r], k)
         if single:
             return out_i[0], out_d[0]
         return out_i, out_d
+
+    def _brute(self, ix, q_raw, k):
+        """Exact k-NN by the brute-force formula over every row (queries too far for a float32 scan)."""
+        idx = np.arange(self._n)
+        dist = self._distances(ix, idx, q_raw)
+        order = np.lexsort((idx, dist))[:k]
+        return idx[order], dist[order]
 
     def _query_one(self, ix, q_raw, q, k):
         """Exact k-NN of one query: tree and scan candidates (ties included), re-scored exactly."""
@@ -764,7 +823,9 @@ class NNStore:
         return {"rows": self._data[: self._n].copy()}
 
     def set_state(self, state):
-        rows = np.array(state["rows"], dtype=float).reshape(-1, self.n_dims)
+        """Replace the rows by ``state['rows']`` (validated first: on error the store is unchanged)."""
+        rows = check_array(state["rows"], "rows", owner="NNStore.set_state").reshape(-1, self.n_dims)
+        check_bound(rows, MAX_ABS, "rows", "NNStore.set_state")
         self.clear()
         if len(rows):
             self.extend(rows)

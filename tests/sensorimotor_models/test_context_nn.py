@@ -332,3 +332,93 @@ def test_nearest_index_equals_nearest():
             sm.nearest_index(dims, bad)
     with pytest.raises(ValueError, match="'in_dims' parameter"):
         sm.nearest_index([0, 0, 1], [0.0, 0.0, 0.0])
+
+
+# ---------------------------------------------------------------- huge values (issue: one 1e200 broke the model)
+HUGE = [1e151, 1e155, 1e200, 1e300, np.finfo(float).max]
+
+
+@pytest.mark.parametrize("value", HUGE + [-v for v in HUGE])
+@pytest.mark.parametrize("where", ["m", "s"])
+def test_update_beyond_the_bound_is_refused_and_the_model_keeps_answering(value, where):
+    sm, _, m, s = fed("exact", n=50)
+    before = sm.store.data.copy()
+    mv, sv = m[0].copy(), s[0].copy()
+    (mv if where == "m" else sv)[1] = value
+    for args in ((mv, sv), (list(mv), list(sv))):  # the float64 fast path and the general one
+        with pytest.raises(ValueError, match=r"'%s' parameter of ContextNearestNeighbor.update .*within \+-1e\+150"
+                           % where):
+            sm.update(*args)
+    with pytest.raises(ValueError, match="'%s_list' parameter" % where):
+        sm.update_batch([mv], [sv])
+    np.testing.assert_array_equal(sm.store.data, before)
+    for mi, si in zip(m[:20], s[:20]):
+        np.testing.assert_array_equal(sm.forward_prediction(mi), si)
+        np.testing.assert_array_equal(sm.inverse_prediction(si), mi)
+
+
+@pytest.mark.parametrize("value", HUGE + [-v for v in HUGE])
+def test_queries_beyond_the_bound_are_refused_and_the_model_keeps_answering(value):
+    sm, _, m, s = fed("exact", n=50)
+    q = m[3].copy()
+    q[0] = value
+    with pytest.raises(ValueError, match="'x' parameter of ContextNearestNeighbor.infer .*within \\+-1e\\+150"):
+        sm.forward_prediction(q)
+    with pytest.raises(ValueError, match="'x' parameter"):
+        sm.infer(list(range(6)), [6, 7], list(q))
+    with pytest.raises(ValueError, match="'X' parameter"):
+        sm.infer_batch(list(range(6)), [6, 7], [q])
+    with pytest.raises(ValueError, match="'x' parameter"):
+        sm.certainty(list(range(6)), q)
+    with pytest.raises(ValueError, match="'x' parameter"):
+        sm.nearest(list(range(6)), q)
+    with pytest.raises(ValueError, match="'x' parameter"):
+        sm.nearest_index(list(range(6)), q)
+    with pytest.raises(ValueError, match="'m' parameter"):
+        sm.prediction_error(q, s[3])
+    np.testing.assert_array_equal(sm.forward_prediction(m[3]), s[3])
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_values_at_the_bound_are_stored_and_answered_exactly(normalize):
+    # ranges 2 and 4: the bound is 1e150 on every dim; rows at it, queries at it, answers = brute force
+    sm = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, normalize=normalize, random_state=0)
+    m, s = synthetic_data(CONF, 60, seed=2)
+    rows = np.hstack([m, s])
+    rows[7, 2] = 1e150
+    rows[30, [0, 8]] = [-1e150, 1e150]
+    for r in rows:
+        assert sm.update(r[:6], r[6:])
+    w = 1.0 / np.asarray(CONF.ranges) if normalize else np.ones(10)
+    for q in (rows[7, :6], rows[30, :6] * 0.5, np.full(6, 1e150), np.full(6, -1e150), m[5]):
+        i, d = brute_force_knn(rows, q, list(range(6)), 1, w[:6])
+        np.testing.assert_array_equal(sm.forward_prediction(q), rows[i[0], 6:])
+        assert sm.certainty(list(range(6)), q, normalized=False) == brute_force_knn(rows, q, list(range(6)))[1][0]
+
+
+def test_the_bound_follows_small_ranges():
+    # normalised distances divide by the range: on a dim of range 1e-3 the bound is 1e147
+    conf = make_configuration([0.0, 0.0], [1e-3, 1.0], [0.0], [1.0])
+    sm = ContextNearestNeighbor(conf, sigma_explo_ratio=0.0, random_state=0)
+    sm.update([1e147, 0.0], [0.5])
+    with pytest.raises(ValueError, match=r"'m' parameter.*bound 1e\+147 there"):
+        sm.update([2e147, 0.0], [0.5])
+    sm.update([0.0, 1e150], [0.2])
+    assert sm.size() == 2
+    assert sm.certainty([0, 1], [0.0, 0.0]) == pytest.approx(1e150)
+
+
+def test_a_saved_file_with_huge_rows_is_refused_and_the_model_unchanged(tmp_path):
+    sm, _, m, s = fed("exact", n=20)
+    arrays, meta = sm.get_state()
+    arrays["rows"] = arrays["rows"].copy()
+    arrays["rows"][4, 0] = 1e200
+    path = tmp_path / "huge.npz"
+    save_npz(path, arrays, meta, fmt="explauto-bimanual/context-nn", version=1)
+    with pytest.raises(FileFormatError, match="huge.npz"):
+        ContextNearestNeighbor.load(path)
+    before = sm.store.data.copy()
+    with pytest.raises(ValueError, match="'rows' parameter"):
+        sm.set_state(arrays, meta)
+    np.testing.assert_array_equal(sm.store.data, before)
+    np.testing.assert_array_equal(sm.forward_prediction(m[2]), s[2])

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from explauto_bimanual.sensorimotor_models.nn_store import STRATEGIES, NNStore, brute_force_knn
+from explauto_bimanual.sensorimotor_models.nn_store import MAX_ABS, STRATEGIES, NNStore, brute_force_knn
 
 coords = st.floats(-10, 10, allow_nan=False, width=64)
 
@@ -252,3 +252,120 @@ def test_slab_index_is_exact_when_its_radius_guess_fails():
             np.testing.assert_array_equal(d, bd)
     assert ix.n_tree > 2900  # the tail was merged in
     assert store.nbytes() > store._data.nbytes + ix.scols.nbytes + ix.skey.nbytes + ix.sorder.nbytes - 1
+
+
+# ---------------------------------------------------------------- huge magnitudes (up to the bound MAX_ABS)
+_EXPONENTS = st.sampled_from([0, 0, 8, 16, 40, 100, 149])  # decades; 1e149 * 10 = 1e150 = MAX_ABS
+
+
+@st.composite
+def huge_problems(draw):
+    """``problems()`` with rows and queries scaled by huge powers of ten (per row), weights at most 1."""
+    data, dims, k, weights, queries, options, split = draw(problems())
+    rows = np.array([10.0 ** draw(_EXPONENTS) for _ in range(len(data))])
+    data = data * rows[:, None]
+    qs = np.array([10.0 ** draw(_EXPONENTS) for _ in range(len(queries))])
+    queries = queries * qs[:, None]
+    if draw(st.booleans()):  # a value at the bound itself
+        data[draw(st.integers(0, len(data) - 1)), draw(st.integers(0, data.shape[1] - 1))] = \
+            draw(st.sampled_from([MAX_ABS, -MAX_ABS]))
+    if weights is not None:
+        weights = weights / 5.0  # weighted values stay within the bound
+    return data, dims, k, weights, queries, options, split
+
+
+@settings(max_examples=300, deadline=None)
+@given(huge_problems())
+def test_knn_equals_brute_force_at_huge_magnitudes(problem):
+    test_knn_equals_brute_force.hypothesis.inner_test(problem)
+
+
+@settings(max_examples=200, deadline=None)
+@given(huge_problems())
+def test_fast_nearest_equals_brute_force_at_huge_magnitudes(problem):
+    test_fast_nearest_equals_brute_force.hypothesis.inner_test(problem)
+
+
+@settings(max_examples=150, deadline=None)
+@given(huge_problems())
+def test_online_nearest_equals_brute_force_at_huge_magnitudes(problem):
+    test_online_nearest_equals_brute_force.hypothesis.inner_test(problem)
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+@pytest.mark.parametrize("query_scale", [1e16, 1e40, 1e100, MAX_ABS])
+def test_huge_query_against_a_float32_block_is_exact(strategy, query_scale):
+    # unit-scale rows make a float32 scan block; a query that far cannot be scanned in float32
+    rng = np.random.default_rng(5)
+    data = rng.random((500, 3))
+    store = NNStore(3, tail_size=32, strategy=strategy, auto_min_rows=64)
+    handle = store.index([0, 1, 2])
+    for r, row in enumerate(data):
+        store.append(row)
+        q = rng.random(3) * (query_scale if r % 50 == 49 else 1.0)  # huge queries between ordinary ones
+        assert store.nearest(handle, q) == tuple(v[0] for v in brute_force_knn(data[: r + 1], q, [0, 1, 2]))
+    for q in (np.array([query_scale, 0.0, 0.0]), -query_scale * rng.random(3), rng.random(3)):
+        i, d = store.knn(q, [0, 1, 2], k=4)
+        bi, bd = brute_force_knn(data, q, [0, 1, 2], 4)
+        np.testing.assert_array_equal(i, bi)
+        np.testing.assert_array_equal(d, bd)
+        assert np.all(np.isfinite(d))
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_an_outlier_row_does_not_break_the_store(strategy):
+    # one row at the bound among unit rows (the issue's 1e200 is refused; 1e150 is the largest accepted)
+    rng = np.random.default_rng(6)
+    data = rng.random((400, 3))
+    data[57] = [MAX_ABS, 0.0, -MAX_ABS]
+    store = NNStore(3, tail_size=32, strategy=strategy, auto_min_rows=64)
+    handle = store.index([0, 1, 2])
+    for r, row in enumerate(data):
+        store.append(row)
+        q = rng.random(3)
+        assert store.nearest(handle, q) == tuple(v[0] for v in brute_force_knn(data[: r + 1], q, [0, 1, 2]))
+    for q in (data[57], data[57] * 0.5, rng.random(3)):
+        i, d = store.knn(q, [0, 1, 2], k=3)
+        bi, bd = brute_force_knn(data, q, [0, 1, 2], 3)
+        np.testing.assert_array_equal(i, bi)
+        np.testing.assert_array_equal(d, bd)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda s: s.append([1e200, 0.0, 0.0]), r"'row' parameter of NNStore.append .*1e\+200.*1e\+150"),
+    (lambda s: s.append([0.0, -np.nextafter(MAX_ABS, np.inf), 0.0]), "'row' parameter"),
+    (lambda s: s.extend([[0.0, 0.0, 0.0], [1.0, 1e151, 0.0]]), "'rows' parameter"),
+    (lambda s: s.knn([1e155], [0]), r"'query' parameter of NNStore.knn .*1e\+155"),
+    (lambda s: s.knn([-1e300, 0.0], [0, 1], k=2), "'query' parameter"),
+    (lambda s: s.knn([1e150], [0], weights=[2.0]), r"'query' parameter .*times the weights"),
+    (lambda s: s.set_state({"rows": [[0.0, 0.0, 1e160]]}), "'rows' parameter"),
+])
+def test_values_beyond_the_bound_are_refused_and_leave_the_store_unchanged(call, match):
+    store = NNStore(3)
+    store.extend(np.eye(3))
+    store.knn([0.1, 0.2], [0, 1])
+    with pytest.raises(ValueError, match=match):
+        call(store)
+    assert len(store) == 3
+    np.testing.assert_array_equal(store.data, np.eye(3))
+    assert store.knn([0.9, 0.1], [0, 1])[0].tolist() == [0]  # still answers
+
+
+def test_append_pair_unchecked_refuses_what_it_cannot_vouch_for():
+    store = NNStore(3)
+    assert store.append_pair_unchecked(np.array([1e200]), np.array([0.0, 0.0])) is None
+    assert store.append_pair_unchecked(np.array([np.nan]), np.array([0.0, 0.0])) is None
+    assert len(store) == 0
+    assert store.append_pair_unchecked(np.array([1.0]), np.array([0.0, 2.0])) is not None
+    assert len(store) == 1
+
+
+def test_weights_that_push_stored_rows_past_the_bound_refuse_that_view_only():
+    store = NNStore(2)
+    store.extend([[MAX_ABS, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    with pytest.raises(ValueError, match="'weights' parameter"):
+        store.knn([0.0, 0.0], [0, 1], weights=[10.0, 1.0])
+    with pytest.raises(ValueError, match="'weights' parameter"):  # the view stays refused, and consistent
+        store.knn([0.0, 0.0], [0, 1], weights=[10.0, 1.0])
+    assert store.knn([0.0, 0.9], [0, 1])[0].tolist() == [1]  # other views answer
+    assert store.knn([0.0, 0.9], [0, 1], weights=[0.5, 1.0])[0].tolist() == [1]
