@@ -40,6 +40,7 @@ import math
 import os
 import stat
 import tempfile
+import tokenize
 import zipfile
 import zlib
 
@@ -65,7 +66,7 @@ _NUMERIC_KINDS = "biuf"
 # what a damaged file can make zipfile, zlib, numpy's header parser or json raise
 _READ_ERRORS = (OSError, EOFError, ValueError, TypeError, KeyError, IndexError, OverflowError, RecursionError,
                 MemoryError, NotImplementedError, SyntaxError, UnicodeError, zipfile.BadZipFile,
-                zipfile.LargeZipFile, zlib.error)
+                zipfile.LargeZipFile, zlib.error, tokenize.TokenError)
 
 
 def _umask():

@@ -428,11 +428,62 @@ def _log_save(self, filename, mode="npz"):
     save_npz(filename, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
 
 
-def _log_from_file(cls, filename, mode="npz"):
-    """Load an ExperimentLog written by :meth:`ExperimentLog.save`."""
-    from explauto.utils.config import make_configuration
+def checked_log_contents(arrays, topics, ragged, counts, eval_errors, eval_at, n_purge, widths):
+    """A saved log's contents, checked: ``(logs, counts, eval_errors, eval_at)``; ValueError if inconsistent.
 
-    from explauto_bimanual._io import load_npz
+    ``widths`` maps topics to their message width (``choice``, ``inference``,
+    ``motor``, ``sensori``). Values are not checked for finiteness: logs are
+    records, and NaN marks e.g. a step without a goal.
+    """
+    if not (isinstance(topics, list) and all(isinstance(t, str) for t in topics) and isinstance(ragged, dict)):
+        raise ValueError("'topics' must be a list of names and 'ragged_topics' a JSON object")
+    if not (isinstance(counts, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
+                                             for v in counts.values())):
+        raise ValueError("'counts' must map topics to non-negative ints")
+    if isinstance(n_purge, bool) or not isinstance(n_purge, int) or n_purge < 0:
+        raise ValueError("'n_purge' must be a non-negative int")
+    unlisted = sorted(k for k in arrays if not k.startswith("topic:") or k[6:] not in topics or k[6:] in ragged)
+    if unlisted or not set(ragged) <= set(topics):
+        raise ValueError("arrays %s (or ragged topics) are not among the listed topics" % unlisted[:5])
+    logs = {}
+    for topic in topics:
+        if topic in ragged:
+            if not isinstance(ragged[topic], list):
+                raise ValueError("ragged topic %.100r must be a list of messages" % topic)
+            messages = [numpy.asarray(m, dtype=float) for m in ragged[topic]]
+        else:
+            arr = arrays.get("topic:" + topic)
+            if arr is None or arr.ndim < 1:
+                raise ValueError("topic %.100r has no array of messages" % topic)
+            if topic in widths and (arr.ndim != 2 or arr.shape[1] != widths[topic]):
+                raise ValueError("topic %r must hold (n, %d) messages; got shape %s" % (topic, widths[topic],
+                                                                                        arr.shape))
+            messages = list(arr.astype(float))
+        # messages added since the last purge (explauto's add counts each): all of them if never purged
+        if len(messages) > counts.get(topic, 0) or (n_purge == 0 and len(messages) != counts.get(topic, 0)):
+            raise ValueError("topic %.100r holds %d messages but its count is %.20r"
+                             % (topic, len(messages), counts.get(topic)))
+        logs[topic] = messages
+    if not (isinstance(eval_errors, list) and all(isinstance(e, list) for e in eval_errors)):
+        raise ValueError("'eval_errors' must be a list of lists of errors")
+    eval_errors = [[float(v) for v in e] for e in eval_errors]
+    if eval_at is not None and not (isinstance(eval_at, list) and all(
+            isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in eval_at)):
+        raise ValueError("'eval_at' must be a list of non-negative ints")
+    return logs, counts, eval_errors, eval_at
+
+
+def log_widths(conf, expl_dims, inf_dims):
+    """Message widths of explauto's standard log topics."""
+    widths = {"choice": len(expl_dims), "inference": len(inf_dims)}
+    if conf is not None:
+        widths.update(motor=conf.m_ndims, sensori=conf.s_ndims)
+    return widths
+
+
+def _log_from_file(cls, filename, mode="npz"):
+    """Load an ExperimentLog written by :meth:`ExperimentLog.save` (contents checked first)."""
+    from explauto_bimanual._io import conf_from_meta, file_contents, load_npz
 
     if mode != "npz":
         raise ValueError(
@@ -440,15 +491,25 @@ def _log_from_file(cls, filename, mode="npz"):
             "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
         )
     arrays, meta = load_npz(filename, fmt=_LOG_FORMAT, version=_LOG_VERSION)
-    c = meta["conf"]
-    conf = None if c is None else make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
-    log = cls(conf, meta["expl_dims"], meta["inf_dims"])
-    restore_log_topics(log, arrays, meta["topics"], meta["ragged_topics"])
-    log.counts.update(meta["counts"])
-    log.eval_errors = meta["eval_errors"]
-    if meta["eval_at"] is not None:
-        log.eval_at = meta["eval_at"]
-    log.n_purge = meta["n_purge"]
+    with file_contents(filename, "ExperimentLog file"):
+        c = meta["conf"]
+        conf = None if c is None else conf_from_meta(c, filename)
+        dims = meta["expl_dims"], meta["inf_dims"]
+        if not all(isinstance(d, list) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in d)
+                   for d in dims):
+            raise ValueError("expl_dims and inf_dims must be lists of non-negative ints")
+        n_purge = meta["n_purge"]
+        logs, counts, eval_errors, eval_at = checked_log_contents(
+            arrays, meta["topics"], meta["ragged_topics"], meta["counts"], meta["eval_errors"], meta["eval_at"],
+            n_purge, log_widths(conf, *dims))
+        log = cls(conf, *dims)
+    log._logs.clear()
+    log._logs.update(logs)
+    log.counts.update(counts)
+    log.eval_errors = eval_errors
+    if eval_at is not None:
+        log.eval_at = eval_at
+    log.n_purge = n_purge
     return log
 
 

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
+from explauto_bimanual._io import atomic_write_text, expect_meta, file_contents, load_json, load_npz, save_npz
 from explauto_bimanual._validation import check_choice, check_int
 
 __all__ = ["SCALES", "Study", "StudyDirectoryError", "run_study"]
@@ -83,8 +83,10 @@ def _load_learner(path):
     from explauto_bimanual.experiments import EventLearner
 
     arrays, meta = load_npz(path, fmt=_MODEL_FORMAT, version=1)
-    learner = EventLearner(**meta["init"], random_state=0)
-    learner.set_state(arrays, meta)
+    init = expect_meta(meta, "init", path, dict)
+    with file_contents(path, "event-learner file"):
+        learner = EventLearner(**init, random_state=0)
+        learner.set_state(arrays, meta)
     return learner
 
 
@@ -154,8 +156,7 @@ class Study:
                 raise StudyDirectoryError("%r is not empty and holds no study; refusing to write there (use "
                                           "--force to replace its contents)" % self.out)
             else:
-                with open(path) as f:
-                    existing = json.load(f)
+                existing = load_json(path, what="a study record (study.json)")
                 if {k: existing.get(k) for k in _IDENTITY} != {k: self._doc()[k] for k in _IDENTITY}:
                     raise StudyDirectoryError("%r holds another run (scale %r, seed %r); use --force to replace it"
                                               % (self.out, existing.get("scale"), existing.get("seed")))
@@ -188,8 +189,7 @@ class Study:
                                                                                         default=_json))
 
     def _load_metrics(self, name):
-        with open(os.path.join(self._stage_dir(name), "done.json")) as f:
-            return json.load(f)
+        return load_json(os.path.join(self._stage_dir(name), "done.json"), what="a stage's metrics (done.json)")
 
     def _run_experiment(self, make, directory, n_iter):
         """Run an experiment with checkpoints in ``directory``, resuming one found there."""

@@ -16,12 +16,13 @@ and ``sweep.png`` (mean learning curves with confidence bands).
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 
 import numpy as np
 
-from explauto_bimanual._io import atomic_write_text
+from explauto_bimanual._io import FileFormatError, atomic_write_text, load_json
 from explauto_bimanual._validation import check_choice, check_int
 
 __all__ = ["ALGORITHMS", "SchedulerUnavailableError", "SweepDirectoryError", "parse_seeds", "run_one", "run_sweep"]
@@ -215,8 +216,7 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
         elif not os.path.exists(marker):
             raise SweepDirectoryError("%r is not empty and holds no sweep; use --force to replace its contents" % out)
         else:
-            with open(marker) as f:
-                existing = json.load(f)
+            existing = load_json(marker, what="a sweep record (sweep-config.json)")
             if existing != json.loads(json.dumps(doc)):
                 raise SweepDirectoryError("%r holds another sweep (%s); use --force to replace it" % (out, existing))
             if not resume:
@@ -249,8 +249,7 @@ def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, pr
         for seed in seeds:
             path = os.path.join(out, "runs", _run_key(algorithm, config, seed) + ".json")
             if os.path.exists(path):
-                with open(path) as f:
-                    results.append(json.load(f))
+                results.append(_load_result(path, config, seed))
             else:
                 jobs.append((config, seed))
 
@@ -271,6 +270,28 @@ def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, pr
                                disable=disable):
                 store(result)
     return results
+
+
+def _load_result(path, config, seed):
+    """A stored run's result, checked to be that run's: FileFormatError (naming the file) otherwise."""
+    result = load_json(path, what="a sweep run's result")
+    if result.get("config") != config or result.get("seed") != seed or isinstance(result.get("seed"), bool):
+        raise FileFormatError("%r holds the result of run (%.50r, %.50r), not of (%r, %r)"
+                              % (path, result.get("config"), result.get("seed"), config, seed))
+
+    def number(v, integral=False):
+        return (isinstance(v, int) if integral else isinstance(v, (int, float))) and not isinstance(v, bool) \
+            and math.isfinite(v) and v >= 0
+
+    curve, eval_at = result.get("curve"), result.get("eval_at")
+    ok = (isinstance(curve, list) and all(number(v) for v in curve) and isinstance(eval_at, list)
+          and len(eval_at) == len(curve) and all(number(t, True) for t in eval_at)
+          and (result.get("final_error") is None or number(result.get("final_error")))
+          and number(result.get("tuples"), True) and number(result.get("seconds")))
+    if not ok:
+        raise FileFormatError("%r: its curve, eval_at, final_error, tuples or seconds are missing or not "
+                              "non-negative finite numbers (eval_at as long as the curve)" % path)
+    return result
 
 
 def _validate_configs(algorithm, configs, params):

@@ -305,9 +305,14 @@ class WorldState:
     @classmethod
     def from_arrays(cls, arrays, prefix="world."):
         extra = {k[len(prefix) + 6:]: np.array(v) for k, v in arrays.items() if k.startswith(prefix + "extra.")}
-        return cls(np.array(arrays[prefix + "poses"], dtype=float), np.array(arrays[prefix + "velocities"],
-                   dtype=float), np.array(arrays[prefix + "motor_rates"], dtype=float),
-                   int(arrays[prefix + "steps"]), extra)
+        state = [np.array(arrays[prefix + k], dtype=float) for k in ("poses", "velocities", "motor_rates")]
+        steps = np.asarray(arrays[prefix + "steps"])
+        # (saved states come from files: refuse what pymunk would take silently or assert on)
+        if not all(np.isfinite(a).all() for a in state) or steps.shape != () or steps.dtype.kind not in "iu" \
+                or steps < 0:
+            raise ValueError("WorldState.from_arrays: poses, velocities and motor rates must be finite and steps a "
+                             "non-negative int. Got steps %r." % (steps,))
+        return cls(*state, int(steps), extra)
 
     def equals(self, other):
         """Bit-for-bit equality."""

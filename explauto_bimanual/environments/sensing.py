@@ -351,16 +351,27 @@ class SIPSensor:
                 "object_pose": np.full(3, np.nan) if self.object_pose is None else self.object_pose.copy()}
 
     def set_state(self, state):
-        self._history = np.array(state["history"], dtype=float)
-        self._count = int(state["count"])
-        self.positions = np.array(state["positions"], dtype=float)
-        self.velocities = np.array(state["velocities"], dtype=float)
-        self.haptics = np.array(state["haptics"], dtype=float)
-        self._hap_value = np.array(state["hap_value"], dtype=float)
-        self._hap_age = np.array(state["hap_age"], dtype=float)
-        self._moving = np.array(state["moving"], dtype=bool)
-        self._touching = np.array(state["touching"], dtype=bool)
-        op = np.array(state["object_pose"], dtype=float)
+        """Restore :meth:`get_state`'s output; shapes and values are checked first (states come from files too)."""
+        current = {"history": self._history, "positions": self.positions, "velocities": self.velocities,
+                   "haptics": self.haptics, "hap_value": self._hap_value, "hap_age": self._hap_age,
+                   "moving": self._moving, "touching": self._touching, "object_pose": np.zeros(3)}
+        new = {k: np.array(state[k], dtype=bool if k in ("moving", "touching") else float) for k in current}
+        count = np.asarray(state["count"])
+        bad = [k for k in current if new[k].shape != current[k].shape
+               or (k != "object_pose" and not np.isfinite(new[k]).all())]
+        if bad or count.shape != () or count.dtype.kind not in "iu" or count < 0:
+            raise ValueError("SIPSensor.set_state: %s must have this sensor's shapes and finite values, count a "
+                             "non-negative int (got %r)" % (bad or "the arrays", count))
+        self._history = new["history"]
+        self._count = int(count)
+        self.positions = new["positions"]
+        self.velocities = new["velocities"]
+        self.haptics = new["haptics"]
+        self._hap_value = new["hap_value"]
+        self._hap_age = new["hap_age"]
+        self._moving = new["moving"]
+        self._touching = new["touching"]
+        op = new["object_pose"]
         self.object_pose = None if np.isnan(op).any() else op
         self.events = ()
 

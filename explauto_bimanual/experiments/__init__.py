@@ -7,12 +7,12 @@
 * :class:`~.behavior_based.BehaviorBasedBabbling` -- Algorithm 3 (the bimanual map).
 """
 
-from .base import BimanualExperiment, CheckpointError, ExperimentConfigError
+from .base import BimanualExperiment, CheckpointError, CheckpointWarning, ExperimentConfigError
 from .behavior_based import GRASP_DISTANCE, BehaviorBasedBabbling
 from .behaviors import GraspReflex, arm_reacher
 from .event_based import EventBasedLearning, EventLearner
 from .goal_babbling import AbsoluteGoalBabbling, ContextGoalBabbling
 
 __all__ = ["AbsoluteGoalBabbling", "BehaviorBasedBabbling", "BimanualExperiment", "CheckpointError",
-           "ContextGoalBabbling", "EventBasedLearning", "EventLearner", "ExperimentConfigError", "GRASP_DISTANCE",
-           "GraspReflex", "arm_reacher"]
+           "CheckpointWarning", "ContextGoalBabbling", "EventBasedLearning", "EventLearner", "ExperimentConfigError",
+           "GRASP_DISTANCE", "GraspReflex", "arm_reacher"]

@@ -28,19 +28,21 @@ from __future__ import annotations
 import glob
 import json
 import os
+import re
 import sys
 import threading
+import warnings
 
 import numpy as np
 from explauto.agent.agent import Agent
 from explauto.experiment.experiment import Experiment
 from explauto.experiment.log import ExperimentLog
 
-from explauto_bimanual._io import atomic_write_text, load_npz, save_npz
+from explauto_bimanual._io import FileFormatError, atomic_write_text, file_contents, load_json, load_npz, save_npz
 from explauto_bimanual._validation import check_int, check_random_state, check_real
-from explauto_bimanual.compat import log_topic_arrays, restore_log_topics
+from explauto_bimanual.compat import checked_log_contents, log_topic_arrays, log_widths
 
-__all__ = ["BimanualExperiment", "CheckpointError", "ExperimentConfigError"]
+__all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "ExperimentConfigError"]
 
 _FORMAT = "explauto-bimanual/checkpoint"
 _VERSION = 1
@@ -52,6 +54,10 @@ class CheckpointError(RuntimeError):
 
 class ExperimentConfigError(ValueError):
     """Inconsistent experiment configuration (dims, names, thresholds)."""
+
+
+class CheckpointWarning(RuntimeWarning):
+    """:meth:`BimanualExperiment.resume` used another checkpoint than ``latest.json`` names (it says why)."""
 
 
 def check_seed(random_state, owner):
@@ -225,8 +231,7 @@ class BimanualExperiment(Experiment):
         path = os.path.join(d, "config.json")
         doc = self._config_document()
         if os.path.exists(path):
-            with open(path) as f:
-                existing = json.load(f)
+            existing = load_json(path, what="a checkpoint configuration (config.json)")
             if existing != json.loads(json.dumps(doc)):
                 raise CheckpointError("checkpoint directory %r holds another configuration (%s %s); refusing to "
                                       "write there" % (d, existing.get("class"), existing.get("config")))
@@ -257,6 +262,23 @@ class BimanualExperiment(Experiment):
         return arrays, meta
 
     def set_state(self, arrays, meta):
+        """Restore :meth:`get_state`'s output (what :meth:`resume` does with a checkpoint).
+
+        The counters, generator state and component records are checked
+        first; a component refusing its state leaves the experiment partly
+        restored (``resume`` then discards it and tries an older checkpoint).
+        """
+        owner = "%s.set_state" % type(self).__name__
+        if not isinstance(meta, dict) or not all(isinstance(meta.get(k), dict) for k in ("components", "rng", "log")):
+            raise ValueError("%s: meta must be a dict with 'components', 'rng' and 'log' records. Got %.200r instead."
+                             % (owner, meta))
+        step = meta.get("current_step")
+        if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+            raise ValueError("%s: 'current_step' must be a non-negative int. Got %.100r instead." % (owner, step))
+        missing = [name for name in self._components() if not isinstance(meta["components"].get(name), dict)]
+        if missing:
+            raise ValueError("%s: meta has no component record for %s" % (owner, missing))
+        np.random.Generator(type(self.rng.bit_generator)()).bit_generator.state = meta["rng"]  # tried first
         for name, comp in self._components().items():
             prefix = name + "/"
             comp.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)},
@@ -284,6 +306,7 @@ class BimanualExperiment(Experiment):
             raise CheckpointError("no checkpoint directory: pass checkpoint_dir= or directory=")
         self._prepare_checkpoint_dir()
         arrays, meta = self.get_state()
+        meta["config_document"] = self._config_document()  # resume checks config.json against it
         path = os.path.join(self.checkpoint_dir, "ckpt-%09d.npz" % self.current_step)
         save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
         atomic_write_text(os.path.join(self.checkpoint_dir, "latest.json"),
@@ -294,27 +317,82 @@ class BimanualExperiment(Experiment):
 
     @classmethod
     def resume(cls, checkpoint_dir, progress=None):
-        """Rebuild an experiment from ``checkpoint_dir`` and its latest checkpoint, ready to ``run`` on."""
+        """Rebuild an experiment from ``checkpoint_dir`` and its latest checkpoint, ready to ``run`` on.
+
+        The checkpoint ``latest.json`` names is used; if it (or ``latest.json``)
+        is missing or damaged, the newest other valid checkpoint is, with a
+        :class:`CheckpointWarning` naming the files. A directory with
+        checkpoints none of which is usable raises :class:`FileFormatError`
+        (a run is never silently restarted at step 0); one with a
+        ``config.json`` but no checkpoint and no ``latest.json`` (a run stopped
+        before its first checkpoint) starts at step 0.
+        """
         d = os.fspath(checkpoint_dir)
         cfg_path = os.path.join(d, "config.json")
         if not os.path.exists(cfg_path):
             raise CheckpointError("%r is not a checkpoint directory (no config.json)" % d)
-        with open(cfg_path) as f:
-            doc = json.load(f)
-        target = _EXPERIMENTS.get(doc.get("class"))
+        doc = load_json(cfg_path, what="a checkpoint configuration (config.json)")
+        target = _EXPERIMENTS.get(doc.get("class")) if isinstance(doc.get("class"), str) else None
         if target is None or (cls is not BimanualExperiment and not issubclass(target, cls)):
-            raise CheckpointError("%r holds a %s experiment, not a %s" % (d, doc.get("class"), cls.__name__))
+            raise CheckpointError("%r holds a %.100s experiment, not a %s" % (d, doc.get("class"), cls.__name__))
+        if not isinstance(doc.get("config"), dict):
+            raise FileFormatError("%r: its 'config' record must be a JSON object; got %.100r" % (cfg_path,
+                                                                                                doc.get("config")))
         config = dict(doc["config"])
         config["checkpoint_dir"] = d
         config["progress"] = progress
-        xp = target(**config)
-        latest = os.path.join(d, "latest.json")
-        if os.path.exists(latest):
-            with open(latest) as f:
-                name = json.load(f)["checkpoint"]
-            arrays, meta = load_npz(os.path.join(d, name), fmt=_FORMAT, version=_VERSION)
-            xp.set_state(arrays, meta)
-        return xp
+
+        def build():
+            with file_contents(cfg_path, "checkpoint configuration"):
+                return target(**config)
+
+        named, why = _latest_checkpoint(d)
+        found = sorted((f for f in os.listdir(d) if _CKPT_NAME.fullmatch(f)), reverse=True)
+        candidates = ([named] if named else []) + [f for f in found if f != named]
+        if not candidates:
+            if why is not None and os.path.exists(os.path.join(d, "latest.json")):
+                raise FileFormatError("%r: %s, and there is no checkpoint to resume from" % (d, why))
+            return build()  # a run stopped before its first checkpoint
+        failures = []
+        for name in candidates:
+            path = os.path.join(d, name)
+            xp = build()
+            try:
+                arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
+                if meta.get("config_document", doc) != doc:
+                    raise FileFormatError("%r was written by another configuration than %r holds (%.200r)"
+                                          % (path, cfg_path, meta.get("config_document")))
+                with file_contents(path, "checkpoint"):
+                    xp.set_state(arrays, meta)
+            except (FileFormatError, FileNotFoundError) as exc:
+                failures.append("%s (%s)" % (name, exc))
+                continue
+            if failures or why is not None:
+                warnings.warn("%r: resumed from %s: %s" % (d, name, "; ".join(
+                    ([why] if why is not None else []) + ["checkpoint %s is unusable" % f for f in failures])),
+                    CheckpointWarning, stacklevel=2)
+            return xp
+        raise FileFormatError("%r: no usable checkpoint (%s)" % (d, "; ".join(([why] if why else []) + failures)))
+
+
+_CKPT_NAME = re.compile(r"ckpt-[0-9]{9}\.npz")
+
+
+def _latest_checkpoint(d):
+    """``(name, None)`` for the checkpoint ``latest.json`` names, or ``(None, why)`` when it names none usable."""
+    latest = os.path.join(d, "latest.json")
+    if not os.path.exists(latest):
+        return None, "latest.json is missing"
+    try:
+        doc = load_json(latest, what="a latest-checkpoint record (latest.json)")
+    except FileFormatError as exc:
+        return None, "latest.json is damaged (%s)" % exc
+    name = doc.get("checkpoint")
+    if not isinstance(name, str) or not _CKPT_NAME.fullmatch(name):  # (also: no path outside the directory)
+        return None, "latest.json names no checkpoint file (%.100r)" % (name,)
+    if not os.path.exists(os.path.join(d, name)):
+        return None, "latest.json names %s, which is missing" % name
+    return name, None
 
 
 _EXPERIMENTS = {}
@@ -341,11 +419,17 @@ def _log_state(log):
 
 
 def _load_log(log, arrays, meta):
-    restore_log_topics(log, arrays, meta["topics"], meta["ragged"])
+    logs, counts, eval_errors, eval_at = checked_log_contents(
+        arrays, meta["topics"], meta["ragged"], meta["counts"], meta["eval_errors"], meta["eval_at"], log.n_purge,
+        log_widths(log.conf, log.expl_dims, log.inf_dims))
+    if eval_at is None:
+        raise ValueError("the log's 'eval_at' must be a list of steps. Got None instead.")
+    log._logs.clear()
+    log._logs.update(logs)
     log.counts.clear()
-    log.counts.update(meta["counts"])
-    log.eval_errors = [list(e) for e in meta["eval_errors"]]
-    log.eval_at = list(meta["eval_at"])
+    log.counts.update(counts)
+    log.eval_errors = eval_errors
+    log.eval_at = eval_at
 
 
 def new_log(conf, expl_dims, inf_dims):

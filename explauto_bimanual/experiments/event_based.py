@@ -25,7 +25,7 @@ import itertools
 
 import numpy as np
 
-from explauto_bimanual._validation import check_choice, check_int, check_real
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
 
@@ -219,17 +219,43 @@ class EventLearner:
         return arrays, meta
 
     def set_state(self, arrays, meta):
+        """Restore :meth:`get_state`'s output; everything is checked first (on error the learner is unchanged)."""
+        owner = "EventLearner.set_state"
+        counts = [meta.get(k) for k in ("n_events", "n_updates")]
+        if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in counts):
+            raise ValueError("%s: n_events and n_updates must be non-negative ints. Got %r instead." % (owner, counts))
+        errors = check_array(arrays["errors"], "errors", shape=(None,), owner=owner)
+        if np.any(errors < 0):
+            raise ValueError("%s: the squared errors must be >= 0. Got %r instead." % (owner, errors.min()))
+        names = {"errors"} | {k for k in arrays if k.startswith("reach/")}
+        old = self.pairs, self.triples, self.two_points
         self.pairs, self.triples, self.two_points = {}, {}, {}
-        for kind, make in (("pairs", self.pair_map), ("triples", self.triple_map), ("two_points", self.two_point_map)):
-            for entry in meta.get(kind, []):
-                key = tuple(entry["key"])
-                m = make(*key)
-                name = "%s_%s/" % (kind, "_".join(map(str, key)))
-                m.set_state({k[len(name):]: v for k, v in arrays.items() if k.startswith(name)}, entry["meta"])
-        self.reach.set_state({k[6:]: v for k, v in arrays.items() if k.startswith("reach/")}, meta["reach"])
-        self.n_events = int(meta["n_events"])
-        self.n_updates = int(meta["n_updates"])
-        self.errors = [float(e) for e in np.asarray(arrays.get("errors", np.zeros(0)))]
+        try:
+            for kind, make in (("pairs", self.pair_map), ("triples", self.triple_map),
+                               ("two_points", self.two_point_map)):
+                entries = meta[kind]
+                if not isinstance(entries, list):
+                    raise ValueError("%s: %r must be a list of maps. Got %.100r instead." % (owner, kind, entries))
+                for entry in entries:
+                    if not (isinstance(entry, dict) and isinstance(entry.get("key"), list)
+                            and all(isinstance(v, int) and not isinstance(v, bool) for v in entry["key"])
+                            and isinstance(entry.get("meta"), dict)):
+                        raise ValueError("%s: a %s entry must hold an int 'key' list and a 'meta' record. Got %.100r "
+                                         "instead." % (owner, kind, entry))
+                    key = tuple(entry["key"])
+                    m = make(*key)
+                    name = "%s_%s/" % (kind, "_".join(map(str, key)))
+                    part = {k[len(name):]: v for k, v in arrays.items() if k.startswith(name)}
+                    names |= {name + k for k in part}
+                    m.set_state(part, entry["meta"])
+            if names != set(arrays):
+                raise ValueError("%s: arrays %s belong to no map" % (owner, sorted(set(arrays) - names)[:5]))
+            self.reach.set_state({k[6:]: v for k, v in arrays.items() if k.startswith("reach/")}, meta["reach"])
+        except BaseException:
+            self.pairs, self.triples, self.two_points = old
+            raise
+        self.n_events, self.n_updates = counts
+        self.errors = [float(e) for e in errors]
 
 
 def pusher_play(robot, learner, n_pushes, rng, *, centre=(0.0, 1.3), spread=0.3, n_steps=60, speeds=(1.0, 4.0),

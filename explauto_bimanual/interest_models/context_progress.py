@@ -28,9 +28,16 @@ import json
 import numpy as np
 from explauto.interest_model.competences import competence_dist
 from explauto.interest_model.interest_model import InterestModel
-from explauto.utils.config import make_configuration
 
-from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._io import (
+    FileFormatError,
+    conf_from_meta,
+    expect_array,
+    expect_meta,
+    file_contents,
+    load_npz,
+    save_npz,
+)
 from explauto_bimanual._validation import check_array, check_int, check_random_state, check_real
 
 __all__ = ["CONFIGURATIONS", "ContextDiscretizedProgress"]
@@ -102,7 +109,7 @@ class ContextDiscretizedProgress(InterestModel):
         self.random_state = random_state
         self._rng = check_random_state(random_state, owner=owner)
         d = len(dims)
-        per_dim = int(np.floor(self.x_card ** (1.0 / d) + 1e-9))
+        per_dim = _bins_per_dim(self.x_card, d)
         if per_dim < 1:
             raise ValueError("The 'x_card' parameter of %s gives no cell for %d dims. Got %d instead."
                              % (owner, d, self.x_card))
@@ -277,14 +284,24 @@ class ContextDiscretizedProgress(InterestModel):
         return arrays, meta
 
     def set_state(self, arrays, meta):
-        q = np.array(arrays["queues"], dtype=float)
-        if q.shape != self._queues.shape:
-            raise ValueError("ContextDiscretizedProgress.set_state: queues of shape %s expected, got %s"
-                             % (self._queues.shape, q.shape))
+        """Restore :meth:`get_state`'s output; everything is checked first (on error the model is unchanged)."""
+        owner = "ContextDiscretizedProgress.set_state"
+        q = check_array(arrays["queues"], "queues", shape=self._queues.shape, owner=owner)
+        progress = check_array(arrays["progress"], "progress", shape=(self.n_cells,), owner=owner)
+        for key, mine in (("params", self.get_params()), ("expl_dims", self.expl_dims)):
+            if meta.get(key, mine) != json.loads(json.dumps(mine)):
+                raise ValueError("The %r record of %s must be this model's %r. Got %.200r instead."
+                                 % (key, owner, mine, meta[key]))
+        n_updates = meta["n_updates"]
+        if isinstance(n_updates, bool) or not isinstance(n_updates, (int, np.integer)) or n_updates < 0:
+            raise ValueError("The 'n_updates' entry of %s must be a non-negative int. Got %r instead."
+                             % (owner, n_updates))
+        rng = np.random.Generator(type(self._rng.bit_generator)())
+        rng.bit_generator.state = meta["rng"]  # tried on a scratch generator first
         self._queues = q
         self._head = np.zeros(self.n_cells, dtype=np.int64)
-        self._progress = np.array(arrays["progress"], dtype=float)
-        self.n_updates = int(meta["n_updates"])
+        self._progress = progress
+        self.n_updates = int(n_updates)
         self._rng.bit_generator.state = meta["rng"]
 
     def save(self, path):
@@ -295,11 +312,30 @@ class ContextDiscretizedProgress(InterestModel):
     @classmethod
     def load(cls, path, measure=competence_dist, random_state=None):
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
-        c = meta["conf"]
-        conf = make_configuration(c["m_mins"], c["m_maxs"], c["s_mins"], c["s_maxs"])
-        model = cls(conf, meta["expl_dims"], measure=measure, random_state=random_state, **meta["params"])
-        model.set_state(arrays, meta)
+        conf = conf_from_meta(meta.get("conf"), path)
+        params = expect_meta(meta, "params", path, dict)
+        if set(params) != {"x_card", "win_size", "eps_random"}:  # a missing one would silently take its default
+            raise FileFormatError("%r: its 'params' record must have x_card, win_size and eps_random; got %.200r"
+                                  % (path, params))
+        expl_dims = expect_meta(meta, "expl_dims", path, list)
+        expect_meta(meta, "measure", path, str)  # (the measure itself is the caller's: stored by name only)
+        expect_meta(meta, "rng", path, dict)
+        # the cells the model will allocate must be the ones the file holds (bounded by its size)
+        queues = expect_array(arrays, "queues", path, ndim=2)
+        x_card, win_size = params.get("x_card"), params.get("win_size")
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in (x_card, win_size)) \
+                or not expl_dims or queues.shape != (_bins_per_dim(x_card, len(expl_dims)) ** len(expl_dims),
+                                                     win_size):
+            raise FileFormatError("%r: queues of shape %s do not match x_card=%.20r, win_size=%.20r over %d dims"
+                                  % (path, queues.shape, x_card, win_size, len(expl_dims)))
+        with file_contents(path, "context_discretized_progress file"):
+            model = cls(conf, expl_dims, measure=measure, random_state=random_state, **params)
+            model.set_state(arrays, meta)
         return model
+
+
+def _bins_per_dim(x_card, d):
+    return int(np.floor(x_card ** (1.0 / d) + 1e-9))
 
 
 #: Registered configurations of ``'context_discretized_progress'`` (explauto's defaults).

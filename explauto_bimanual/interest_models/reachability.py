@@ -14,16 +14,30 @@ uniform point inside the cell), never on an empty cell.
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 
-from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._io import (
+    DEFLATE_MAX_RATIO,
+    FileFormatError,
+    expect_array,
+    expect_meta,
+    file_contents,
+    load_npz,
+    save_npz,
+)
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
 
 __all__ = ["ReachabilityMap", "ReachabilityMaps", "gaussian_kernel"]
 
 _FORMAT = "explauto-bimanual/reachability-maps"
 _VERSION = 1
+
+
+def _grid_shape(ext, cell):
+    """Cells of a map over ``ext`` = (x_min, x_max, y_min, y_max) with square cells of side ``cell``."""
+    return int(round((ext[1] - ext[0]) / cell)), int(round((ext[3] - ext[2]) / cell))
 
 
 def gaussian_kernel(size=32, fwhm=5.0):
@@ -66,7 +80,7 @@ class ReachabilityMap:
         self.outside = check_choice(outside, "outside", ("raise", "clip"), owner=owner)
         self.random_state = random_state
         self._rng = check_random_state(random_state, owner=owner)
-        self.shape = (int(round((ext[1] - ext[0]) / self.cell)), int(round((ext[3] - ext[2]) / self.cell)))
+        self.shape = _grid_shape(ext, self.cell)
         self.grid = np.zeros(self.shape)  # [i, j]: x = x_min + (i + 0.5) cell, y = y_min + (j + 0.5) cell
         self._kernel = gaussian_kernel(self.kernel_size, self.fwhm)
         self._row_sums = None  # per-row occupancy (x index), kept up to date by add(); None: recompute
@@ -212,14 +226,35 @@ class ReachabilityMaps:
         return arrays, meta
 
     def set_state(self, arrays, meta):
-        for s, m in self.maps.items():
-            grid = np.array(arrays["grid_%d" % s], dtype=float)
-            if grid.shape != m.shape:
-                raise ValueError("reachability map of SIP %d has shape %s, expected %s" % (s, grid.shape, m.shape))
-            m.grid = grid
-            m._row_sums = None
-            m.n_added = int(meta["n_added"][str(s)])
+        """Restore :meth:`get_state`'s output; everything is checked first (on error the maps are unchanged)."""
+        grids, added = self._checked(arrays, meta["n_added"], "ReachabilityMaps.set_state")
+        rng = np.random.Generator(type(self._rng.bit_generator)())
+        rng.bit_generator.state = meta["rng"]  # tried on a scratch generator first
+        self._apply(grids, added)
         self._rng.bit_generator.state = meta["rng"]
+
+    def _checked(self, arrays, n_added, owner):
+        """Every map's grid (finite, in [0, cap], of the map's shape) and count (an int >= 0), checked."""
+        grids, added = {}, {}
+        if not isinstance(n_added, dict):
+            raise TypeError("The 'n_added' entry of %s must be a dict. Got %.100r instead." % (owner, n_added))
+        for s, m in self.maps.items():
+            grid = check_array(arrays["grid_%d" % s], "grid_%d" % s, shape=m.shape, owner=owner)
+            if grid.size and (grid.min() < 0 or grid.max() > m.cap):
+                raise ValueError("The 'grid_%d' array of %s must lie in [0, %g] (the cap). Got values in [%g, %g] "
+                                 "instead." % (s, owner, m.cap, grid.min(), grid.max()))
+            n = n_added.get(str(s))
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+                raise ValueError("The 'n_added' count of SIP %d of %s must be a non-negative int. Got %.100r instead."
+                                 % (s, owner, n))
+            grids[s], added[s] = grid, int(n)
+        return grids, added
+
+    def _apply(self, grids, added):
+        for s, m in self.maps.items():
+            m.grid = grids[s]
+            m._row_sums = None
+            m.n_added = added[s]
 
     def save(self, path):
         """Write every map (npz, atomic)."""
@@ -231,16 +266,26 @@ class ReachabilityMaps:
     @classmethod
     def load(cls, path, random_state=None):
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
-        kwargs = dict(meta["map_kwargs"])
-        if "extent" in kwargs:
+        kwargs = dict(expect_meta(meta, "map_kwargs", path, dict))
+        sips = expect_meta(meta, "sips", path, list)
+        n_added = expect_meta(meta, "n_added", path, dict)
+        if "extent" in kwargs and isinstance(kwargs["extent"], list):
             kwargs["extent"] = tuple(kwargs["extent"])
-        maps = cls(meta["sips"], random_state=random_state, **kwargs)
-        for s, m in maps.maps.items():
-            grid = np.array(arrays["grid_%d" % s], dtype=float)
-            if grid.shape != m.shape:
-                raise ValueError("%r: map of SIP %d has shape %s, expected %s" % (path, s, grid.shape, m.shape))
-            m.grid = grid
-            m.n_added = int(meta["n_added"][str(s)])
+        with file_contents(path, "reachability maps file"):
+            # what the maps will allocate must be what the file holds (bounded by its size), checked first
+            defaults = ReachabilityMap.__init__.__defaults__
+            extent, cell = kwargs.get("extent", defaults[0]), kwargs.get("cell", defaults[1])
+            shape = _grid_shape(check_array(extent, "extent", shape=(4,), owner="ReachabilityMap"),
+                                check_real(cell, "cell", low=0.0, low_inclusive=False, owner="ReachabilityMap"))
+            for s in sips:
+                expect_array(arrays, "grid_%s" % s, path, shape=shape)
+            kernel = check_int(kwargs.get("kernel_size", defaults[2]), "kernel_size", low=1, high=10**4,
+                               owner="ReachabilityMap")
+            if 8 * kernel**2 > max(2**24, DEFLATE_MAX_RATIO * os.path.getsize(path)):
+                raise FileFormatError("%r: kernel_size %d would allocate far more than the file could hold"
+                                      % (path, kernel))
+            maps = cls(sips, random_state=random_state, **kwargs)
+            maps._apply(*maps._checked(arrays, n_added, "ReachabilityMaps.load"))
         return maps
 
     def plot(self, axes=None, pairs=((0, 3), (1, 4), (2, 5), (6,), (7,)), titles=None):

@@ -20,7 +20,15 @@ import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
 from explauto.sensorimotor_model.sensorimotor_model import SensorimotorModel
 
-from explauto_bimanual._io import conf_from_meta, expect_array, expect_meta, file_contents, load_npz, save_npz
+from explauto_bimanual._io import (
+    FileFormatError,
+    conf_from_meta,
+    expect_array,
+    expect_meta,
+    file_contents,
+    load_npz,
+    save_npz,
+)
 from explauto_bimanual._validation import (
     check_array,
     check_bound,
@@ -473,6 +481,10 @@ class ContextNearestNeighbor(SensorimotorModel):
         if fs.shape not in ((0,), (self.conf.s_ndims,)) or (len(rows) > 0) != (fs.size > 0):
             raise ValueError("The 'first_s' parameter of %s must have shape (%d,) (or (0,) with no rows). "
                              "Got shape %s with %d rows instead." % (owner, self.conf.s_ndims, fs.shape, len(rows)))
+        params = meta.get("params", self.get_params())
+        if params != json.loads(json.dumps(self.get_params())):
+            raise ValueError("The 'params' record of %s must be this model's parameters %r. Got %.200r instead."
+                             % (owner, self.get_params(), params))
         bootstrapped = meta["bootstrapped_s"]
         if not isinstance(bootstrapped, bool):
             raise TypeError("The 'bootstrapped_s' entry of %s must be a bool. Got %r instead."
@@ -498,8 +510,11 @@ class ContextNearestNeighbor(SensorimotorModel):
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
         conf = conf_from_meta(meta.get("conf"), path)
         params = expect_meta(meta, "params", path, dict)
+        if set(params) != set(_PARAMS):  # all of them: a missing one would silently take its default
+            raise FileFormatError("%r: its 'params' record must have the keys %s; got %.200r" % (path, _PARAMS, params))
         expect_array(arrays, "rows", path, shape=(None, conf.ndims))
         expect_array(arrays, "first_s", path, ndim=1)
+        expect_meta(meta, "rng", path, dict)
         with file_contents(path, "context_nn model file"):
             model = cls(conf, random_state=random_state, **params)
             model.set_state(arrays, meta)
@@ -507,6 +522,7 @@ class ContextNearestNeighbor(SensorimotorModel):
 
 
 _F8 = np.dtype(np.float64)
+_PARAMS = ("sigma_explo_ratio", "normalize", "k", "update_threshold", "tail_size", "bootstrap_random")
 
 
 def _fast_row(m, s, n_m, n_s, max_norm):

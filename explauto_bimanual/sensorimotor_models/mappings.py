@@ -36,10 +36,19 @@ True
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from explauto.utils.config import make_configuration
 
-from explauto_bimanual._io import FileFormatError, expect_array, expect_meta, file_contents, load_npz, save_npz
+from explauto_bimanual._io import (
+    FileFormatError,
+    expect_array,
+    expect_meta,
+    file_contents,
+    load_npz,
+    save_npz,
+)
 from explauto_bimanual._validation import all_finite, check_array, check_int, check_real
 
 from .context_nn import ContextNearestNeighbor
@@ -170,6 +179,17 @@ class _Map:
         return self.model.get_state()
 
     def set_state(self, arrays, meta):
+        """Restore :meth:`get_state`'s output, whose model record must be this mapping's model's."""
+        if not isinstance(meta, dict) or meta.get("params") != json.loads(json.dumps(self.model.get_params())):
+            raise ValueError("%s.set_state: the model parameters %.200r are not this mapping's %r"
+                             % (type(self).__name__, meta.get("params") if isinstance(meta, dict) else meta,
+                                self.model.get_params()))
+        conf = meta.get("conf")
+        if not isinstance(conf, dict) or any(np.asarray(conf.get(k), dtype=float).tolist()
+                                             != np.asarray(getattr(self.model.conf, k), dtype=float).tolist()
+                                             for k in ("m_mins", "m_maxs", "s_mins", "s_maxs")):
+            raise ValueError("%s.set_state: the model bounds %.200r are not this mapping's" % (type(self).__name__,
+                                                                                              conf))
         self.model.set_state(arrays, meta)
 
     def save(self, path):
@@ -188,10 +208,11 @@ class _Map:
         if cls is not _Map and not issubclass(classes[name], cls):
             raise FileFormatError("%r holds a %s, not a %s" % (path, name, cls.__name__))
         init = expect_meta(info, "init", path, dict)
+        expect_meta(meta, "rng", path, dict)
         with file_contents(path, "%s file" % name):
             obj = classes[name](**_json_to_init(init))
             expect_array(arrays, "rows", path, shape=(None, obj.model.conf.ndims))
-            obj.model.set_state(arrays, meta)
+            obj.set_state(arrays, meta)
         return obj
 
     def _common_init(self):
