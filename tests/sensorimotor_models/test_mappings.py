@@ -176,3 +176,22 @@ def test_input_blocks_stack_alike_on_both_paths():
     out = _stack_batch([a, [3.0, 4.0]], [2, 2], "X")
     out[0] = 99.0  # a fresh array: the caller's input is not a view of it
     assert a[0] == 1.0
+
+
+@pytest.mark.parametrize("value", [1e151, 1e200, -1e300])
+@pytest.mark.parametrize("block", ["actuator_pos", "actuator_vel", "target_pos", "target_vel"])
+def test_a_huge_value_is_refused_and_the_mapping_keeps_answering(block, value):
+    # (the issue: one huge finite value broke a context_nn model for good)
+    f = TwoSIPMap(6, 0, random_state=0, update_threshold=0.01)
+    kw = dict(actuator_pos=[[0.5, 1.0]], actuator_vel=[[-0.3, 0.0]], target_pos=[[0.0, 1.0]], target_vel=[[-0.2, 0.0]])
+    assert f.update(**kw)
+    bad = dict(kw, **{block: [[value, 0.0]]})
+    with np.errstate(over="ignore"):  # (the paper's error of such an observation overflows to inf)
+        with pytest.raises(ValueError, match=r"parameter of ContextNearestNeighbor\.(update|nearest_index) .*within"):
+            f.update(**bad)
+    assert f.size() == 1
+    if block != "target_vel":  # (an output of predict, not an input)
+        with pytest.raises(ValueError, match="'x' parameter"):
+            f.predict(actuator_pos=bad["actuator_pos"], actuator_vel=bad["actuator_vel"], target_pos=bad["target_pos"])
+    velocity, _ = f.predict(actuator_pos=[[0.5, 1.1]], actuator_vel=[[-0.3, 0.0]], target_pos=[[0.0, 1.0]])
+    assert velocity.tolist() == [[-0.2, 0.0]]
