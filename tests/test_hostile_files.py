@@ -106,9 +106,9 @@ def _learner(d):
 
 def _checkpoint(d):
     run = d / "run"
-    xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=run, checkpoint_every=5)
-    xp.run(5)
-    return run / "ckpt-000000005.npz"
+    xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=run, checkpoint_every=20)
+    xp.run(20)
+    return run / "ckpt-000000020.npz"
 
 
 def _study_load_learner(path):
@@ -366,7 +366,7 @@ def test_hostile_npz_file(loader, case, originals, tmp_path):
         return
     # only a bit flip in a field nothing reads may load, giving the original contents; and a value the format
     # allows in that member (NaN marks a missing goal in a log, a negative coordinate, a large competence)
-    assert case.startswith("bit flip") or case.endswith(VALUE_CASES) or (loader, case) in LEGITIMATE, \
+    assert case.startswith("bit flip") or case.endswith(VALUE_CASES) or _legitimate(loader, case), \
         "loaded: %s" % case
     got = state(obj)
     if case.startswith("bit flip"):
@@ -379,9 +379,14 @@ LEGITIMATE = {("interest_model", "meta measure = 'text'")}  # the measure is sto
 LEGITIMATE |= {("experiment_log", "meta " + c) for c in (  # a log without bounds, evaluations, ragged topics
     "conf = None", "eval_errors = []", "eval_at = None", "eval_at = []", "ragged_topics = {}")}
 LEGITIMATE |= {("event_learner", c) for c in ("errors shape (3,)", "meta triples = []", "meta two_points = []")}
-LEGITIMATE |= {("checkpoint", "log/topic:%s shape %s" % c) for c in (  # records of topics of no fixed width
-    ("tuples", (5, 2)), ("perception", (5, 9)), ("perception", (5, 8, 2)), ("goal_error", (5, 2)),
-    ("absolute_goal", (5, 9)), ("absolute_goal", (5, 8, 2)))}
+# records of topics of no fixed width: any other shape may be genuine
+FREE_WIDTH_TOPICS = ("tuples", "perception", "goal_error", "absolute_goal")
+
+
+def _legitimate(loader, case):
+    if (loader, case) in LEGITIMATE:
+        return True
+    return loader == "checkpoint" and any(case.startswith("log/topic:%s shape (" % t) for t in FREE_WIDTH_TOPICS)
 
 
 def test_a_huge_declared_size_is_refused_before_allocating(tmp_path, originals):
@@ -454,7 +459,7 @@ def _sparse(p, size):
         f.truncate(size)
 
 
-def _cgb_dir(d, steps=10, every=5):
+def _cgb_dir(d, steps=40, every=20):  # CGB checkpoints at its canonical steps, every 20
     xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=every)
     xp.run(steps)
     return xp
@@ -467,7 +472,7 @@ def cgb_run(tmp_path_factory):
     return d, {k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")}
 
 
-LATEST = json.dumps({"checkpoint": "ckpt-000000010.npz", "step": 10})
+LATEST = json.dumps({"checkpoint": "ckpt-000000040.npz", "step": 40})
 CONFIG = json.dumps({"kind": "cgb", "class": "ContextGoalBabbling", "config": {"random_state": 0}})
 
 
@@ -482,18 +487,18 @@ def test_hostile_latest_json_falls_back_to_the_newest_checkpoint(case, cgb_run, 
         warnings.simplefilter("always")
         xp = BimanualExperiment.resume(d)
     state = {k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")}
-    if xp.current_step == 10:
+    if xp.current_step == 40:
         _assert_equal_states(state, expected)
     else:  # a flipped bit or a value naming the older checkpoint: that one, as named
-        assert xp.current_step == 5
+        assert xp.current_step == 20
     named = {w.message.args[0] for w in caught if issubclass(w.category, CheckpointWarning)}
     doc = None
     try:
         doc = json.loads((d / "latest.json").read_text())
     except (ValueError, OSError, UnicodeDecodeError, RecursionError):
         pass
-    if not (isinstance(doc, dict) and doc.get("checkpoint") in ("ckpt-000000010.npz", "ckpt-000000005.npz")):
-        assert any("latest.json" in m and "ckpt-000000010.npz" in m for m in named), named
+    if not (isinstance(doc, dict) and doc.get("checkpoint") in ("ckpt-000000040.npz", "ckpt-000000020.npz")):
+        assert any("latest.json" in m and "ckpt-000000040.npz" in m for m in named), named
 
 
 @pytest.mark.parametrize("case", [c for c, _ in json_cases(CONFIG)])
@@ -511,23 +516,23 @@ def test_hostile_config_json(case, cgb_run, tmp_path):
         assert "config.json" in str(exc) or str(d) in str(exc)
         return
     assert case.startswith("bit flip") or case.startswith("kind"), case  # 'kind' is not read on resume
-    assert xp.current_step == 10
+    assert xp.current_step == 40
 
 
 def test_resume_falls_back_to_the_older_checkpoint_and_says_so(cgb_run, tmp_path):
     d0, _ = cgb_run
     d = tmp_path / "run"
     shutil.copytree(d0, d)
-    older = BimanualExperiment.resume(d0)  # reference: what step 5 resumed...
-    (d / "ckpt-000000010.npz").write_bytes((d / "ckpt-000000010.npz").read_bytes()[:1000])
-    with pytest.warns(CheckpointWarning, match="resumed from ckpt-000000005.npz.*ckpt-000000010.npz"):
+    older = BimanualExperiment.resume(d0)  # reference: what step 20 resumed...
+    (d / "ckpt-000000040.npz").write_bytes((d / "ckpt-000000040.npz").read_bytes()[:1000])
+    with pytest.warns(CheckpointWarning, match="resumed from ckpt-000000020.npz.*ckpt-000000040.npz"):
         xp = BimanualExperiment.resume(d)
-    assert xp.current_step == 5
+    assert xp.current_step == 20
     reference = ContextGoalBabbling(random_state=0, eval_every=0)
-    reference.run(5)
+    reference.run(20)
     _assert_equal_states({k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")},
                          {k: v for k, v in reference.get_state()[0].items() if not k.startswith("log/")})
-    assert older.current_step == 10
+    assert older.current_step == 40
 
 
 def test_missing_latest_json_uses_the_newest_checkpoint_and_says_so(cgb_run, tmp_path):
@@ -535,10 +540,10 @@ def test_missing_latest_json_uses_the_newest_checkpoint_and_says_so(cgb_run, tmp
     d = tmp_path / "run"
     shutil.copytree(d0, d)
     os.unlink(d / "latest.json")
-    with pytest.warns(CheckpointWarning, match="latest.json is missing.*ckpt-000000010.npz|ckpt-000000010.npz.*"
+    with pytest.warns(CheckpointWarning, match="latest.json is missing.*ckpt-000000040.npz|ckpt-000000040.npz.*"
                                                "latest.json is missing"):
         xp = BimanualExperiment.resume(d)
-    assert xp.current_step == 10
+    assert xp.current_step == 40
     _assert_equal_states({k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")}, expected)
 
 
@@ -546,13 +551,13 @@ def test_no_usable_checkpoint_is_an_error_not_a_restart(cgb_run, tmp_path):
     d0, _ = cgb_run
     d = tmp_path / "run"
     shutil.copytree(d0, d)
-    for name in ("ckpt-000000010.npz", "ckpt-000000005.npz"):
+    for name in ("ckpt-000000040.npz", "ckpt-000000020.npz"):
         (d / name).write_bytes(b"")
-    with pytest.raises(FileFormatError, match="no usable checkpoint.*ckpt-000000010.npz.*ckpt-000000005.npz"):
+    with pytest.raises(FileFormatError, match="no usable checkpoint.*ckpt-000000040.npz.*ckpt-000000020.npz"):
         BimanualExperiment.resume(d)
-    for name in ("ckpt-000000010.npz", "ckpt-000000005.npz"):
+    for name in ("ckpt-000000040.npz", "ckpt-000000020.npz"):
         os.unlink(d / name)
-    with pytest.raises(FileFormatError, match="latest.json names ckpt-000000010.npz, which is missing"):
+    with pytest.raises(FileFormatError, match="latest.json names ckpt-000000040.npz, which is missing"):
         BimanualExperiment.resume(d)
 
 
@@ -561,7 +566,7 @@ def test_config_without_any_checkpoint_is_a_fresh_start(tmp_path):
     d = tmp_path / "run"
     xp = ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=50)
     xp.run(3)
-    assert sorted(os.listdir(d)) == ["config.json"]
+    assert sorted(os.listdir(d)) == [".lock", "config.json"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert BimanualExperiment.resume(d).current_step == 0
@@ -571,10 +576,10 @@ def test_latest_json_cannot_name_a_file_outside_the_directory(cgb_run, tmp_path)
     d0, _ = cgb_run
     d = tmp_path / "run"
     shutil.copytree(d0, d)
-    shutil.copy(d / "ckpt-000000005.npz", tmp_path / "ckpt-000000099.npz")
+    shutil.copy(d / "ckpt-000000020.npz", tmp_path / "ckpt-000000099.npz")
     (d / "latest.json").write_text(json.dumps({"checkpoint": "../ckpt-000000099.npz", "step": 99}))
     with pytest.warns(CheckpointWarning, match="names no checkpoint file"):
-        assert BimanualExperiment.resume(d).current_step == 10
+        assert BimanualExperiment.resume(d).current_step == 40
 
 
 STUDY_DOC = json.dumps({"study": "explauto-bimanual", "scale": "tiny", "seed": 0, "objects": ["box"],

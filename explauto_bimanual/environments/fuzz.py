@@ -142,6 +142,10 @@ def _check(robot, report, where, joint_tolerance):
         return
     xmin, xmax, ymin, ymax = ARENA
     inside = (poses[:, 0] > xmin) & (poses[:, 0] < xmax) & (poses[:, 1] > ymin) & (poses[:, 1] < ymax)
+    # bodies without shapes (the pusher's kinematic drive point) collide with nothing and may leave the arena
+    solid = np.zeros(len(poses), dtype=bool)
+    solid[[g["body"] for g in world.geometry() if g["body"] >= 0]] = True
+    inside |= ~solid
     if not inside.all():
         report.escapes += 1
         report.failures.append("bodies %s outside the arena after %s: %s"
