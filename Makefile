@@ -1,12 +1,15 @@
 # explauto-bimanual: the two commands are `make demo` and `make test`.
-# Both create .venv and install everything on first use (Python 3.10/3.11 + pip).
+# Both create .venv and install everything on first use (CPython 3.10 to 3.14 + pip).
 
 SHELL := /bin/bash
-PYTHON ?= $(shell command -v python3.11 || command -v python3.10 || command -v python3)
+# The newest supported interpreter that runs (a pyenv shim may exist without its version).
+SUPPORTED_CHECK := import sys; sys.exit(not (3, 10) <= sys.version_info[:2] <= (3, 14))
+PYTHON ?= $(shell for p in python3.14 python3.13 python3.12 python3.11 python3.10 python3; do \
+	$$p -c '$(SUPPORTED_CHECK)' >/dev/null 2>&1 && { command -v $$p; break; }; done)
 VENV ?= .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.explauto-bimanual-installed
-BUILD_CONSTRAINTS := $(CURDIR)/build-constraints.txt
+FISSIX_PLUGIN := build_support/explauto-fissix
 DEMO_OUT ?= demo-output
 
 .PHONY: install test demo lint benchmarks check-python numpy1-test clean
@@ -14,18 +17,19 @@ DEMO_OUT ?= demo-output
 install: $(STAMP)
 
 check-python:
-	@$(PYTHON) -c 'import sys; v = sys.version_info[:2]; sys.exit(0 if v in ((3, 10), (3, 11)) else "explauto-bimanual needs CPython 3.10 or 3.11 (explauto 1.4.0 cannot be built on %d.%d); run e.g. `make PYTHON=python3.11 ...`" % v)'
+	@test -n "$(PYTHON)" || { echo "explauto-bimanual needs CPython 3.10 to 3.14; none found on PATH (set PYTHON=...)" >&2; exit 1; }
+	@$(PYTHON) -c '$(SUPPORTED_CHECK)' || { echo "explauto-bimanual needs CPython 3.10 to 3.14; $(PYTHON) is $$($(PYTHON) --version 2>&1)" >&2; exit 1; }
 
-# explauto 1.4.0 is an sdist that only builds with setuptools<58 (use_2to3):
-# PIP_CONSTRAINT reaches the build environment on pip < 25.3, PIP_BUILD_CONSTRAINT on pip >= 25.3.
-# It is installed on its own first because this package's build backend needs setuptools>=64.
-$(STAMP): setup.cfg pyproject.toml build-constraints.txt
+# explauto 1.4.0 is an sdist whose setup.py asks for setuptools' removed use_2to3:
+# the explauto-fissix setuptools plugin converts it with fissix instead, so it is
+# built in the venv without build isolation, after the plugin is installed.
+$(STAMP): setup.cfg pyproject.toml $(FISSIX_PLUGIN)/pyproject.toml $(FISSIX_PLUGIN)/explauto_fissix.py
 	@$(MAKE) --no-print-directory check-python PYTHON="$(PYTHON)"
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
-	PIP_CONSTRAINT=$(BUILD_CONSTRAINTS) PIP_BUILD_CONSTRAINT=$(BUILD_CONSTRAINTS) \
-		$(VPY) -m pip install --quiet "explauto==1.4.0"
+	$(VPY) -m pip install --quiet ./$(FISSIX_PLUGIN)
+	$(VPY) -m pip install --quiet --no-build-isolation "explauto==1.4.0"
 	$(VPY) -m pip install --quiet -e ".[test]"
-	$(VPY) -c "import explauto_bimanual, explauto; print('explauto', explauto.__version__, 'ready for explauto-bimanual', explauto_bimanual.__version__)"
+	$(VPY) -c "import sys, explauto_bimanual, explauto; print('explauto', explauto.__version__, 'ready for explauto-bimanual', explauto_bimanual.__version__, 'on Python', sys.version.split()[0])"
 	touch $(STAMP)
 
 lint: install
@@ -41,11 +45,12 @@ demo: install
 benchmarks: install
 	$(VPY) -m benchmarks
 
-# Run the compatibility tests against numpy 1.26 in a separate environment.
+# Run the compatibility tests against numpy 1.26 in a separate environment
+# (numpy 1.26 has wheels for Python 3.10 to 3.12).
 numpy1-test:
 	$(MAKE) --no-print-directory install VENV=.venv-numpy1
 	.venv-numpy1/bin/python -m pip install --quiet "numpy<2"
 	.venv-numpy1/bin/python -m pytest tests/compat -q
 
 clean:
-	rm -rf $(VENV) .venv-numpy1 build dist *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) .venv-numpy1 build dist *.egg-info build_support/*/build build_support/*/*.egg-info .pytest_cache .ruff_cache

@@ -1,7 +1,20 @@
-"""Make explauto 1.4.0 work on CPython 3.10/3.11 with numpy 1.26 and 2.x.
+"""Make explauto 1.4.0 work on CPython 3.10 to 3.14 with numpy 1.26 and 2.x.
 
-Explauto's only release predates Python 3.10 and numpy 1.24. This module
-repairs it *in the running process*, without editing or copying its files:
+Explauto's only release predates Python 3.10 and numpy 1.24.
+
+**Installing it** needs its sources converted to Python 3 at build time (its
+``setup.py`` asks for setuptools' ``use_2to3``, removed in setuptools 58; stdlib
+lib2to3 is gone in Python 3.13). The repository's ``build_support/explauto-fissix``
+setuptools plugin does that conversion with fissix, the maintained fork of
+lib2to3, with lib2to3's fixers and its doctest pass, on every Python version
+(one install path; see the README). The installed sources equal those of the
+old setuptools<58 build except one line (``dict(list(zip(...)))`` is written
+``dict(zip(...))``). :func:`check_explauto_converted` refuses an explauto that
+was not converted, or was converted with fissix's ``fix_sorted`` (which lib2to3
+never had and which turns ``np.sort(x)`` into ``np.sort(key=cmp_to_key(x))``).
+
+**Running it**: this module repairs explauto *in the running process*, without
+editing or copying its files:
 
 * **Import time** (:func:`apply` runs these just around ``import explauto``
   and removes them again): a ``collections.MutableMapping`` alias (removed in
@@ -13,7 +26,9 @@ repairs it *in the running process*, without editing or copying its files:
   onto numpy-2 ``copy=None``. numpy itself, ``time`` and ``collections`` are left
   untouched for every other library in the process.
 * **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
-  (ndarray truth value), ``GmmInterest.sample`` (scikit-learn's tuple),
+  (ndarray truth value), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
+  which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
+  ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
   ``from_file`` (a safe npz format instead of pickle), ``ExperimentPool.settings``
   (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug, now
@@ -53,6 +68,7 @@ __all__ = [
     "ExplautoCompatError",
     "NumpyProxy",
     "apply",
+    "check_explauto_converted",
     "check_explauto_version",
     "check_python",
     "is_applied",
@@ -62,14 +78,13 @@ __all__ = [
 
 #: The only explauto release this layer knows how to repair.
 EXPLAUTO_VERSION = "1.4.0"
-#: (major, minor) versions of CPython on which explauto 1.4.0 can be built.
-SUPPORTED_PYTHON = ((3, 10), (3, 11))
+#: (major, minor) versions of CPython on which explauto 1.4.0 is built and repaired.
+SUPPORTED_PYTHON = ((3, 10), (3, 11), (3, 12), (3, 13), (3, 14))
 
 _INSTALL_HINT = (
-    "Install it with the repository's `make install`, or by hand:\n"
-    "    printf 'setuptools<58\\n' > build-constraints.txt\n"
-    "    PIP_CONSTRAINT=build-constraints.txt PIP_BUILD_CONSTRAINT=build-constraints.txt "
-    "python -m pip install explauto==1.4.0"
+    "Install it with the repository's `make install`, or by hand from a clone of the repository:\n"
+    "    python -m pip install ./build_support/explauto-fissix\n"
+    "    python -m pip install --no-cache-dir --force-reinstall --no-deps --no-build-isolation explauto==1.4.0"
 )
 
 _LOCK = threading.RLock()
@@ -94,12 +109,11 @@ def check_python(version_info=None):
     """
     vi = tuple(sys.version_info if version_info is None else version_info)[:2]
     if vi not in SUPPORTED_PYTHON:
-        supported = " and ".join("%d.%d" % v for v in SUPPORTED_PYTHON)
         raise ExplautoCompatError(
-            "explauto-bimanual supports CPython %s only (explauto 1.4.0 can only be "
-            "built there: its sdist needs setuptools<58 and lib2to3); this is Python %d.%d. "
-            "Create the environment with e.g. `python3.11 -m venv .venv`, then run "
-            "`make install`." % (supported, vi[0], vi[1])
+            "explauto-bimanual supports CPython %s to %s (the versions its compatibility layer "
+            "repairs explauto 1.4.0 on); this is Python %d.%d. Create the environment with a "
+            "supported interpreter, e.g. `make install PYTHON=python3.13`."
+            % ("%d.%d" % SUPPORTED_PYTHON[0], "%d.%d" % SUPPORTED_PYTHON[-1], vi[0], vi[1])
         )
 
 
@@ -124,6 +138,42 @@ def check_explauto_version(version=None):
             "explauto-bimanual needs explauto==%s, found explauto %s. Its compatibility "
             "layer repairs exactly that release.\n%s" % (EXPLAUTO_VERSION, version, _INSTALL_HINT)
         )
+
+
+#: explauto 1.4.0 classes that 2to3's ``fix_metaclass`` makes abstract
+#: (``__metaclass__ = ABCMeta`` in the unconverted sources).
+_ABSTRACT_CLASSES = (
+    ("explauto.environment.environment", "Environment"),
+    ("explauto.sensorimotor_model.sensorimotor_model", "SensorimotorModel"),
+    ("explauto.interest_model.interest_model", "InterestModel"),
+)
+#: explauto modules with ``np.sort(...)`` calls that fissix's ``fix_sorted`` rewrites.
+_SORT_MODULES = ("explauto.interest_model.tree", "explauto.sensorimotor_model.inverse.cma")
+
+
+def check_explauto_converted():
+    """Raise :class:`ExplautoCompatError` unless the imported explauto was converted like ``use_2to3``.
+
+    An unconverted explauto 1.4.0 imports on Python 3 but misbehaves (Python-2
+    ``range``, ``dict.iteritems``, ignored ``__metaclass__``...); one converted
+    with fissix's ``fix_sorted`` calls ``np.sort`` without its array.
+    """
+    import abc
+
+    def refuse(what):
+        raise ExplautoCompatError(
+            "explauto 1.4.0 is installed %s, so it cannot work: its sources must be converted "
+            "to Python 3 at build time as its setup.py's use_2to3 did.\n%s" % (what, _INSTALL_HINT)
+        )
+
+    for module_name, class_name in _ABSTRACT_CLASSES:
+        cls = getattr(importlib.import_module(module_name), class_name)
+        if not isinstance(cls, abc.ABCMeta):
+            refuse("without its 2to3 conversion (%s.%s is not abstract)" % (module_name, class_name))
+    for module_name in _SORT_MODULES:
+        if "cmp_to_key" in inspect.getsource(importlib.import_module(module_name)):
+            refuse("converted with fissix's fix_sorted fixer (%s calls np.sort(key=cmp_to_key(...)))"
+                   % module_name)
 
 
 def is_applied():
@@ -452,6 +502,20 @@ def _log_from_file(cls, filename, mode="npz"):
     return log
 
 
+def _wrap_bfgs_init(original):
+    def __init__(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        # L-BFGS-B's `disp` is deprecated in scipy 1.15 and an unknown option
+        # (OptimizeWarning) from 1.18; False is scipy's default, so drop it.
+        if not self.conf.get("disp", True):
+            del self.conf["disp"]
+
+    __init__.__wrapped__ = original
+    __init__.__doc__ = original.__doc__
+    setattr(__init__, _MARK, True)
+    return __init__
+
+
 def _wrap_set_x0(original):
     def _set_x0(self, x0):
         # cma compares `x0 == str(x0)`, ambiguous for an ndarray on numpy >= 1.25.
@@ -515,6 +579,11 @@ def _patch_modules():
     if not getattr(strategy.__dict__["_set_x0"], _MARK, False):
         strategy._set_x0 = _wrap_set_x0(strategy.__dict__["_set_x0"])
 
+    sciopt = importlib.import_module("explauto.sensorimotor_model.inverse.sciopt")
+    bfgs = sciopt.BFGSInverseModel
+    if not getattr(bfgs.__dict__["__init__"], _MARK, False):
+        bfgs.__init__ = _wrap_bfgs_init(bfgs.__dict__["__init__"])
+
     # np.product is deprecated on numpy 1.25-1.26 (and gone in 2.x); config.py
     # bound the name at import.
     config = importlib.import_module("explauto.utils.config")
@@ -561,7 +630,8 @@ def apply():
     Raises
     ------
     ExplautoCompatError
-        On an unsupported Python, or when explauto is missing or is not 1.4.0.
+        On an unsupported Python, or when explauto is missing, is not 1.4.0 or
+        was installed without its Python-3 conversion.
     """
     global _APPLIED
     with _LOCK:
@@ -571,6 +641,7 @@ def apply():
         check_explauto_version()
         explauto = _import_explauto()
         if not getattr(explauto, _MARK, False):
+            check_explauto_converted()
             _patch_modules()
             _patch_methods()
             setattr(explauto, _MARK, True)

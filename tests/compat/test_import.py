@@ -95,19 +95,41 @@ def test_import_twice_and_after_explauto():
     assert out.strip() == "(2,)"
 
 
-@pytest.mark.parametrize("version", [(3, 9), (3, 12), (3, 13)])
+@pytest.mark.parametrize("version", [(3, 9), (3, 15), (2, 7)])
 def test_unsupported_python_message(version):
     with pytest.raises(compat.ExplautoCompatError) as info:
         compat.check_python(version)
     msg = str(info.value)
-    assert "3.10 and 3.11" in msg
+    assert "3.10 to 3.14" in msg
     assert "%d.%d" % version in msg
-    assert "make install" in msg
+    assert "make install PYTHON=" in msg
 
 
-def test_supported_python_accepted():
-    compat.check_python((3, 10, 0))
-    compat.check_python((3, 11, 7))
+@pytest.mark.parametrize("version", [(3, 10, 0), (3, 11, 7), (3, 12, 1), (3, 13, 0), (3, 14, 0)])
+def test_supported_python_accepted(version):
+    compat.check_python(version)
+
+
+def test_supported_python_agrees_with_the_package_metadata():
+    # python_requires, classifiers, this gate and the Makefile's interpreter check say the same.
+    import configparser
+    import pathlib
+    import re
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    cfg = configparser.ConfigParser()
+    cfg.read(root / "setup.cfg")
+    classified = {
+        tuple(int(p) for p in m.groups())
+        for m in re.finditer(r"Programming Language :: Python :: (\d+)\.(\d+)", cfg["metadata"]["classifiers"])
+    }
+    assert classified == set(compat.SUPPORTED_PYTHON)
+    lo, hi = compat.SUPPORTED_PYTHON[0], compat.SUPPORTED_PYTHON[-1]
+    assert cfg["options"]["python_requires"].replace(" ", "") == ">=%d.%d,<%d.%d" % (lo + (hi[0], hi[1] + 1))
+    makefile = (root / "Makefile").read_text()
+    assert "(%d, %d) <= sys.version_info[:2] <= (%d, %d)" % (lo + hi) in makefile
+    readme = (root / "README.md").read_text()
+    assert "Supported versions: Python %d.%d–%d.%d" % (lo + hi) in readme
 
 
 @pytest.mark.parametrize("version", ["1.3.0", "1.4.1", "2.0"])
@@ -116,7 +138,7 @@ def test_wrong_explauto_version_message(version):
         compat.check_explauto_version(version)
     msg = str(info.value)
     assert "explauto==1.4.0" in msg and version in msg
-    assert "PIP_BUILD_CONSTRAINT" in msg
+    assert "build_support/explauto-fissix" in msg and "--no-build-isolation" in msg
 
 
 def test_missing_explauto_message(monkeypatch):
@@ -168,3 +190,54 @@ def test_rewritten_methods_keep_explauto_source_location():
     assert func.__wrapped__.__code__.co_filename == func.__code__.co_filename
     assert func.__code__.co_firstlineno == func.__wrapped__.__code__.co_firstlineno
     assert "agent.py" in inspect.getsourcefile(func)
+
+
+def test_installed_explauto_is_converted():
+    compat.check_explauto_converted()
+
+
+def test_unconverted_classes_are_refused(monkeypatch):
+    # ExperimentLog is a plain class, as Environment is when `__metaclass__ = ABCMeta` is left unconverted.
+    monkeypatch.setattr(compat, "_ABSTRACT_CLASSES", (("explauto.experiment.log", "ExperimentLog"),))
+    with pytest.raises(compat.ExplautoCompatError) as info:
+        compat.check_explauto_converted()
+    msg = str(info.value)
+    assert "without its 2to3 conversion" in msg and "ExperimentLog" in msg
+    assert "pip install ./build_support/explauto-fissix" in msg and "--no-build-isolation explauto==1.4.0" in msg
+
+
+def test_fix_sorted_conversion_is_refused(monkeypatch):
+    monkeypatch.setattr(compat, "_SORT_MODULES", ("functools",))  # defines cmp_to_key
+    with pytest.raises(compat.ExplautoCompatError, match="fix_sorted"):
+        compat.check_explauto_converted()
+
+
+def test_import_refuses_an_unconverted_explauto(tmp_path):
+    # An explauto whose Environment keeps the Python-2 `__metaclass__` line, found first on sys.path.
+    import pathlib
+    import shutil
+
+    import explauto
+
+    installed = pathlib.Path(explauto.__file__).parent
+    copy = tmp_path / "explauto"
+    shutil.copytree(installed, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    env = copy / "environment" / "environment.py"
+    src = env.read_text()
+    assert "class Environment(Observable, metaclass=ABCMeta):" in src
+    env.write_text(src.replace("class Environment(Observable, metaclass=ABCMeta):",
+                               "class Environment(Observable):\n    __metaclass__ = ABCMeta"))
+    code, _, err = run_python(
+        """
+        import sys
+        sys.path.insert(0, %r)
+        try:
+            import explauto_bimanual
+        except ImportError as e:
+            print(type(e).__name__, e, file=sys.stderr)
+            sys.exit(3)
+        """ % str(tmp_path)
+    )
+    assert code == 3, err
+    assert "ExplautoCompatError explauto 1.4.0 is installed without its 2to3 conversion" in err
+    assert "explauto.environment.environment" in err and "explauto-fissix" in err
