@@ -221,7 +221,9 @@ def test_log_from_file_rejects_other_files(tmp_path):
 
 
 @pytest.mark.parametrize("use_thread", [False, True])
-def test_experiment_pool(use_thread):
+def test_experiment_pool(use_thread, request):
+    if not use_thread:  # explauto's default start method: fork on Linux before Python 3.14
+        request.getfixturevalue("fork_with_blas_threads_only")
     pool = ExperimentPool.from_settings_product(
         environments=[("simple_arm", "low_dimensional")],
         babblings=["goal", "motor"],
@@ -247,6 +249,61 @@ def test_experiment_pool_without_shared_testcases():
     )
     logs = pool.run(processes=1, use_thread=True)
     assert len(logs.flatten()[0].eval_errors) == 2
+
+
+@pytest.mark.parametrize("method", ["spawn", "forkserver"])
+def test_experiment_pool_with_start_method(method, tmp_path):
+    # explauto's ExperimentPool.run uses the default start method; set it in a fresh interpreter.
+    import subprocess
+    import sys
+    import textwrap
+
+    script = tmp_path / "pool_script.py"
+    script.write_text(textwrap.dedent(
+        """
+        import multiprocessing
+
+        import explauto_bimanual  # noqa: F401  (first: repairs explauto, also in the children)
+        from explauto import ExperimentPool
+
+        if __name__ == "__main__":
+            multiprocessing.set_start_method(%r)
+            pool = ExperimentPool.from_settings_product(
+                environments=[("simple_arm", "low_dimensional")],
+                babblings=["goal", "motor"],
+                interest_models=[("random", "default")],
+                sensorimotor_models=[("nearest_neighbor", "default")],
+                evaluate_at=[5, 20],
+                same_testcases=True,
+            )
+            logs = pool.run(repeat=1, processes=2)
+            print(multiprocessing.get_start_method(), [len(log.eval_errors) for log in logs.flatten()])
+        """ % method
+    ))
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, env={**__import__("os").environ, "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == [method, "[2,", "2]"]
+
+
+def test_bfgs_inverse_model_without_scipy_warnings():
+    import warnings
+
+    env = Environment.from_configuration("simple_arm", "low_dimensional")
+    sm = SensorimotorModel.from_configuration(env.conf, "LWLR-BFGS")
+    for m in env.random_motors(20):
+        sm.update(m, env.update(m))
+    assert "disp" not in sm.model.imodel.conf  # disp=False is scipy's default; scipy >= 1.18 rejects it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = sm.inverse_prediction(env.update(env.random_motors()[0]))
+    assert np.shape(m) == (env.conf.m_ndims,)
+    from explauto.sensorimotor_model.inverse.sciopt import BFGSInverseModel
+
+    imodel = sm.model.imodel
+    asked = BFGSInverseModel(imodel.dim_x, imodel.dim_y, fmodel=imodel.fmodel, constraints=imodel.constraints,
+                             disp=True)
+    assert asked.conf["disp"] is True  # asked for: passed on to scipy
 
 
 def test_pool_worker_in_spawn_child():

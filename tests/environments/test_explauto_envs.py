@@ -103,7 +103,7 @@ def test_stock_mdmsds_context_mode_on_the_torso():
     assert len(xp.log.eval_errors) == 2
 
 
-def test_experiment_pool_with_processes():
+def test_experiment_pool_with_processes(fork_with_blas_threads_only):
     pool = ExperimentPool.from_settings_product(
         environments=[("bimanual_torso", "left_arm"), ("mobile_pusher", "default")], babblings=["motor"],
         interest_models=[("random", "default")], sensorimotor_models=[("nearest_neighbor", "default")],
