@@ -46,9 +46,12 @@ benchmarks: install
 	$(VPY) -m benchmarks
 
 # Run the compatibility tests against numpy 1.26 in a separate environment
-# (numpy 1.26 has wheels for Python 3.10 to 3.12).
+# (numpy 1.26 has wheels for Python 3.10 to 3.12 only).
+NUMPY1_PYTHON ?= $(shell for p in python3.12 python3.11 python3.10; do \
+	$$p -c '$(SUPPORTED_CHECK)' >/dev/null 2>&1 && { command -v $$p; break; }; done)
 numpy1-test:
-	$(MAKE) --no-print-directory install VENV=.venv-numpy1
+	@test -n "$(NUMPY1_PYTHON)" || { echo "numpy1-test needs Python 3.10 to 3.12 (NUMPY1_PYTHON=...)" >&2; exit 1; }
+	$(MAKE) --no-print-directory install VENV=.venv-numpy1 PYTHON="$(NUMPY1_PYTHON)"
 	.venv-numpy1/bin/python -m pip install --quiet "numpy<2"
 	.venv-numpy1/bin/python -m pytest tests/compat -q
 
