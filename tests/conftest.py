@@ -8,8 +8,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 import explauto_bimanual  # noqa: E402,F401  (repairs and registers before any test imports explauto)
+
+# No tqdm monitor thread: it would be a second Python thread in the process when
+# the pool tests fork (see fork_with_blas_threads_only).
+tqdm.monitor_interval = 0
 
 # Property tests draw the same examples on every machine (CI must not depend on luck), and no local
 # example database changes what a run tries, so a local run is the clean clone's run;
