@@ -23,9 +23,13 @@ check-python:
 # explauto 1.4.0 is an sdist whose setup.py asks for setuptools' removed use_2to3:
 # the explauto-fissix setuptools plugin converts it with fissix instead, so it is
 # built in the venv without build isolation, after the plugin is installed.
+# pip is upgraded first so that every Python builds a wheel (PEP 517): the pip
+# bundled with 3.10 falls back to `setup.py install`, which writes no .pyc files
+# under PYTHONDONTWRITEBYTECODE, so explauto's cma.py SyntaxWarnings come back at each import.
 $(STAMP): setup.cfg pyproject.toml $(FISSIX_PLUGIN)/pyproject.toml $(FISSIX_PLUGIN)/explauto_fissix.py
 	@$(MAKE) --no-print-directory check-python PYTHON="$(PYTHON)"
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
 	$(VPY) -m pip install --quiet ./$(FISSIX_PLUGIN)
 	$(VPY) -m pip install --quiet --no-build-isolation "explauto==1.4.0"
 	$(VPY) -m pip install --quiet -e ".[test]"
