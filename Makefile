@@ -2,10 +2,11 @@
 # Both create .venv and install everything on first use (CPython 3.10 to 3.14 + pip).
 
 SHELL := /bin/bash
-# The newest supported interpreter that runs (a pyenv shim may exist without its version).
+# The newest supported interpreter present, or the one PYTHON= names (python3.13, 3.13 or a path), found
+# by build_support/find-python (which also finds versions pyenv installed without activating them).
 SUPPORTED_CHECK := import sys; sys.exit(not (3, 10) <= sys.version_info[:2] <= (3, 14))
-PYTHON ?= $(shell for p in python3.14 python3.13 python3.12 python3.11 python3.10 python3; do \
-	$$p -c '$(SUPPORTED_CHECK)' >/dev/null 2>&1 && { command -v $$p; break; }; done)
+PYTHON ?=
+override PYTHON := $(shell build_support/find-python $(PYTHON) || echo $(PYTHON))
 VENV ?= .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.explauto-bimanual-installed
