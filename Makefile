@@ -6,7 +6,8 @@ SHELL := /bin/bash
 # by build_support/find-python (which also finds versions pyenv installed without activating them).
 SUPPORTED_CHECK := import sys; sys.exit(not (3, 10) <= sys.version_info[:2] <= (3, 14))
 PYTHON ?=
-override PYTHON := $(shell build_support/find-python $(PYTHON) || echo $(PYTHON))
+FIND_PYTHON := $(dir $(abspath $(lastword $(MAKEFILE_LIST))))build_support/find-python
+override PYTHON := $(shell $(FIND_PYTHON) $(PYTHON) || echo $(PYTHON))
 VENV ?= .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.explauto-bimanual-installed
@@ -52,8 +53,7 @@ benchmarks: install
 
 # Run the compatibility tests against numpy 1.26 in a separate environment
 # (numpy 1.26 has wheels for Python 3.10 to 3.12 only).
-NUMPY1_PYTHON ?= $(shell for p in python3.12 python3.11 python3.10; do \
-	$$p -c '$(SUPPORTED_CHECK)' >/dev/null 2>&1 && { command -v $$p; break; }; done)
+NUMPY1_PYTHON ?= $(shell for v in 3.12 3.11 3.10; do $(FIND_PYTHON) $$v && break; done)
 numpy1-test:
 	@test -n "$(NUMPY1_PYTHON)" || { echo "numpy1-test needs Python 3.10 to 3.12 (NUMPY1_PYTHON=...)" >&2; exit 1; }
 	$(MAKE) --no-print-directory install VENV=.venv-numpy1 PYTHON="$(NUMPY1_PYTHON)"

@@ -167,7 +167,10 @@ def check_dims(values, name, *, n, owner=None, allow_empty=True):
     is refused rather than truncated.
     """
     expected = "a sequence of distinct ints in [0, %d)%s" % (n, "" if allow_empty else ", not empty")
-    if isinstance(values, (str, bytes)) or not isinstance(values, (collections.abc.Iterable, np.ndarray)):
+    # ordered sequences only: a set or a mapping has no order to match the values given with them
+    unordered = isinstance(values, (str, bytes, collections.abc.Set, collections.abc.Mapping))
+    if unordered or not isinstance(values, collections.abc.Iterable) \
+            or (isinstance(values, np.ndarray) and values.ndim != 1):
         raise TypeError(_msg(name, owner, expected, values))
     items = list(values)
     if any(isinstance(v, bool) or not isinstance(v, numbers.Integral) for v in items):

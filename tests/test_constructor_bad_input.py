@@ -60,6 +60,8 @@ CASES = {
     "c_dims bool": (lambda: _sample_given_context([0.5], [True]), TypeError, "c_dims"),
     "c_dims string": (lambda: _sample_given_context([0.5], "0"), TypeError, "c_dims"),
     "c_dims out of range": (lambda: _sample_given_context([0.5], [7]), ValueError, "c_dims"),
+    "c_dims set": (lambda: _sample_given_context([0.5], {0}), TypeError, "c_dims"),
+    "c_dims 0-d array": (lambda: _sample_given_context([0.5], np.array(0)), TypeError, "c_dims"),
     "expl_dims float": (lambda: ContextDiscretizedProgress(_conf(), [1.5, 2]), TypeError, "expl_dims"),
     "expl_dims empty": (lambda: ContextDiscretizedProgress(_conf(), []), ValueError, "expl_dims"),
     "environment mode": (lambda: BimanualTorsoEnvironment(mode="bogus"), ValueError, "mode"),

@@ -72,6 +72,13 @@ def _bbb(random_state):
     return _digest(xp)
 
 
+@pytest.fixture(autouse=True)
+def _keep_numpys_global_state():
+    state = np.random.get_state()
+    yield
+    np.random.set_state(state)
+
+
 FACTORIES = {"context_nn": _nn, "context_progress": _progress, "reachability": _reach, "torso_env": _torso_env,
              "pusher_env": _pusher_env, "cgb": _cgb, "ebl": _ebl, "bbb": _bbb}
 

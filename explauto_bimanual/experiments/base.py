@@ -334,6 +334,10 @@ class BimanualExperiment(Experiment):
     def checkpoint(self, directory=None):
         """Write a checkpoint now (to ``directory`` or ``checkpoint_dir``); returns its path.
 
+        ``run`` writes them only at the canonical steps (every ``canonical_every``
+        iterations); a checkpoint written by hand at another step canonicalises
+        the world there, so the run then differs from one without it.
+
         The world is canonicalised first (the run continues from exactly the
         saved state). The two most recent checkpoints are kept.
         """
