@@ -408,6 +408,17 @@ class PhysicsWorld:
         if old is not None:
             old()  # the previous space, detached now, in this thread (see _detach_space)
         space = pymunk.Space()
+        try:
+            self._build_space(space, state)
+        except BaseException:
+            # interrupted (Ctrl-C) or refused half-way: detach the partial space now; the world stays
+            # unusable until the next restore, which rebuilds it whole (restore checks the state against
+            # the world's fixed body and motor counts, not the partial lists)
+            _detach_space(space, tuple(self.__dict__.get("_servos", ())))
+            self._finalizer = None
+            raise
+
+    def _build_space(self, space, state):
         space.iterations = self.iterations
         space.gravity = self.gravity
         space.damping = 1.0
@@ -451,6 +462,7 @@ class PhysicsWorld:
         if state is not None:
             self._apply_state(state)
         self._io.refresh()
+        self._n_motors = len(self._motors)
         self._finalizer = weakref.finalize(self, _detach_space, space, tuple(self.__dict__.get("_servos", ())))
         self._finalizer.atexit = False
 
@@ -509,13 +521,13 @@ class PhysicsWorld:
         if not isinstance(state, WorldState):
             raise TypeError("The 'state' parameter of %s.restore must be a WorldState. Got %r instead."
                             % (type(self).__name__, state))
-        n = len(self._bodies)
+        n, n_motors = len(self.body_names), self._n_motors
         if state.poses.shape != (n, 3) or state.velocities.shape != (n, 3) or \
-                state.motor_rates.shape != (len(self._motors),):
+                state.motor_rates.shape != (n_motors,):
             raise ValueError("The 'state' parameter of %s.restore has shapes poses %s, velocities %s, motor_rates %s; "
                              "this world needs (%d, 3), (%d, 3), (%d,)" % (
                                  type(self).__name__, state.poses.shape, state.velocities.shape,
-                                 state.motor_rates.shape, n, n, len(self._motors)))
+                                 state.motor_rates.shape, n, n, n_motors))
         if not (np.all(np.isfinite(state.poses)) and np.all(np.isfinite(state.velocities))
                 and np.all(np.isfinite(state.motor_rates))) or state.steps < 0:
             raise ValueError("The 'state' parameter of %s.restore must hold finite poses, velocities and motor rates "

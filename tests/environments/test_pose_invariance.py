@@ -99,3 +99,29 @@ def test_no_sequence_of_snapshots_restores_and_teleports_moves_a_torso_body(obj,
 @given(obj=st.sampled_from(OBJECTS), seed=st.integers(0, 2**16), ops=st.lists(OPS, max_size=12))
 def test_no_sequence_of_snapshots_restores_and_teleports_moves_a_pusher_body(obj, seed, ops):
     _play(_moved(MobilePusher(obj=obj), seed), ops)
+
+
+def test_a_rebuild_interrupted_half_way_leaves_a_world_that_restore_rebuilds(monkeypatch):
+    """Ctrl-C may land inside a rebuild; the ``finally: restore(saved)`` of a probe must still work."""
+    from explauto_bimanual.environments import physics
+
+    robot = BimanualTorso(obj="triangle")
+    robot.delta(np.full(6, 0.5))
+    saved = robot.snapshot()
+    calls = []
+    original = physics._set_pose
+
+    def interrupted(body, pose):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        original(body, pose)
+
+    monkeypatch.setattr(physics, "_set_pose", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        robot.restore(saved)
+    monkeypatch.setattr(physics, "_set_pose", original)
+    robot.restore(saved)
+    assert robot.world.snapshot().equals(saved.world)
+    robot.delta(np.full(6, -0.5))
+    assert np.all(np.isfinite(robot.world.body_poses()))
