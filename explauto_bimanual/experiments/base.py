@@ -107,7 +107,8 @@ class BimanualExperiment(Experiment):
     #: Name of the experiment kind in ``config.json``.
     kind = "base"
     #: Iterations between canonicalisations of the world (the only steps where checkpoints are written): a
-    #: rebuild costs about a millisecond, so the fast-iterating algorithms space them further apart.
+    #: rebuild costs about a millisecond, so the fast-iterating algorithms space them further apart, and the
+    #: algorithms with episodes put them at their ends.
     canonical_every = 10
 
     def _setup_common(self, config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,

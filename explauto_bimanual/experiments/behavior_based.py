@@ -100,6 +100,9 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.pretrain_iterations = check_int(pretrain_iterations, "pretrain_iterations", low=0, high=10**7,
                                              owner=owner)
         self.trials_per_episode = check_int(trials_per_episode, "trials_per_episode", low=1, high=10**6, owner=owner)
+        # the world is rebuilt at the end of an episode, just before the arms and the object are teleported for
+        # the next one: never while the reflex holds the object (a rebuild drops the contacts' warm start)
+        self.canonical_every = self.trials_per_episode
         self.goal_limit = check_real(goal_limit, "goal_limit", low=0.0, low_inclusive=False, owner=owner)
         self.alpha_limit = check_real(alpha_limit, "alpha_limit", low=0.0, low_inclusive=False, owner=owner)
         self.eval_magnitude = check_real(eval_magnitude, "eval_magnitude", low=0.0, low_inclusive=False, owner=owner)

@@ -360,6 +360,8 @@ class EventBasedLearning(BimanualExperiment):
                       random_state=random_state,
                       checkpoint_every=checkpoint_every, th_error_stop=th_error_stop)
         self.reaches_per_pose = check_int(reaches_per_pose, "reaches_per_pose", low=1, high=10**6, owner=owner)
+        # rebuilt at the end of a pose (the next reach starts from a teleport), about every 10 reaches
+        self.canonical_every = self.reaches_per_pose * -(-10 // self.reaches_per_pose)
         self.reach_offset = check_real(reach_offset, "reach_offset", low=0.0, owner=owner)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**6, owner=owner)
         self.test_events = check_choice(test_events, "test_events", ("contact", "all"), owner=owner)

@@ -78,7 +78,7 @@ def test_checkpointed_and_resumed_runs_equal_a_run_without_checkpoints(case, tmp
     killed_dir = tmp_path / "killed"
     run_and_kill(cls_name, kwargs, killed_dir, kill_at)
     resumed = BimanualExperiment.resume(killed_dir)
-    every, canonical = kwargs["checkpoint_every"], cls.canonical_every
+    every, canonical = kwargs["checkpoint_every"], plain.canonical_every
     written = [t for t in range(1, kill_at + 1) if t % canonical == 0 and t // every > (t - canonical) // every]
     assert resumed.current_step == written[-1]
     resumed.run(n_iter)
@@ -88,10 +88,13 @@ def test_checkpointed_and_resumed_runs_equal_a_run_without_checkpoints(case, tmp
 def test_checkpoints_go_to_the_first_canonical_step_after_each_period(tmp_path):
     xp = EventBasedLearning("box", random_state=0, eval_every=0, n_tests=5, reacher_samples=500,
                             checkpoint_dir=tmp_path / "run", checkpoint_every=7, progress=False)
-    assert xp.canonical_every == 10
+    assert xp.canonical_every == 12  # the end of the pose (4 reaches) nearest after 10 reaches
+    xp.canonical_every = 10
     assert [t for t in range(1, 60) if xp._checkpoint_due(t)] == [10, 20, 30, 40, 50]
     xp.checkpoint_every = 25
     assert [t for t in range(1, 110) if xp._checkpoint_due(t)] == [30, 50, 80, 100]
+    assert BehaviorBasedBabbling("box", random_state=0, pretrain_iterations=20, reacher_samples=200,
+                                 trials_per_episode=7).canonical_every == 7
 
 
 def test_checkpoint_directory_of_another_configuration_is_refused(tmp_path):
