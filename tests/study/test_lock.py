@@ -177,8 +177,9 @@ def test_two_studies_on_one_folder(tmp_path):
 
 def test_two_sweeps_on_one_folder(tmp_path):
     out = tmp_path / "sweep"
-    args = ["sweep", "--configs", "delta_left", "--seeds", "0-1", "--n-iter", "300", "--n-jobs", "1", "--out", out,
-            "--no-progress", "--param", "eval_every=50"]
+    # long enough (two runs of 3000 iterations, several seconds) that the first still runs when the second starts
+    args = ["sweep", "--configs", "delta_left", "--seeds", "0-1", "--n-iter", "3000", "--n-jobs", "1", "--out", out,
+            "--no-progress", "--param", "eval_every=1000"]
     first = subprocess.Popen(_cli(*args), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_holder(out, first)
