@@ -157,13 +157,17 @@ def test_two_studies_on_one_folder(tmp_path):
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_holder(out, first)
-        for extra in (["--resume"], ["--force"], ["--seed", "1", "--force"]):
-            second = subprocess.run(_cli("study", "--scale", "tiny", "--out", out, "--no-progress", *extra), env=ENV,
-                                    capture_output=True, text=True, timeout=TIMEOUT)
-            assert second.returncode == 2, second.stderr
-            lines = second.stderr.strip().splitlines()
-            assert len(lines) == 1 and lines[0].startswith("explauto-bimanual: error: "), second.stderr
-            assert ("in use by pid %d" % first.pid) in lines[0] and "study --scale tiny" in lines[0]
+        first.send_signal(signal.SIGSTOP)  # paused, it still holds the folder however long the others take
+        try:
+            for extra in (["--resume"], ["--force"], ["--seed", "1", "--force"]):
+                second = subprocess.run(_cli("study", "--scale", "tiny", "--out", out, "--no-progress", *extra),
+                                        env=ENV, capture_output=True, text=True, timeout=TIMEOUT)
+                assert second.returncode == 2, second.stderr
+                lines = second.stderr.strip().splitlines()
+                assert len(lines) == 1 and lines[0].startswith("explauto-bimanual: error: "), second.stderr
+                assert ("in use by pid %d" % first.pid) in lines[0] and "study --scale tiny" in lines[0]
+        finally:
+            first.send_signal(signal.SIGCONT)
         stdout, stderr = first.communicate(timeout=TIMEOUT)
     finally:
         first.kill()
@@ -177,13 +181,16 @@ def test_two_studies_on_one_folder(tmp_path):
 
 def test_two_sweeps_on_one_folder(tmp_path):
     out = tmp_path / "sweep"
-    # long enough (two runs of 3000 iterations, several seconds) that the first still runs when the second starts
-    args = ["sweep", "--configs", "delta_left", "--seeds", "0-1", "--n-iter", "3000", "--n-jobs", "1", "--out", out,
-            "--no-progress", "--param", "eval_every=1000"]
+    args = ["sweep", "--configs", "delta_left", "--seeds", "0-1", "--n-iter", "300", "--n-jobs", "1", "--out", out,
+            "--no-progress", "--param", "eval_every=50"]
     first = subprocess.Popen(_cli(*args), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_holder(out, first)
-        second = subprocess.run(_cli(*args, "--resume"), env=ENV, capture_output=True, text=True, timeout=TIMEOUT)
+        first.send_signal(signal.SIGSTOP)  # paused, it still holds the folder however long the second takes
+        try:
+            second = subprocess.run(_cli(*args, "--resume"), env=ENV, capture_output=True, text=True, timeout=TIMEOUT)
+        finally:
+            first.send_signal(signal.SIGCONT)
         assert second.returncode == 2, second.stderr
         lines = second.stderr.strip().splitlines()
         assert len(lines) == 1 and ("in use by pid %d" % first.pid) in lines[0], second.stderr
