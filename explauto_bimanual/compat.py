@@ -75,7 +75,6 @@ __all__ = [
     "check_python",
     "is_applied",
     "log_topic_arrays",
-    "restore_log_topics",
 ]
 
 #: The only explauto release this layer knows how to repair.
@@ -437,16 +436,6 @@ def log_topic_arrays(log):
         except (ValueError, TypeError):
             ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
     return arrays, ragged
-
-
-def restore_log_topics(log, arrays, topics, ragged):
-    """Inverse of :func:`log_topic_arrays`: replace ``log``'s topics."""
-    log._logs.clear()
-    for topic in topics:
-        if topic in ragged:
-            log._logs[topic] = [numpy.asarray(m) for m in ragged[topic]]
-        else:
-            log._logs[topic] = list(arrays["topic:" + topic])
 
 
 def _log_save(self, filename, mode="npz"):
