@@ -9,6 +9,7 @@ helpers, so errors read the same everywhere::
 from __future__ import annotations
 
 import collections.abc
+import json
 import math
 import numbers
 
@@ -51,6 +52,33 @@ def check_random_state(random_state, name="random_state", owner=None):
             raise ValueError(_msg(name, owner, "a non-negative int, None or a numpy.random.Generator", random_state))
         return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(random_state))))
     raise TypeError(_msg(name, owner, "None, a non-negative int or a numpy.random.Generator", random_state))
+
+
+def rng_state(rng):
+    """The state of generator ``rng`` as plain JSON data (for checkpoints and saved models)."""
+    return json.loads(json.dumps(rng.bit_generator.state, default=int))
+
+
+def check_rng_state(state, rng, name="rng", owner=None):
+    """Check that ``state`` (from :func:`rng_state`) can be loaded into ``rng``; return it.
+
+    It is tried on a scratch generator of the same kind, so ``rng`` is
+    unchanged whatever ``state`` holds; load it with :func:`set_rng_state`.
+    """
+    kind = type(rng.bit_generator).__name__
+    expected = "the state of a %s generator" % kind
+    if not isinstance(state, dict) or state.get("bit_generator") != kind:
+        raise ValueError(_msg(name, owner, expected, state))
+    try:
+        type(rng.bit_generator)().state = state
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise ValueError("%s (%s)" % (_msg(name, owner, expected, state), exc)) from None
+    return state
+
+
+def set_rng_state(rng, state, name="rng", owner=None):
+    """Load ``state`` (from :func:`rng_state`) into ``rng``; ``rng`` is unchanged if it is refused."""
+    rng.bit_generator.state = check_rng_state(state, rng, name, owner)
 
 
 def _msg(name, owner, expected, value):

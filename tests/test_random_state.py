@@ -104,3 +104,21 @@ def test_an_int_seed_ignores_the_global_generator(name):
     np.random.seed(2)
     b = make(3)
     np.testing.assert_array_equal(a, b)
+
+
+def test_rng_state_round_trips_through_json_and_refusals_leave_the_generator_unchanged():
+    import json
+
+    from explauto_bimanual._validation import check_rng_state, rng_state, set_rng_state
+
+    rng = np.random.default_rng(3)
+    state = json.loads(json.dumps(rng_state(rng)))
+    expected = rng.random(4)
+    set_rng_state(rng, state)
+    assert np.array_equal(rng.random(4), expected)
+    before = rng_state(rng)
+    for bad in (None, [], {"bit_generator": "MT19937"}, {"bit_generator": "PCG64", "state": "x"}):
+        with pytest.raises(ValueError, match="'rng' parameter of owner"):
+            set_rng_state(rng, bad, "rng", "owner")
+        assert rng_state(rng) == before
+    assert check_rng_state(state, rng) is state

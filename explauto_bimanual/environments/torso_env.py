@@ -17,13 +17,20 @@ runs stock explauto goal babbling on the paper's robot.
 from __future__ import annotations
 
 import functools
-import json
 
 import numpy as np
 from explauto import Environment
 from explauto.utils.observer import Observable
 
-from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state
+from explauto_bimanual._validation import (
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_rng_state,
+    rng_state,
+    set_rng_state,
+)
 
 from .physics import BODIES, OBJECTS
 from .robots import BimanualTorso, ControlConfig, MobilePusher
@@ -100,14 +107,16 @@ class _RobotEnvironment(Environment):
     def get_state(self):
         """Arrays + JSON metadata of the dynamic state (robot, generator), for checkpoints."""
         arrays = self.robot.snapshot().to_arrays()
-        meta = {"rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
+        meta = {"rng": rng_state(self._rng)}
         return arrays, meta
 
     def set_state(self, arrays, meta):
         from .robots import RobotState
 
+        owner = "%s.set_state" % type(self).__name__
+        check_rng_state(meta["rng"], self._rng, "rng", owner)
         self.robot.restore(RobotState.from_arrays(arrays))
-        self._rng.bit_generator.state = meta["rng"]
+        set_rng_state(self._rng, meta["rng"], "rng", owner)
         self._sync_current()
 
     # ------------------------------------------------------------------ pickling

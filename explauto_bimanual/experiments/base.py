@@ -46,7 +46,14 @@ from explauto.experiment.experiment import Experiment
 
 from explauto_bimanual._io import FileFormatError, atomic_write_text, file_contents, load_json, load_npz, save_npz
 from explauto_bimanual._lock import FolderLock
-from explauto_bimanual._validation import check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    check_int,
+    check_random_state,
+    check_real,
+    check_rng_state,
+    rng_state,
+    set_rng_state,
+)
 from explauto_bimanual.compat import checked_log_contents, log_topic_arrays, log_widths
 
 __all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "ExperimentConfigError"]
@@ -292,7 +299,7 @@ class BimanualExperiment(Experiment):
                 arrays["%s/%s" % (name, k)] = v
             meta["components"][name] = m
         meta["current_step"] = self.current_step
-        meta["rng"] = json.loads(json.dumps(self.rng.bit_generator.state, default=int))
+        meta["rng"] = rng_state(self.rng)
         meta["extra"] = self._extra_state()
         log_arrays, log_meta = _log_state(self.log)
         arrays.update({"log/" + k: v for k, v in log_arrays.items()})
@@ -316,13 +323,13 @@ class BimanualExperiment(Experiment):
         missing = [name for name in self._components() if not isinstance(meta["components"].get(name), dict)]
         if missing:
             raise ValueError("%s: meta has no component record for %s" % (owner, missing))
-        np.random.Generator(type(self.rng.bit_generator)()).bit_generator.state = meta["rng"]  # tried first
+        check_rng_state(meta["rng"], self.rng, "rng", owner)
         for name, comp in self._components().items():
             prefix = name + "/"
             comp.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)},
                            meta["components"][name])
         self.current_step = int(meta["current_step"])
-        self.rng.bit_generator.state = meta["rng"]
+        set_rng_state(self.rng, meta["rng"], "rng", owner)
         self._load_extra_state(meta["extra"])
         _load_log(self.log, {k[4:]: v for k, v in arrays.items() if k.startswith("log/")}, meta["log"])
 

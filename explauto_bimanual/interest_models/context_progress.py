@@ -38,7 +38,16 @@ from explauto_bimanual._io import (
     load_npz,
     save_npz,
 )
-from explauto_bimanual._validation import check_array, check_dims, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    check_array,
+    check_dims,
+    check_int,
+    check_random_state,
+    check_real,
+    check_rng_state,
+    rng_state,
+    set_rng_state,
+)
 
 __all__ = ["CONFIGURATIONS", "ContextDiscretizedProgress"]
 
@@ -268,7 +277,7 @@ class ContextDiscretizedProgress(InterestModel):
         meta = {"params": self.get_params(), "expl_dims": self.expl_dims, "n_updates": self.n_updates,
                 "conf": {k: np.asarray(getattr(self.conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins",
                                                                                 "s_maxs")},
-                "rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int)),
+                "rng": rng_state(self._rng),
                 "measure": getattr(self.measure, "__name__", repr(self.measure))}
         return arrays, meta
 
@@ -285,13 +294,12 @@ class ContextDiscretizedProgress(InterestModel):
         if isinstance(n_updates, bool) or not isinstance(n_updates, (int, np.integer)) or n_updates < 0:
             raise ValueError("The 'n_updates' entry of %s must be a non-negative int. Got %r instead."
                              % (owner, n_updates))
-        rng = np.random.Generator(type(self._rng.bit_generator)())
-        rng.bit_generator.state = meta["rng"]  # tried on a scratch generator first
+        check_rng_state(meta["rng"], self._rng, "rng", owner)
         self._queues = q
         self._head = np.zeros(self.n_cells, dtype=np.int64)
         self._progress = progress
         self.n_updates = int(n_updates)
-        self._rng.bit_generator.state = meta["rng"]
+        set_rng_state(self._rng, meta["rng"], "rng", owner)
 
     def save(self, path):
         """Write the model (npz + JSON, atomic). The competence measure is stored by name only."""

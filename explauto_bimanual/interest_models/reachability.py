@@ -13,7 +13,6 @@ uniform point inside the cell), never on an empty cell.
 
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
@@ -27,7 +26,16 @@ from explauto_bimanual._io import (
     load_npz,
     save_npz,
 )
-from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+    check_rng_state,
+    rng_state,
+    set_rng_state,
+)
 
 __all__ = ["ReachabilityMap", "ReachabilityMaps", "gaussian_kernel"]
 
@@ -222,16 +230,15 @@ class ReachabilityMaps:
     def get_state(self):
         arrays = {"grid_%d" % s: m.grid.copy() for s, m in self.maps.items()}
         meta = {"n_added": {str(s): m.n_added for s, m in self.maps.items()},
-                "rng": json.loads(json.dumps(self._rng.bit_generator.state, default=int))}
+                "rng": rng_state(self._rng)}
         return arrays, meta
 
     def set_state(self, arrays, meta):
         """Restore :meth:`get_state`'s output; everything is checked first (on error the maps are unchanged)."""
         grids, added = self._checked(arrays, meta["n_added"], "ReachabilityMaps.set_state")
-        rng = np.random.Generator(type(self._rng.bit_generator)())
-        rng.bit_generator.state = meta["rng"]  # tried on a scratch generator first
+        check_rng_state(meta["rng"], self._rng, "rng", "ReachabilityMaps.set_state")
         self._apply(grids, added)
-        self._rng.bit_generator.state = meta["rng"]
+        set_rng_state(self._rng, meta["rng"], "rng", "ReachabilityMaps.set_state")
 
     def _checked(self, arrays, n_added, owner):
         """Every map's grid (finite, in [0, cap], of the map's shape) and count (an int >= 0), checked."""

@@ -36,6 +36,9 @@ from explauto_bimanual._validation import (
     check_int,
     check_random_state,
     check_real,
+    check_rng_state,
+    rng_state,
+    set_rng_state,
 )
 
 from .nn_store import MAX_ABS, NNStore
@@ -475,7 +478,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         meta = {"params": self.get_params(), "mode": self.mode, "bootstrapped_s": self.bootstrapped_s,
                 "conf": {k: np.asarray(getattr(self.conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins",
                                                                                 "s_maxs")},
-                "rng": _rng_state(self._rng)}
+                "rng": rng_state(self._rng)}
         return arrays, meta
 
     def set_state(self, arrays, meta):
@@ -499,14 +502,13 @@ class ContextNearestNeighbor(SensorimotorModel):
             raise TypeError("The 'bootstrapped_s' entry of %s must be a bool. Got %r instead."
                             % (owner, bootstrapped))
         mode = check_choice(meta["mode"], "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
-        rng = np.random.Generator(type(self._rng.bit_generator)())
-        _set_rng_state(rng, meta["rng"])  # tried on a scratch generator first
+        check_rng_state(meta["rng"], self._rng, "rng", owner)
         self._store.set_state({"rows": rows})
         self.t = len(rows)
         self._first_s = fs if fs.size else None
         self.bootstrapped_s = bootstrapped
         self.mode = mode
-        _set_rng_state(self._rng, meta["rng"])
+        set_rng_state(self._rng, meta["rng"], "rng", owner)
 
     def save(self, path):
         """Write the model to ``path`` (npz + JSON metadata, atomic; see :mod:`explauto_bimanual._io`)."""
@@ -594,29 +596,6 @@ class _Plan:
         self.sigma = (model.sigma_explo_ratio * (self.hi - self.lo))[self.motor_out]
         self.handle = model._store.index(in_dims, model._weights(in_dims))
         self.max_abs = model._max_abs[self.in_dims]
-
-
-def _rng_state(rng):
-    state = rng.bit_generator.state
-    return json.loads(json.dumps(state, default=int))
-
-
-def _set_rng_state(rng, state):
-    if state is None:
-        return
-    if not isinstance(state, dict) or state.get("bit_generator") != type(rng.bit_generator).__name__:
-        raise ValueError("random state %s cannot be loaded into a %s generator"
-                         % (_short(state), type(rng.bit_generator).__name__))
-    try:
-        rng.bit_generator.state = state
-    except (TypeError, ValueError, KeyError, OverflowError) as exc:
-        raise ValueError("random state %s cannot be loaded into a %s generator: %s"
-                         % (_short(state), type(rng.bit_generator).__name__, exc)) from None
-
-
-def _short(value, limit=120):
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 #: Registered configurations of ``'context_nn'``.
