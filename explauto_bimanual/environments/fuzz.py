@@ -160,6 +160,19 @@ def _check(robot, report, where, joint_tolerance):
             report.failures.append("joint past its limit by %.4f rad after %s" % (excess, where))
 
 
+def _run_command(robot, command, rng, report):
+    """Send one random command; undo it (and count it) if it teleported a body into an overlap."""
+    before = robot.snapshot() if robot.world.max_penetration() <= OVERLAP_SLOP else None
+    kind = command(robot, rng)
+    if kind in TELEPORTS and before is not None and robot.world.max_penetration() > OVERLAP_SLOP:
+        # a teleport into an overlap is resolved by the contact solver at once, as violently as the
+        # overlap is deep (joints pass their limits, links can be pushed through a wall): not a command
+        # a controller would send, so it is undone and counted
+        robot.restore(before)
+        report.overlapping_teleports += 1
+    return kind
+
+
 def fuzz_robot(robot, n_commands, random_state=None, snapshot_every=7, joint_tolerance=JOINT_TOLERANCE):
     """Drive ``robot`` with ``n_commands`` random commands and check it after each one.
 
@@ -188,15 +201,8 @@ def fuzz_robot(robot, n_commands, random_state=None, snapshot_every=7, joint_tol
     command = _pusher_command if isinstance(robot, MobilePusher) else _torso_command
     report = FuzzReport()
     for k in range(n_commands):
-        before = robot.snapshot() if robot.world.max_penetration() <= OVERLAP_SLOP else None
-        kind = command(robot, rng)
+        kind = _run_command(robot, command, rng, report)
         report.commands += 1
-        if kind in TELEPORTS and before is not None and robot.world.max_penetration() > OVERLAP_SLOP:
-            # a teleport into an overlap is resolved by the contact solver at once, as violently as the
-            # overlap is deep (joints pass their limits, links can be pushed through a wall): not a command
-            # a controller would send, so it is undone and counted
-            robot.restore(before)
-            report.overlapping_teleports += 1
         _check(robot, report, "command %d (%s)" % (k, kind), joint_tolerance)
         if rng.random() < 1.0 / snapshot_every:
             report.snapshots += 1
@@ -207,10 +213,10 @@ def fuzz_robot(robot, n_commands, random_state=None, snapshot_every=7, joint_tol
             elif what == "replay":
                 # the same command from the same state twice: identical outcomes
                 seed = int(rng.integers(2**63))
-                command(robot, np.random.default_rng(seed))
+                _run_command(robot, command, np.random.default_rng(seed), report)
                 first = robot.snapshot()
                 robot.restore(state)
-                command(robot, np.random.default_rng(seed))
+                _run_command(robot, command, np.random.default_rng(seed), report)
                 second = robot.snapshot()
                 if not first.world.equals(second.world):
                     report.replay_mismatches += 1

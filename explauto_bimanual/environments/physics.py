@@ -937,9 +937,12 @@ class TorsoWorld(PhysicsWorld):
                     c.collide_bodies = False
                 # Correct joint and limit errors as firmly as overlaps (see collision_bias).
                 pivot.error_bias = limit.error_bias = space.collision_bias
-                space.add(pivot, limit, motor)
-                self._motor_slots.append(len(self._constraint_list) + 2)
-                self._constraint_list.extend((pivot, limit, motor))
+                # Solved in Box2D's order for a revolute joint (motor, limit, point): the limit has the last
+                # word over the motor in every iteration, so a motor (or a servo) squeezing an object against
+                # the torso cannot drive its joint past the limit.
+                space.add(motor, limit, pivot)
+                self._motor_slots.append(len(self._constraint_list))
+                self._constraint_list.extend((motor, limit, pivot))
                 self._motors.append(motor)
                 # The position servo that replaces the motor during position control (engage_servos):
                 # Chipmunk corrects its error (relative angle - phase) at the speed gain * error with at most
