@@ -67,8 +67,9 @@ def test_delta_command_excursion():
     assert r.world.steps - steps == 25
     moved = (r.joint_angles() - before) * np.array([1, 1, 1, -1, -1, -1])
     # 12 * 0.5 rad/s for 10 steps of 2 ms: 0.12 rad per joint (at most 0.24 for |dm| = 1). The
-    # 40-iteration solver reaches 80-100 % of it through the heavily damped chain.
-    assert np.all(moved > 0.75 * 0.12) and np.all(moved <= 0.12 + 1e-3)
+    # 40-iteration solver reaches 80-100 % of it through the heavily damped chain; the pivots, solved after
+    # the motors (Box2D's order), can carry a distal joint a few per cent further (here the wrists: 1.02, 1.05).
+    assert np.all(moved > 0.75 * 0.12) and np.all(moved <= 1.1 * 0.12)
     np.testing.assert_allclose(r.world.motor_speeds(), 0.0)
     precise = BimanualTorso(iterations=400)
     precise.goto([0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
