@@ -1,0 +1,107 @@
+"""Wall time of the whole study, for several versions of the code, measured in the same run.
+
+    python -m benchmarks.end_to_end --commit HEAD~3 --commit HEAD [--scale quick] [--rounds 2]
+    python -m benchmarks.end_to_end --tree /path/to/checkout --tree .
+
+Each version (a git commit, checked out into a temporary worktree, or a source
+tree) runs ``explauto-bimanual study --scale SCALE`` (``quick`` is what
+``make demo`` runs) in a fresh output folder, with this interpreter and that
+version's package first on ``PYTHONPATH``. The versions alternate, round after
+round, so that load from other processes falls on each alike; the table gives
+each version's median wall time and its ratio to the first version's median,
+and says whether the versions wrote the same ``metrics.json``.
+
+This is how an optimisation earns its place (``docs/benchmarks.md``): it must
+buy at least 10 % of a time like this one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
+    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed),
+                    "--out", out, "--no-progress"], env=env, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def _results(value):
+    """``metrics.json`` without its timings (the keys naming seconds), for comparing versions."""
+    if isinstance(value, dict):
+        return {k: _results(v) for k, v in value.items() if "seconds" not in k}
+    return value
+
+
+def _metrics(out: str) -> dict:
+    with open(os.path.join(out, "metrics.json")) as f:
+        return _results(json.load(f))
+
+
+def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, rounds: int = 2) -> dict:
+    """Median wall time of the study per ``(label, tree)``, alternating the trees round after round."""
+    times: dict[str, list[float]] = {label: [] for label, _ in trees}
+    metrics: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="e2e-") as tmp:
+        for r in range(rounds):
+            for k, (label, tree) in enumerate(trees):
+                out = os.path.join(tmp, "r%d-v%d" % (r, k))
+                times[label].append(_run_study(tree, scale, seed, out))
+                metrics.setdefault(label, _metrics(out))
+                print("round %d, %s: %.1f s" % (r + 1, label, times[label][-1]), flush=True)
+    first = trees[0][0]
+    medians = {label: statistics.median(t) for label, t in times.items()}
+    return {"scale": scale, "seed": seed, "rounds": rounds,
+            "versions": [{"label": label, "times_s": [round(t, 1) for t in times[label]],
+                          "median_s": round(medians[label], 1),
+                          "ratio_to_first": round(medians[label] / medians[first], 3),
+                          "same_metrics_as_first": metrics[label] == metrics[first]} for label, _ in trees]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.end_to_end")
+    parser.add_argument("--commit", action="append", default=[], help="a git revision to time (repeatable)")
+    parser.add_argument("--tree", action="append", default=[], help="a source tree to time (repeatable)")
+    parser.add_argument("--scale", default="quick", choices=["tiny", "quick", "paper"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rounds", type=int, default=2)
+    args = parser.parse_args(argv)
+    if len(args.commit) + len(args.tree) < 1 or args.rounds < 1:
+        parser.error("give at least one --commit or --tree, and --rounds >= 1")
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    worktrees, trees = [], []
+    try:
+        for rev in args.commit:
+            path = tempfile.mkdtemp(prefix="e2e-tree-")
+            os.rmdir(path)
+            subprocess.run(["git", "-C", repo, "worktree", "add", "--detach", "-q", path, rev], check=True)
+            worktrees.append(path)
+            trees.append((rev, path))
+        trees += [(os.path.abspath(t), os.path.abspath(t)) for t in args.tree]
+        result = measure(trees, args.scale, args.seed, args.rounds)
+    finally:
+        for path in worktrees:
+            subprocess.run(["git", "-C", repo, "worktree", "remove", "--force", path], check=False)
+    print("| version | median wall time (s) | ratio to %s | same metrics.json |" % trees[0][0])
+    print("|---|---|---|---|")
+    for v in result["versions"]:
+        print("| %s | %.1f | %.3f | %s |" % (v["label"], v["median_s"], v["ratio_to_first"],
+                                           "yes" if v["same_metrics_as_first"] else "no"))
+    out = os.path.join(os.path.dirname(__file__), "results", "end_to_end.json")
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    with open(out, "w") as f:
+        json.dump(result, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
