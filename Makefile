@@ -43,6 +43,7 @@ lint: install
 
 test: install
 	$(VENV)/bin/ruff check .
+	$(VPY) -m mypy --cache-dir $(VENV)/.mypy_cache
 	$(VPY) -m pytest
 
 demo: install
