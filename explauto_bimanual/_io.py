@@ -43,13 +43,23 @@ import tempfile
 import tokenize
 import zipfile
 import zlib
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import IO, TYPE_CHECKING, Any, Literal, TypeAlias, TypeVar, overload
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from explauto.utils.config import Configuration
 
 __all__ = ["CONTENT_ERRORS", "DEFLATE_MAX_RATIO", "FileFormatError", "atomic_write_bytes", "atomic_write_text",
            "conf_from_meta", "expect_array", "expect_meta", "file_contents", "load_json", "load_npz", "save_npz"]
 
 META_KEY = "__meta__"
+
+#: A file system path as this package's functions take it.
+StrPath: TypeAlias = "str | os.PathLike[str]"
+_T = TypeVar("_T")
 
 
 class FileFormatError(ValueError):
@@ -69,13 +79,13 @@ _READ_ERRORS = (OSError, EOFError, ValueError, TypeError, KeyError, IndexError, 
                 zipfile.LargeZipFile, zlib.error, tokenize.TokenError)
 
 
-def _umask():
+def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
 
 
-def _atomic_write(path, write):
+def _atomic_write(path: StrPath, write: Callable[[IO[bytes]], object]) -> None:
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
@@ -95,17 +105,17 @@ def _atomic_write(path, write):
         raise
 
 
-def atomic_write_bytes(path, data):
+def atomic_write_bytes(path: StrPath, data: bytes) -> None:
     """Atomically write ``data`` (bytes) to ``path``."""
     _atomic_write(path, lambda f: f.write(data))
 
 
-def atomic_write_text(path, text):
+def atomic_write_text(path: StrPath, text: str) -> None:
     """Atomically write ``text`` (UTF-8) to ``path``."""
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def _json_default(obj):
+def _json_default(obj: object) -> object:
     if isinstance(obj, np.integer):
         return int(obj)
     if isinstance(obj, np.floating):
@@ -115,7 +125,8 @@ def _json_default(obj):
     raise TypeError("%r is not JSON serialisable" % (obj,))
 
 
-def save_npz(path, arrays, meta, *, fmt, version):
+def save_npz(path: StrPath, arrays: Mapping[str, ArrayLike], meta: Mapping[str, Any], *, fmt: str,
+             version: int) -> None:
     """Atomically save ``arrays`` and ``meta`` to the npz file ``path``.
 
     Parameters
@@ -131,7 +142,8 @@ def save_npz(path, arrays, meta, *, fmt, version):
     version : int
         Format version stored in the metadata and checked on load.
     """
-    payload = {}
+    # (values typed Any: numpy's stubs give savez_compressed's **kwds its bool allow_pickle keyword too)
+    payload: dict[str, Any] = {}
     for key, value in arrays.items():
         if key == META_KEY:
             raise ValueError("array name %r is reserved" % META_KEY)
@@ -144,13 +156,13 @@ def save_npz(path, arrays, meta, *, fmt, version):
     document["version"] = int(version)
     payload[META_KEY] = np.array(json.dumps(document, default=_json_default, allow_nan=True))
 
-    def write(f):
+    def write(f: IO[bytes]) -> None:
         np.savez_compressed(f, **payload)
 
     _atomic_write(path, write)
 
 
-def _regular_file(path, what):
+def _regular_file(path: StrPath, what: str) -> int:
     """``path``'s size; FileNotFoundError if missing, FileFormatError unless a regular file."""
     path = os.fspath(path)
     try:
@@ -168,7 +180,7 @@ def _regular_file(path, what):
     return st.st_size
 
 
-def _json_depth_ok(doc, limit=MAX_JSON_DEPTH):
+def _json_depth_ok(doc: object, limit: int = MAX_JSON_DEPTH) -> bool:
     """True when ``doc`` (parsed JSON) nests at most ``limit`` containers deep (iterative: no recursion)."""
     stack = [(doc, 1)]
     while stack:
@@ -180,7 +192,7 @@ def _json_depth_ok(doc, limit=MAX_JSON_DEPTH):
     return True
 
 
-def _parse_json(text, path, what):
+def _parse_json(text: str, path: str, what: str) -> Any:
     try:
         doc = json.loads(text)
     except (ValueError, RecursionError) as exc:
@@ -191,7 +203,11 @@ def _parse_json(text, path, what):
     return doc
 
 
-def load_json(path, *, what="a JSON file", kind=dict):
+@overload
+def load_json(path: StrPath, *, what: str = ...) -> dict[str, Any]: ...
+@overload
+def load_json(path: StrPath, *, what: str = ..., kind: type[_T]) -> _T: ...
+def load_json(path: StrPath, *, what: str = "a JSON file", kind: type = dict) -> Any:
     """Read a JSON document (atomic writes make it whole or absent); FileFormatError if damaged.
 
     ``kind`` is the type the document must have (a dict by default). At most
@@ -214,7 +230,7 @@ def load_json(path, *, what="a JSON file", kind=dict):
     return doc
 
 
-def _read_member(zf, info, path, budget):
+def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: str, budget: int) -> np.ndarray:
     """One ``.npy`` member, its header checked before its data is read (see the module docstring)."""
     name = info.filename
     if info.flag_bits & 0x1:
@@ -260,7 +276,7 @@ def _read_member(zf, info, path, budget):
     return arr
 
 
-def load_npz(path, *, fmt, version):
+def load_npz(path: StrPath, *, fmt: str, version: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Load a file written by :func:`save_npz`, checking its format and version.
 
     The whole file is checked as described in the module docstring (its
@@ -327,7 +343,9 @@ def load_npz(path, *, fmt, version):
     return arrays, document
 
 
-def expect_array(arrays, name, path, *, ndim=None, shape=None, kind="f", finite=True, low=None):
+def expect_array(arrays: Mapping[str, ArrayLike], name: str, path: StrPath, *, ndim: int | None = None,
+                 shape: Sequence[int | None] | None = None, kind: Literal["f", "i"] = "f", finite: bool = True,
+                 low: float | None = None) -> np.ndarray:
     """Member ``name`` of a loaded file, checked: FileFormatError naming the file and the member otherwise.
 
     Parameters
@@ -370,7 +388,7 @@ CONTENT_ERRORS = (ValueError, TypeError, KeyError, IndexError, AttributeError, O
 
 
 @contextlib.contextmanager
-def file_contents(path, what):
+def file_contents(path: StrPath, what: str) -> Iterator[None]:
     """Turn a bad value found while using a loaded file's contents into a FileFormatError naming the file.
 
     Loaders build their objects from a file's contents inside this context;
@@ -386,7 +404,7 @@ def file_contents(path, what):
                                                                str(exc)[:500])) from exc
 
 
-def conf_from_meta(c, path):
+def conf_from_meta(c: object, path: StrPath) -> Configuration:
     """An explauto Configuration from a file's ``{"m_mins", "m_maxs", "s_mins", "s_maxs"}`` record, checked."""
     from explauto.utils.config import make_configuration
 
@@ -408,7 +426,7 @@ def conf_from_meta(c, path):
     return make_configuration(vals["m_mins"], vals["m_maxs"], vals["s_mins"], vals["s_maxs"])
 
 
-def expect_meta(meta, key, path, kind, *, low=None):
+def expect_meta(meta: object, key: str, path: StrPath, kind: type[_T], *, low: float | None = None) -> _T:
     """``meta[key]``, of JSON type ``kind`` (``int`` excludes bools; ``float`` accepts ints), else FileFormatError."""
     if not isinstance(meta, dict) or key not in meta:
         raise FileFormatError("%r: its metadata has no %r entry; the file is damaged or of another kind"

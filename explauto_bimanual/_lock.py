@@ -29,31 +29,33 @@ import shutil
 import socket
 import sys
 import threading
+from collections.abc import Mapping
+from typing import Any
 
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not on POSIX
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]  # no fcntl: FolderLock uses an exclusively created file instead
 
 __all__ = ["LOCK_NAME", "FolderLock", "FolderLockedError", "clear_folder", "folder_entries"]
 
 LOCK_NAME = ".lock"
 
-_HELD = {}  # realpath -> _Held, the folders this process holds
+_HELD: dict[str, _Held] = {}  # realpath -> _Held, the folders this process holds
 _GUARD = threading.Lock()
 
 
 class FolderLockedError(RuntimeError):
     """Another process is using the folder (its holder is in ``holder``)."""
 
-    def __init__(self, message, path=None, holder=None):
+    def __init__(self, message: str, path: str | None = None, holder: dict[str, Any] | None = None) -> None:
         super().__init__(message)
         self.path = path
-        self.holder = holder or {}
+        self.holder: dict[str, Any] = holder or {}
 
 
 class _Held:
-    def __init__(self, fd, pid, created_file, created_dir):
+    def __init__(self, fd: int, pid: int, created_file: bool, created_dir: bool) -> None:
         self.fd = fd
         self.pid = pid
         self.count = 1
@@ -61,13 +63,13 @@ class _Held:
         self.created_dir = created_dir
 
 
-def _holder_info():
+def _holder_info() -> dict[str, Any]:
     command = " ".join([os.path.basename(sys.argv[0]) or "python"] + sys.argv[1:]) if sys.argv else "python"
     started = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     return {"pid": os.getpid(), "host": socket.gethostname(), "started": started, "command": command}
 
 
-def _describe(holder):
+def _describe(holder: Mapping[str, Any]) -> str:
     if not holder:
         return "another process (it is starting: no holder recorded yet)"
     text = "pid %s on host %s since %s (command: %s)" % (holder.get("pid"), holder.get("host"),
@@ -75,7 +77,7 @@ def _describe(holder):
     return " ".join(text.split())  # one line whatever the command held
 
 
-def _read_holder(fd):
+def _read_holder(fd: int) -> dict[str, Any]:
     try:
         os.lseek(fd, 0, os.SEEK_SET)
         data = os.read(fd, 65536)
@@ -85,7 +87,7 @@ def _read_holder(fd):
     return holder if isinstance(holder, dict) else {}
 
 
-def _check_path(path, name, owner):
+def _check_path(path: object, name: str, owner: str) -> str:
     if not isinstance(path, (str, bytes, os.PathLike)):
         raise TypeError("The %r parameter of %s must be a path. Got %r instead." % (name, owner, path))
     path = os.fspath(path)
@@ -112,15 +114,15 @@ class FolderLock:
     Use as a context manager or call :meth:`acquire` / :meth:`release`.
     """
 
-    def __init__(self, path, *, name="path", owner="FolderLock"):
+    def __init__(self, path: str | os.PathLike[str], *, name: str = "path", owner: str = "FolderLock") -> None:
         self.path = _check_path(path, name, owner)
-        self._key = None
+        self._key: str | None = None
 
     @property
-    def held(self):
+    def held(self) -> bool:
         return self._key is not None
 
-    def acquire(self):
+    def acquire(self) -> FolderLock:
         """Take the lock (re-entrant in this process); raises :class:`FolderLockedError` if another holds it."""
         if self._key is not None:
             return self
@@ -139,18 +141,18 @@ class FolderLock:
             self._key = key
         return self
 
-    def release(self):
+    def release(self) -> None:
         """Release the lock (the folder is free once its outermost holder in this process releases it)."""
         self._release(discard=False)
 
-    def discard(self):
+    def discard(self) -> None:
         """Release, and remove the lock file (and the folder) if this lock created them and nothing else is there.
 
         For a refusal before anything was written: the folder is left as it was found.
         """
         self._release(discard=True)
 
-    def _release(self, discard):
+    def _release(self, discard: bool) -> None:
         key, self._key = self._key, None
         if key is None:
             return
@@ -177,19 +179,19 @@ class FolderLock:
                 except OSError:
                     pass
 
-    def __enter__(self):
+    def __enter__(self) -> FolderLock:
         return self.acquire()
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.release()
 
 
-def _locked_error(folder, holder):
+def _locked_error(folder: str, holder: dict[str, Any]) -> FolderLockedError:
     return FolderLockedError("%r is in use by %s; wait for it to finish or stop it (a folder has one writer at a "
                              "time)" % (folder, _describe(holder)), path=folder, holder=holder)
 
 
-def _flock(lock_path, folder):
+def _flock(lock_path: str, folder: str) -> tuple[int, bool]:
     """Open and flock ``lock_path``; returns (fd, created)."""
     while True:
         created = True
@@ -222,7 +224,7 @@ def _flock(lock_path, folder):
         return fd, created
 
 
-def _pid_alive(pid):
+def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -232,7 +234,8 @@ def _pid_alive(pid):
     return True
 
 
-def _exclusive(lock_path, folder):  # pragma: no cover - exercised with fcntl hidden (tests) or off POSIX
+def _exclusive(lock_path: str,  # pragma: no cover - exercised with fcntl hidden (tests) or off POSIX
+               folder: str) -> tuple[int, bool]:
     """Create ``lock_path`` exclusively with this process's holder record; returns (fd, True)."""
     for _ in range(3):
         try:
@@ -258,7 +261,7 @@ def _exclusive(lock_path, folder):  # pragma: no cover - exercised with fcntl hi
     raise _locked_error(folder, {})
 
 
-def _unlink_own(lock_path):  # pragma: no cover - off POSIX
+def _unlink_own(lock_path: str) -> None:  # pragma: no cover - off POSIX
     try:
         with open(lock_path, "rb") as f:
             holder = json.loads(f.read().decode("utf-8") or "{}")
@@ -268,14 +271,14 @@ def _unlink_own(lock_path):  # pragma: no cover - off POSIX
         pass
 
 
-def folder_entries(path):
+def folder_entries(path: str | os.PathLike[str]) -> list[str]:
     """The names in folder ``path`` other than its lock file (empty if ``path`` does not exist)."""
     if not os.path.exists(path):
         return []
     return [name for name in os.listdir(path) if name != LOCK_NAME]
 
 
-def clear_folder(path):
+def clear_folder(path: str | os.PathLike[str]) -> None:
     """Delete everything in folder ``path`` except its lock file (which its holder keeps holding)."""
     for name in folder_entries(path):
         full = os.path.join(path, name)

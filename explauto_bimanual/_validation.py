@@ -12,8 +12,11 @@ import collections.abc
 import json
 import math
 import numbers
+from collections.abc import Collection, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 __all__ = [
     "check_array",
@@ -25,15 +28,18 @@ __all__ = [
     "check_real",
 ]
 
+_T = TypeVar("_T")
 
-def _fmt(value, limit=120):
+
+def _fmt(value: object, limit: int = 120) -> str:
     text = repr(value)
     if len(text) > limit:
         text = text[: limit - 3] + "..."
     return text
 
 
-def check_random_state(random_state, name="random_state", owner=None):
+def check_random_state(random_state: int | np.integer | np.random.Generator | None, name: str = "random_state",
+                       owner: str | None = None) -> np.random.Generator:
     """Turn ``None``, an int or a ``numpy.random.Generator`` into a Generator.
 
     An int (>= 0) gives a ``PCG64`` generator seeded with ``SeedSequence(int)``;
@@ -54,12 +60,13 @@ def check_random_state(random_state, name="random_state", owner=None):
     raise TypeError(_msg(name, owner, "None, a non-negative int or a numpy.random.Generator", random_state))
 
 
-def rng_state(rng):
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
     """The state of generator ``rng`` as plain JSON data (for checkpoints and saved models)."""
     return json.loads(json.dumps(rng.bit_generator.state, default=int))
 
 
-def check_rng_state(state, rng, name="rng", owner=None):
+def check_rng_state(state: object, rng: np.random.Generator, name: str = "rng",
+                    owner: str | None = None) -> dict[str, Any]:
     """Check that ``state`` (from :func:`rng_state`) can be loaded into ``rng``; return it.
 
     It is tried on a scratch generator of the same kind, so ``rng`` is
@@ -76,12 +83,12 @@ def check_rng_state(state, rng, name="rng", owner=None):
     return state
 
 
-def set_rng_state(rng, state, name="rng", owner=None):
+def set_rng_state(rng: np.random.Generator, state: object, name: str = "rng", owner: str | None = None) -> None:
     """Load ``state`` (from :func:`rng_state`) into ``rng``; ``rng`` is unchanged if it is refused."""
     rng.bit_generator.state = check_rng_state(state, rng, name, owner)
 
 
-def _msg(name, owner, expected, value):
+def _msg(name: str, owner: str | None, expected: str, value: object) -> str:
     where = " of %s" % owner if owner else ""
     return "The %r parameter%s must be %s. Got %s instead." % (name, where, expected, _fmt(value))
 
@@ -89,7 +96,8 @@ def _msg(name, owner, expected, value):
 _NUMERIC_KINDS = frozenset("biuf")
 
 
-def check_array(value, name, *, shape=None, owner=None, finite=True, dtype=float):
+def check_array(value: ArrayLike, name: str, *, shape: Sequence[int | None] | None = None, owner: str | None = None,
+                finite: bool = True, dtype: DTypeLike = float) -> np.ndarray:
     """Validate a numeric array and return a fresh float copy.
 
     Parameters
@@ -124,7 +132,7 @@ _SCALE = np.full(1 << 15, 2.0**-15)  # a sum of n <= 2**15 values scaled by 2**-
 _SCALES = {n: _SCALE[:n] for n in range(65)}  # the short vectors' slices, made once
 
 
-def all_finite(arr):
+def all_finite(arr: np.ndarray) -> bool:
     """True when no value of the float array ``arr`` is NaN or infinite."""
     if arr.dtype == _F8 and arr.ndim == 1:
         # one BLAS call instead of two ufunc calls: 2**-15 sum(x) is finite exactly when every value is (it
@@ -138,7 +146,7 @@ def all_finite(arr):
     return bool(_ALL(np.isfinite(arr), axis=None))
 
 
-def check_bound(arr, limit, name, owner=None, what=""):
+def check_bound(arr: np.ndarray, limit: ArrayLike, name: str, owner: str | None = None, what: str = "") -> np.ndarray:
     """Refuse a finite float array with a value beyond ``+-limit`` (a scalar or an array broadcasting to it).
 
     The message names the parameter, the first offending value and the bound.
@@ -147,20 +155,21 @@ def check_bound(arr, limit, name, owner=None, what=""):
     if _ALL(~over, axis=None):
         return arr
     j = tuple(int(v) for v in np.argwhere(over)[0])
-    lim = limit if np.ndim(limit) == 0 else np.broadcast_to(limit, arr.shape)[j]
     where = " of %s" % owner if owner else ""
     lims = np.asarray(limit, dtype=float)
+    lim = lims if lims.ndim == 0 else np.broadcast_to(lims, arr.shape)[j]
     bound = "+-%g" % lims.max() if lims.min() == lims.max() else "+-%s" % _fmt(lims)
     raise ValueError("The %r parameter%s must have every |value|%s within %s. Got %r at index %s (bound %g there) "
                      "in %s instead." % (name, where, what, bound, float(arr[j]), j if len(j) > 1 else j[0],
                                          float(lim), _fmt(arr)))
 
 
-def _expected_array(finite, shape):
+def _expected_array(finite: bool, shape: Sequence[int | None] | None) -> str:
     return "a%s array%s" % (" finite" if finite else "", "" if shape is None else " of shape %s" % (shape,))
 
 
-def check_real(value, name, *, low=None, high=None, low_inclusive=True, high_inclusive=True, owner=None):
+def check_real(value: object, name: str, *, low: float | None = None, high: float | None = None,
+               low_inclusive: bool = True, high_inclusive: bool = True, owner: str | None = None) -> float:
     """Validate a finite real number within optional bounds; return a float."""
     interval = "%s%s, %s%s" % ("[" if low_inclusive else "(", "-inf" if low is None else low,
                                "inf" if high is None else high, "]" if high_inclusive else ")")
@@ -177,7 +186,8 @@ def check_real(value, name, *, low=None, high=None, low_inclusive=True, high_inc
     return v
 
 
-def check_int(value, name, *, low=None, high=None, owner=None):
+def check_int(value: object, name: str, *, low: int | None = None, high: int | None = None,
+              owner: str | None = None) -> int:
     """Validate an integer within optional inclusive bounds; return an int."""
     expected = "an int in [%s, %s]" % ("-inf" if low is None else low, "inf" if high is None else high)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
@@ -188,7 +198,7 @@ def check_int(value, name, *, low=None, high=None, owner=None):
     return v
 
 
-def check_dims(values, name, *, n, owner=None, allow_empty=True):
+def check_dims(values: object, name: str, *, n: int, owner: str | None = None, allow_empty: bool = True) -> list[int]:
     """Validate a sequence of distinct integer indices in ``[0, n)``; return a list of ints.
 
     Integers only (``range``, lists or arrays of ints): a float such as 0.5
@@ -209,7 +219,7 @@ def check_dims(values, name, *, n, owner=None, allow_empty=True):
     return dims
 
 
-def check_choice(value, name, choices, *, owner=None):
+def check_choice(value: _T, name: str, choices: Collection[object], *, owner: str | None = None) -> _T:
     """Validate that ``value`` is one of ``choices``; return it."""
     try:
         ok = value in choices

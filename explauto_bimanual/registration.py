@@ -19,6 +19,8 @@ instead of silently replacing it.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
+from typing import Any
 
 __all__ = [
     "ENVIRONMENTS",
@@ -53,7 +55,7 @@ class RegistryConflictError(ValueError):
     """A name is already registered in explauto by a different class."""
 
 
-def _same_class(a, b):
+def _same_class(a: type, b: type) -> bool:
     if a is b:
         return True
     # A reloaded module produces a new class object of the same name.
@@ -63,7 +65,7 @@ def _same_class(a, b):
     )
 
 
-def _check_type(value, kind, name, expected):
+def _check_type(value: object, kind: str, name: str, expected: type | tuple[type, ...]) -> None:
     if not isinstance(value, expected):
         raise TypeError(
             "The %r parameter of register_%s must be %s. Got %r instead."
@@ -71,7 +73,8 @@ def _check_type(value, kind, name, expected):
         )
 
 
-def _register(registry, registry_name, kind, name, cls, entry):
+def _register(registry: dict[str, tuple[Any, ...]], registry_name: str, kind: str, name: str, cls: type,
+              entry: tuple[Any, ...]) -> None:
     _check_type(name, kind, "name", str)
     if not isinstance(cls, type):
         raise TypeError("The 'cls' parameter of register_%s must be a class. Got %r instead." % (kind, cls))
@@ -94,7 +97,8 @@ def _register(registry, registry_name, kind, name, cls, entry):
     registry[name] = entry
 
 
-def register_environment(name, cls, configurations, testcases):
+def register_environment(name: str, cls: type, configurations: dict[str, dict[str, Any]],
+                         testcases: Callable[..., Any]) -> None:
     """Register an environment in ``explauto.environment.environments``.
 
     Parameters
@@ -122,7 +126,7 @@ def register_environment(name, cls, configurations, testcases):
               (cls, configurations, testcases))
 
 
-def register_sensorimotor_model(name, cls, configurations):
+def register_sensorimotor_model(name: str, cls: type, configurations: dict[str, dict[str, Any]]) -> None:
     """Register a model in ``explauto.sensorimotor_model.sensorimotor_models``."""
     import explauto.sensorimotor_model
     from explauto import SensorimotorModel
@@ -135,7 +139,7 @@ def register_sensorimotor_model(name, cls, configurations):
               "sensorimotor_model", name, cls, (cls, configurations))
 
 
-def register_interest_model(name, cls, configurations):
+def register_interest_model(name: str, cls: type, configurations: dict[str, dict[str, Any]]) -> None:
     """Register a model in ``explauto.interest_model.interest_models``."""
     import explauto.interest_model
     from explauto import InterestModel
@@ -148,7 +152,7 @@ def register_interest_model(name, cls, configurations):
               "interest_model", name, cls, (cls, configurations))
 
 
-def _check_configurations(kind, configurations):
+def _check_configurations(kind: str, configurations: object) -> None:
     if not isinstance(configurations, dict) or not configurations:
         raise TypeError("The 'configurations' parameter of register_%s must be a non-empty dict of "
                         "configuration name -> keyword arguments. Got %r instead." % (kind, configurations))
@@ -161,11 +165,11 @@ def _check_configurations(kind, configurations):
                             "Got %r: %r." % (kind, key, value))
 
 
-def _load(module_path, attr):
+def _load(module_path: str, attr: str) -> Any:
     return getattr(importlib.import_module(module_path), attr)
 
 
-def register_all():
+def register_all() -> None:
     """Register every entry of this package (idempotent)."""
     for name, (module, cls, confs, tests) in ENVIRONMENTS.items():
         register_environment(name, _load(module, cls), _load(module, confs), _load(module, tests))
