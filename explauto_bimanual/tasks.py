@@ -19,16 +19,27 @@ in [-d, d]^2, target angle 0.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments.robots import BimanualTorso
+    from explauto_bimanual.environments.sensing import Trajectory
+    from explauto_bimanual.experiments import BehaviorBasedBabbling, GraspReflex
+    from explauto_bimanual.sensorimotor_models import SensoryMap
 
 __all__ = ["TaskResult", "evaluate_task", "peg_in_hole", "pull_toward_body", "random_targets", "single_arm_push"]
 
 
 @dataclasses.dataclass
 class TaskResult:
+    """The outcome of one task episode: success, actions used, final errors and the object's path."""
+
     success: bool
     actions: int
     position_error: float
@@ -36,18 +47,19 @@ class TaskResult:
     start: np.ndarray
     target: np.ndarray
     path: np.ndarray  # (actions + 1, 3) object poses
-    trajectory: object = None  # the concatenated sensing Trajectory when recorded
+    trajectory: Trajectory | None = None  # the concatenated sensing Trajectory when recorded
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return {"success": self.success, "actions": self.actions, "position_error": self.position_error,
                 "angle_error": self.angle_error, "start": self.start.tolist(), "target": self.target.tolist()}
 
 
-def _wrap(a):
+def _wrap(a: float) -> float:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def random_targets(n, rng, d=0.2, centre=(0.0, 1.2)):
+def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
+                   centre: Sequence[float] = (0.0, 1.2)) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` (start, target) pose pairs as the authors placed them (displacement 3 r, r in [-d, d]^2)."""
     n = check_int(n, "n", low=1, high=10**6, owner="random_targets")
     out = []
@@ -59,14 +71,15 @@ def random_targets(n, rng, d=0.2, centre=(0.0, 1.2)):
     return out
 
 
-def _errors(robot, target, rotation_visible):
+def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
     pose = robot.object_pose()
     pos = float(np.linalg.norm(target[:2] - pose[:2]))
     ang = float(abs(_wrap(target[2] - pose[2]))) if rotation_visible else 0.0
     return pos, ang
 
 
-def _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act):
+def _episode(robot: BimanualTorso, start: np.ndarray, target: np.ndarray, rotation_visible: bool, max_actions: int,
+             pos_tol: float, angle_tol: float, act: Callable[[], bool]) -> TaskResult:
     """Act (``act()`` returns False to give up) until the object is at ``target`` or the budget is spent."""
     path = [robot.object_pose()]
     success = False
@@ -81,14 +94,15 @@ def _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle
     return TaskResult(success, len(path) - 1, pos_err, ang_err, start, target, np.array(path))
 
 
-def _setup(robot, reflex, start):
+def _setup(robot: BimanualTorso, reflex: GraspReflex, start: np.ndarray) -> None:
     robot.rest()
     robot.set_object_pose(start)
     reflex.run(max_frames=240)
 
 
-def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.1, step=0.1, alpha_step=0.2,
-                record=False):
+def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike, *, max_actions: int = 40,
+                pos_tol: float = 0.1, angle_tol: float = 0.1, step: float = 0.1, alpha_step: float = 0.2,
+                record: bool = False) -> TaskResult:
     """Bring the object from ``start`` to ``target`` (x, y, angle) with both hands (greedy bimanual goals).
 
     ``bbb`` is a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`
@@ -108,9 +122,9 @@ def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.
     modes = [m.mode for m in models]
     for m in models:
         m.mode = "exploit"
-    parts = []
+    parts: list[Trajectory] = []
 
-    def act():
+    def act() -> bool:
         bbb.reflex.run(max_frames=60)
         if record:
             parts.append(robot.last_trajectory)
@@ -140,8 +154,9 @@ def peg_in_hole(bbb, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.
         robot.restore(saved)
 
 
-def single_arm_push(bbb, maps, start, target, *, max_actions=40, pos_tol=0.1, angle_tol=0.1, push_speed=None,
-                    push_steps=40):
+def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], start: ArrayLike, target: ArrayLike,
+                    *, max_actions: int = 40, pos_tol: float = 0.1, angle_tol: float = 0.1,
+                    push_speed: float | None = None, push_steps: int = 40) -> TaskResult:
     """The single-arm baseline: each action one hand pushes, where and how a two-SIP map's inverse says.
 
     ``maps`` is ``{j: f_6,j}`` for the end-effectors (0 left, 3 right); the
@@ -160,7 +175,7 @@ def single_arm_push(bbb, maps, start, target, *, max_actions=40, pos_tol=0.1, an
               if f.size()]
     speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
 
-    def act():
+    def act() -> bool:
         pose = robot.object_pose()
         err = target[:2] - pose[:2]
         wanted = speed * err / max(np.linalg.norm(err), 1e-9)
@@ -188,8 +203,10 @@ def single_arm_push(bbb, maps, start, target, *, max_actions=40, pos_tol=0.1, an
         robot.restore(saved)
 
 
-def pull_toward_body(bbb, *, start=(0.0, 1.6, 0.0), distance=0.5, max_actions=30, pos_tol=0.1, method="bimanual",
-                     maps=None):
+def pull_toward_body(bbb: BehaviorBasedBabbling, *, start: ArrayLike = (0.0, 1.6, 0.0), distance: float = 0.5,
+                     max_actions: int = 30, pos_tol: float = 0.1,
+                     method: Literal["bimanual", "single_arm"] = "bimanual",
+                     maps: Mapping[int, SensoryMap] | None = None) -> TaskResult:
     """Pull the object ``distance`` toward the torso (the paper's "pull toward" affordance)."""
     method = check_choice(method, "method", ("bimanual", "single_arm"), owner="pull_toward_body")
     distance = check_real(distance, "distance", low=0.0, low_inclusive=False, owner="pull_toward_body")
@@ -202,7 +219,8 @@ def pull_toward_body(bbb, *, start=(0.0, 1.6, 0.0), distance=0.5, max_actions=30
     return single_arm_push(bbb, maps, s, target, max_actions=max_actions, pos_tol=pos_tol, angle_tol=np.inf)
 
 
-def evaluate_task(run_episode, pairs):
+def evaluate_task(run_episode: Callable[[np.ndarray, np.ndarray], TaskResult],
+                  pairs: Iterable[tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
     """Run ``run_episode(start, target) -> TaskResult`` on every pair; summary dict with the success rate."""
     results = [run_episode(s, t) for s, t in pairs]
     ok = [r.success for r in results]
