@@ -13,7 +13,7 @@ import json
 import math
 import numbers
 from collections.abc import Collection, Sequence
-from typing import Any, TypeVar
+from typing import Any, TypeAlias, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike
@@ -30,6 +30,9 @@ __all__ = [
 
 _T = TypeVar("_T")
 
+#: What a ``random_state`` parameter takes: None, a non-negative int seed or a numpy Generator.
+RandomStateLike: TypeAlias = "int | np.integer | np.random.Generator | None"
+
 
 def _fmt(value: object, limit: int = 120) -> str:
     text = repr(value)
@@ -38,7 +41,7 @@ def _fmt(value: object, limit: int = 120) -> str:
     return text
 
 
-def check_random_state(random_state: int | np.integer | np.random.Generator | None, name: str = "random_state",
+def check_random_state(random_state: RandomStateLike, name: str = "random_state",
                        owner: str | None = None) -> np.random.Generator:
     """Turn ``None``, an int or a ``numpy.random.Generator`` into a Generator.
 

@@ -7,12 +7,21 @@ stock models are seeded through numpy's global generator).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING, Any, TypeAlias
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from explauto.utils.config import Configuration
+
+#: A check: ``check(factory, conf)`` raises ``AssertionError`` naming what failed.
+InterestModelCheck: TypeAlias = "Callable[[Callable[[], Any], Configuration], None]"
 
 __all__ = ["CHECKS", "check_interest_model"]
 
 
-def check_samples_in_bounds(factory, conf):
+def check_samples_in_bounds(factory: Callable[[], Any], conf: Configuration) -> None:
     """``sample()`` returns a point of ``len(expl_dims)`` values inside the explored bounds."""
     np.random.seed(0)
     im = factory()
@@ -24,7 +33,7 @@ def check_samples_in_bounds(factory, conf):
         assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12), "sample %s outside the bounds" % (x,)
 
 
-def check_update_convention(factory, conf):
+def check_update_convention(factory: Callable[[], Any], conf: Configuration) -> None:
     """``update(xy, ms)`` with full-length vectors (goal on expl_dims) is accepted, repeatedly."""
     np.random.seed(0)
     im = factory()
@@ -38,7 +47,7 @@ def check_update_convention(factory, conf):
         im.update(xy, ms)
 
 
-def check_seeded_determinism(factory, conf):
+def check_seeded_determinism(factory: Callable[[], Any], conf: Configuration) -> None:
     """Identically built and seeded models, fed the same data, draw the same goals."""
     runs = []
     for _ in range(2):
@@ -58,10 +67,11 @@ def check_seeded_determinism(factory, conf):
     np.testing.assert_array_equal(runs[0], runs[1], err_msg="identically seeded interest models differ")
 
 
-CHECKS = (check_samples_in_bounds, check_update_convention, check_seeded_determinism)
+CHECKS: tuple[InterestModelCheck, ...] = (check_samples_in_bounds, check_update_convention, check_seeded_determinism)
 
 
-def check_interest_model(factory, conf, checks=CHECKS):
+def check_interest_model(factory: Callable[[], Any], conf: Configuration,
+                         checks: Iterable[InterestModelCheck] = CHECKS) -> bool:
     """Run the checks on models built by ``factory()`` over the configuration ``conf``."""
     if not callable(factory):
         raise TypeError("The 'factory' parameter of check_interest_model must be callable. Got %r instead."

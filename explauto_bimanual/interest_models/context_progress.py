@@ -24,13 +24,17 @@ whole sensorimotor vector); every draw comes from the model's own generator.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from explauto.interest_model.competences import competence_dist
 from explauto.interest_model.interest_model import InterestModel
+from numpy.typing import ArrayLike
 
 from explauto_bimanual._io import (
     FileFormatError,
+    StrPath,
     conf_from_meta,
     expect_array,
     expect_meta,
@@ -39,6 +43,7 @@ from explauto_bimanual._io import (
     save_npz,
 )
 from explauto_bimanual._validation import (
+    RandomStateLike,
     check_array,
     check_dims,
     check_int,
@@ -48,6 +53,9 @@ from explauto_bimanual._validation import (
     rng_state,
     set_rng_state,
 )
+
+if TYPE_CHECKING:
+    from explauto.utils.config import Configuration
 
 __all__ = ["CONFIGURATIONS", "ContextDiscretizedProgress"]
 
@@ -92,8 +100,9 @@ class ContextDiscretizedProgress(InterestModel):
     (1,)
     """
 
-    def __init__(self, conf, expl_dims, x_card=400, win_size=10, eps_random=0.3, measure=competence_dist,
-                 random_state=None):
+    def __init__(self, conf: Configuration, expl_dims: Sequence[int], x_card: int = 400, win_size: int = 10,
+                 eps_random: float = 0.3, measure: Callable[..., float] = competence_dist,
+                 random_state: RandomStateLike = None) -> None:
         owner = "ContextDiscretizedProgress"
         dims = check_dims(expl_dims, "expl_dims", n=conf.ndims, owner=owner, allow_empty=False)
         InterestModel.__init__(self, dims)
@@ -139,48 +148,49 @@ class ContextDiscretizedProgress(InterestModel):
         self.n_updates = 0
 
     # ------------------------------------------------------------------ discretisation
-    def cell_multi_index(self, x):
+    def cell_multi_index(self, x: ArrayLike) -> np.ndarray:
         """Bin index per explored dim of points ``x`` (..., d); values outside the bounds go to the edge bins."""
         # clipped as floats, then cast: a huge value's bin (beyond int64) must not wrap to the other edge
         k = np.floor((np.asarray(x, dtype=float) - self.mins) / self.bin_widths)
         return np.clip(k, 0, self.cardinalities[0] - 1).astype(np.int64)
 
-    def cell_index(self, x):
-        """Flat cell index of explored-space point(s) ``x``."""
+    def cell_index(self, x: ArrayLike) -> np.ndarray | np.integer:
+        """Flat cell index of explored-space point(s) ``x`` (a numpy integer for one point)."""
         return self.cell_multi_index(x) @ self._strides
 
-    def cell_bounds(self, cell):
+    def cell_bounds(self, cell: int) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) corners of flat cell ``cell``."""
         multi = (int(cell) // self._strides) % self.cardinalities[0]
         lo = self.mins + multi * self.bin_widths
         return lo, lo + self.bin_widths
 
-    def _uniform_in(self, cell):
+    def _uniform_in(self, cell: int) -> np.ndarray:
         lo, hi = self.cell_bounds(cell)
         return lo + (hi - lo) * self._rng.random(len(lo))
 
     # ------------------------------------------------------------------ read-outs
-    def progress(self):
+    def progress(self) -> np.ndarray:
         """Progress per cell (explauto's sign: older minus newer mean competence), flat C order."""
         return self._progress.copy()
 
-    def competence(self):
+    def competence(self) -> np.ndarray:
         """Mean normalised competence of each cell's window (0 where never tried)."""
         return self._ordered_queues().mean(axis=1)
 
-    def interest(self):
+    def interest(self) -> np.ndarray:
         """|progress| per cell: the sampling weights before ``eps_random``."""
         return np.abs(self._progress)
 
-    def _ordered_queues(self):
+    def _ordered_queues(self) -> np.ndarray:
         idx = (self._head[:, None] + np.arange(self.win_size)[None, :]) % self.win_size
         return np.take_along_axis(self._queues, idx, axis=1)
 
-    def normalize_measure(self, value):
+    def normalize_measure(self, value: float) -> float:
+        """A competence rescaled so that ``comp_min`` is 0 and ``comp_max`` is 1."""
         return (value - self.comp_min) / (self.comp_max - self.comp_min)
 
     # ------------------------------------------------------------------ sampling
-    def _draw_cell(self, cells=None):
+    def _draw_cell(self, cells: np.ndarray | None = None) -> int:
         rng = self._rng
         if cells is None:
             if rng.random() < self.eps_random:
@@ -199,11 +209,11 @@ class ContextDiscretizedProgress(InterestModel):
         k = int(np.searchsorted(np.cumsum(w), rng.random() * total, side="right"))
         return int(cells[min(k, len(cells) - 1)])
 
-    def sample(self):
+    def sample(self) -> np.ndarray:
         """A goal on ``expl_dims``: a cell by |progress| (or at random), then a uniform point in it."""
         return self._uniform_in(self._draw_cell())
 
-    def context_cells(self, c, c_dims):
+    def context_cells(self, c: ArrayLike, c_dims: Sequence[int]) -> tuple[np.ndarray, list[int]]:
         """Flat indices of the cells whose bins on ``c_dims`` are those of the context values ``c``."""
         owner = "ContextDiscretizedProgress.sample_given_context"
         d = len(self.expl_dims)
@@ -219,7 +229,7 @@ class ContextDiscretizedProgress(InterestModel):
         grids = np.indices((card,) * len(free)).reshape(len(free), -1)
         return base + self._strides[free] @ grids, free
 
-    def sample_given_context(self, c, c_dims):
+    def sample_given_context(self, c: ArrayLike, c_dims: Sequence[int]) -> np.ndarray:
         """Free-dim values of a goal whose context dims ``c_dims`` (explored-space indices) fall in ``c``'s cell.
 
         Returns the values on the explored dims that are not in ``c_dims``
@@ -231,14 +241,14 @@ class ContextDiscretizedProgress(InterestModel):
         return point[free]
 
     # ------------------------------------------------------------------ learning
-    def update(self, xy, ms):
+    def update(self, xy: ArrayLike, ms: ArrayLike) -> float:
         """explauto's convention: ``xy`` holds the goal on ``expl_dims``, ``ms`` the reached (m, s)."""
         owner = "ContextDiscretizedProgress.update"
         xy = check_array(xy, "xy", shape=(self.conf.ndims,), owner=owner)
         ms = check_array(ms, "ms", shape=(self.conf.ndims,), owner=owner)
         return self.update_goal(xy[self.expl_dims], ms[self.expl_dims])
 
-    def update_goal(self, goal, reached):
+    def update_goal(self, goal: ArrayLike, reached: ArrayLike) -> float:
         """Update with a goal and the point reached, both on the explored dims; returns the competence."""
         owner = "ContextDiscretizedProgress.update_goal"
         d = len(self.expl_dims)
@@ -257,7 +267,7 @@ class ContextDiscretizedProgress(InterestModel):
         self.n_updates += 1
         return comp
 
-    def _push(self, cell, value):
+    def _push(self, cell: int, value: float) -> None:
         head = self._head[cell]
         self._queues[cell, head] = value  # overwrite the oldest
         self._head[cell] = (head + 1) % self.win_size
@@ -265,14 +275,16 @@ class ContextDiscretizedProgress(InterestModel):
         half = self.win_size // 2
         self._progress[cell] = q[:half].mean() - q[half:].mean()
 
-    def _ordered_queues_cell(self, cell):
+    def _ordered_queues_cell(self, cell: int) -> np.ndarray:
         return np.roll(self._queues[cell], -self._head[cell])
 
     # ------------------------------------------------------------------ persistence
-    def get_params(self):
+    def get_params(self) -> dict[str, Any]:
+        """The constructor's numeric parameters (``x_card``, ``win_size``, ``eps_random``)."""
         return dict(x_card=self.x_card, win_size=self.win_size, eps_random=self.eps_random)
 
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Arrays + JSON metadata of the learning state (windows, progress, generator), for checkpoints."""
         arrays = {"queues": self._ordered_queues(), "progress": self._progress.copy()}
         meta = {"params": self.get_params(), "expl_dims": self.expl_dims, "n_updates": self.n_updates,
                 "conf": {k: np.asarray(getattr(self.conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins",
@@ -281,7 +293,7 @@ class ContextDiscretizedProgress(InterestModel):
                 "measure": getattr(self.measure, "__name__", repr(self.measure))}
         return arrays, meta
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: Mapping[str, ArrayLike], meta: Mapping[str, Any]) -> None:
         """Restore :meth:`get_state`'s output; everything is checked first (on error the model is unchanged)."""
         owner = "ContextDiscretizedProgress.set_state"
         q = check_array(arrays["queues"], "queues", shape=self._queues.shape, owner=owner)
@@ -301,13 +313,15 @@ class ContextDiscretizedProgress(InterestModel):
         self.n_updates = int(n_updates)
         set_rng_state(self._rng, meta["rng"], "rng", owner)
 
-    def save(self, path):
+    def save(self, path: StrPath) -> None:
         """Write the model (npz + JSON, atomic). The competence measure is stored by name only."""
         arrays, meta = self.get_state()
         save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
 
     @classmethod
-    def load(cls, path, measure=competence_dist, random_state=None):
+    def load(cls, path: StrPath, measure: Callable[..., float] = competence_dist,
+             random_state: RandomStateLike = None) -> ContextDiscretizedProgress:
+        """A model read from a file written by :meth:`save`, with the competence ``measure`` given here."""
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
         conf = conf_from_meta(meta.get("conf"), path)
         params = expect_meta(meta, "params", path, dict)
@@ -319,7 +333,7 @@ class ContextDiscretizedProgress(InterestModel):
         expect_meta(meta, "rng", path, dict)
         # the cells the model will allocate must be the ones the file holds (bounded by its size)
         queues = expect_array(arrays, "queues", path, ndim=2)
-        x_card, win_size = params.get("x_card"), params.get("win_size")
+        x_card, win_size = params["x_card"], params["win_size"]  # (both present: checked above)
         if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in (x_card, win_size)) \
                 or not expl_dims or queues.shape != (_bins_per_dim(x_card, len(expl_dims)) ** len(expl_dims),
                                                      win_size):
@@ -331,12 +345,12 @@ class ContextDiscretizedProgress(InterestModel):
         return model
 
 
-def _bins_per_dim(x_card, d):
+def _bins_per_dim(x_card: int, d: int) -> int:
     return int(np.floor(x_card ** (1.0 / d) + 1e-9))
 
 
 #: Registered configurations of ``'context_discretized_progress'`` (explauto's defaults).
-CONFIGURATIONS = {
+CONFIGURATIONS: dict[str, dict[str, Any]] = {
     "default": {"x_card": 400, "win_size": 10, "eps_random": 0.3, "measure": competence_dist},
     "greedy": {"x_card": 400, "win_size": 10, "eps_random": 0.0, "measure": competence_dist},
     "random": {"x_card": 400, "win_size": 10, "eps_random": 1.0, "measure": competence_dist},
