@@ -15,19 +15,29 @@ from __future__ import annotations
 
 import copy
 import pickle
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from explauto import Environment
+
 __all__ = ["CHECKS", "check_environment"]
 
+#: Builds a fresh, identically configured environment.
+EnvironmentFactory: TypeAlias = "Callable[[], Environment]"
+#: A check: ``check(env, factory)`` raises ``AssertionError`` naming what failed.
+EnvironmentCheck: TypeAlias = "Callable[[Environment, EnvironmentFactory | None], None]"
 
-def _fresh(env, factory):
+
+def _fresh(env: Environment, factory: EnvironmentFactory | None) -> Environment:
     if factory is not None:
         return factory()
     return copy.deepcopy(env)
 
 
-def check_configuration(env, factory=None):
+def check_configuration(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """The configuration namedtuple is consistent: bounds ordered, dims laid out as explauto expects."""
     conf = env.conf
     assert conf.m_ndims >= 1 and conf.s_ndims >= 1, "environment must have motor and sensory dimensions"
@@ -37,14 +47,14 @@ def check_configuration(env, factory=None):
     assert conf.m_dims == list(range(conf.m_ndims)) and conf.s_dims == list(range(conf.m_ndims, conf.ndims))
 
 
-def check_random_motors(env, factory=None):
+def check_random_motors(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """``random_motors`` returns (n, m_ndims) arrays inside the motor bounds."""
     m = env.random_motors(20)
     assert m.shape == (20, env.conf.m_ndims), "random_motors(20) has shape %s" % (m.shape,)
     assert np.all(m >= env.conf.m_mins) and np.all(m <= env.conf.m_maxs), "random motors outside the bounds"
 
 
-def check_update_shapes_and_finiteness(env, factory=None):
+def check_update_shapes_and_finiteness(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """``update`` returns finite sensory vectors of the right shapes, for one and for several commands."""
     m = env.random_motors(3)
     s1 = env.update(m[0])
@@ -56,7 +66,7 @@ def check_update_shapes_and_finiteness(env, factory=None):
     assert np.all(np.isfinite(s3)), "update returned non-finite values"
 
 
-def check_motor_command_clipping(env, factory=None):
+def check_motor_command_clipping(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """``compute_motor_command`` clips finite out-of-range commands to the motor bounds."""
     conf = env.conf
     far = conf.m_maxs + 10 * (conf.m_maxs - conf.m_mins)
@@ -66,7 +76,7 @@ def check_motor_command_clipping(env, factory=None):
     assert np.all(clipped >= conf.m_mins), "commands below the bounds are not clipped"
 
 
-def check_bad_commands_rejected(env, factory=None):
+def check_bad_commands_rejected(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """NaN, inf, wrong lengths and non-numeric commands raise and leave the environment unchanged."""
     env.reset()
     before = np.array(env.update(env.random_motors(1)[0], reset=False))
@@ -84,14 +94,14 @@ def check_bad_commands_rejected(env, factory=None):
     del before
 
 
-def _state_fingerprint(env):
+def _state_fingerprint(env: Environment) -> bytes | None:
     robot = getattr(env, "robot", None)
     if robot is not None:
         return robot.world.body_poses().tobytes()
     return None
 
 
-def check_seeded_determinism(env, factory=None):
+def check_seeded_determinism(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """Two environments built the same way give identical outputs for the same commands (bit for bit)."""
     a, b = _fresh(env, factory), _fresh(env, factory)
     a.reset()
@@ -104,7 +114,7 @@ def check_seeded_determinism(env, factory=None):
     np.testing.assert_array_equal(sa, sb, err_msg="update differs between identically built environments")
 
 
-def check_reset_reproducible(env, factory=None):
+def check_reset_reproducible(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """After ``reset()`` the same command gives the same result."""
     m = env.random_motors(1)[0]
     env.reset()
@@ -115,7 +125,7 @@ def check_reset_reproducible(env, factory=None):
     np.testing.assert_array_equal(s1, s2, err_msg="the same command after reset() gave different results")
 
 
-def check_no_aliasing(env, factory=None):
+def check_no_aliasing(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """Returned arrays (updates, observations, random motors) never alias internal state."""
     s = env.update(env.random_motors(1)[0])
     s_copy = np.array(s, copy=True)
@@ -136,7 +146,7 @@ def check_no_aliasing(env, factory=None):
     del s_copy
 
 
-def check_pickle_round_trip(env, factory=None):
+def check_pickle_round_trip(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """The environment pickles, and the copy behaves identically."""
     env.reset()
     clone = pickle.loads(pickle.dumps(env))
@@ -147,7 +157,7 @@ def check_pickle_round_trip(env, factory=None):
     np.testing.assert_array_equal(s1, s2, err_msg="a pickled copy of the environment behaves differently")
 
 
-def check_observation(env, factory=None):
+def check_observation(env: Environment, factory: EnvironmentFactory | None = None) -> None:
     """``observe()`` (when present) gives finite SIP arrays of consistent shapes and valid ranges."""
     if not hasattr(env, "observe"):
         return
@@ -160,7 +170,7 @@ def check_observation(env, factory=None):
     assert np.all((o.haptics >= 0) & (o.haptics <= 1)), "haptic signals must be in [0, 1]"
 
 
-CHECKS = (
+CHECKS: tuple[EnvironmentCheck, ...] = (
     check_configuration,
     check_random_motors,
     check_update_shapes_and_finiteness,
@@ -174,7 +184,8 @@ CHECKS = (
 )
 
 
-def check_environment(env, factory=None, checks=CHECKS):
+def check_environment(env: Environment, factory: EnvironmentFactory | None = None,
+                      checks: Iterable[EnvironmentCheck] = CHECKS) -> bool:
     """Run every conformance check on ``env``.
 
     Parameters

@@ -28,10 +28,12 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-from explauto_bimanual._validation import check_int, check_random_state, check_real
+from explauto_bimanual._validation import RandomStateLike, check_int, check_random_state, check_real
 
 from .physics import ARENA
 from .robots import BimanualTorso, MobilePusher
@@ -56,13 +58,15 @@ class FuzzReport:
     replay_mismatches: int = 0
     overlapping_teleports: int = 0
     max_limit_excess: float = 0.0
-    failures: list = dataclasses.field(default_factory=list)
+    failures: list[str] = dataclasses.field(default_factory=list)
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
+        """True when no failure of any kind was found."""
         return not (self.non_finite or self.escapes or self.limit_violations or self.replay_mismatches)
 
-    def merge(self, other):
+    def merge(self, other: FuzzReport) -> FuzzReport:
+        """Add ``other``'s counts and failures to this report; returns this report."""
         for f in ("commands", "snapshots", "non_finite", "escapes", "limit_violations", "replay_mismatches",
                   "overlapping_teleports"):
             setattr(self, f, getattr(self, f) + getattr(other, f))
@@ -70,14 +74,15 @@ class FuzzReport:
         self.failures.extend(other.failures)
         return self
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
+        """The report as plain data (at most 20 failures listed)."""
         d = dataclasses.asdict(self)
         d["failures"] = d["failures"][:20]
         d["ok"] = self.ok
         return d
 
 
-def _targets(robot, rng):
+def _targets(robot: BimanualTorso, rng: np.random.Generator) -> np.ndarray:
     """Joint targets: inside the limits mostly, sometimes far outside (they are clipped)."""
     lo, hi = robot.joint_mins, robot.joint_maxs
     if rng.random() < 0.2:
@@ -85,7 +90,7 @@ def _targets(robot, rng):
     return rng.uniform(lo, hi)
 
 
-def _arena_pose(rng, margin=0.6):
+def _arena_pose(rng: np.random.Generator, margin: float = 0.6) -> np.ndarray:
     xmin, xmax, ymin, ymax = ARENA
     return np.array([rng.uniform(xmin + margin, xmax - margin), rng.uniform(ymin + margin, ymax - margin),
                      rng.uniform(-np.pi, np.pi)])
@@ -95,7 +100,7 @@ def _arena_pose(rng, margin=0.6):
 TELEPORTS = frozenset(("teleport_object", "teleport_pusher", "rest"))
 
 
-def _torso_command(robot, rng):
+def _torso_command(robot: BimanualTorso, rng: np.random.Generator) -> str:
     kind = rng.choice(["delta", "delta", "delta", "extreme_delta", "goto", "track", "teleport_object", "rest",
                        "arm_delta"])
     n = robot.n_joints
@@ -116,7 +121,7 @@ def _torso_command(robot, rng):
     return kind
 
 
-def _pusher_command(robot, rng):
+def _pusher_command(robot: MobilePusher, rng: np.random.Generator) -> str:
     kind = rng.choice(["delta", "delta", "push", "goto", "teleport_object", "teleport_pusher"])
     if kind == "delta":
         robot.delta(rng.uniform(-1.5, 1.5, 2))
@@ -131,7 +136,7 @@ def _pusher_command(robot, rng):
     return kind
 
 
-def _check(robot, report, where, joint_tolerance):
+def _check(robot: BimanualTorso | MobilePusher, report: FuzzReport, where: str, joint_tolerance: float) -> None:
     world = robot.world
     poses, velocities = world.body_poses(), world.body_velocities()
     obs = robot.observe()
@@ -160,7 +165,8 @@ def _check(robot, report, where, joint_tolerance):
             report.failures.append("joint past its limit by %.4f rad after %s" % (excess, where))
 
 
-def _run_command(robot, command, rng, report):
+def _run_command(robot: Any, command: Callable[[Any, np.random.Generator], str], rng: np.random.Generator,
+                 report: FuzzReport) -> str:
     """Send one random command; undo it (and count it) if it teleported a body into an overlap."""
     before = robot.snapshot() if robot.world.max_penetration() <= OVERLAP_SLOP else None
     kind = command(robot, rng)
@@ -173,7 +179,8 @@ def _run_command(robot, command, rng, report):
     return kind
 
 
-def fuzz_robot(robot, n_commands, random_state=None, snapshot_every=7, joint_tolerance=JOINT_TOLERANCE):
+def fuzz_robot(robot: BimanualTorso | MobilePusher, n_commands: int, random_state: RandomStateLike = None,
+               snapshot_every: int = 7, joint_tolerance: float = JOINT_TOLERANCE) -> FuzzReport:
     """Drive ``robot`` with ``n_commands`` random commands and check it after each one.
 
     Parameters

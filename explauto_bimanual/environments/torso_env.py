@@ -17,12 +17,16 @@ runs stock explauto goal babbling on the paper's robot.
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from explauto import Environment
 from explauto.utils.observer import Observable
+from numpy.typing import ArrayLike
 
 from explauto_bimanual._validation import (
+    RandomStateLike,
     check_array,
     check_choice,
     check_int,
@@ -35,6 +39,12 @@ from explauto_bimanual._validation import (
 from .physics import BODIES, OBJECTS
 from .robots import BimanualTorso, ControlConfig, MobilePusher
 from .sensing import SensorConfig
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from .robots import RobotState
+    from .sensing import Observation
 
 __all__ = [
     "BimanualTorsoEnvironment",
@@ -56,28 +66,35 @@ MODES = ("absolute", "delta")
 ARMS = ("both", "left", "right")
 
 
-def _rounded_joint_limits(robot, joints):
+def _rounded_joint_limits(robot: BimanualTorso, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joint limits rounded to 2 decimals (the original's learning bounds)."""
-    lo = np.round(robot.world.joint_mins[joints], 2) + 0.0
-    hi = np.round(robot.world.joint_maxs[joints], 2) + 0.0
+    lo = np.round(robot.joint_mins[joints], 2) + 0.0
+    hi = np.round(robot.joint_maxs[joints], 2) + 0.0
     return lo, hi
 
 
 class _RobotEnvironment(Environment):
     """What the torso and pusher environments share: validation, sampling, read-outs, state, pickling."""
 
-    def reset(self):
+    robot: BimanualTorso | MobilePusher
+    sips: tuple[int, ...]
+    current_motor_position: np.ndarray
+    current_sensori_position: np.ndarray
+    _rng: np.random.Generator
+    _initial_state: RobotState
+
+    def reset(self) -> None:
         """Restore the initial state exactly (rest posture, object at its initial pose)."""
         self.robot.restore(self._initial_state)
         self._sync_current()
 
-    def compute_motor_command(self, m_ag):
+    def compute_motor_command(self, m_ag: ArrayLike) -> np.ndarray:
         """Validate ``m_ag`` and clip it to the motor bounds."""
         m = check_array(m_ag, "m_ag", shape=(self.conf.m_ndims,), owner="%s.compute_motor_command"
                         % type(self).__name__)
         return np.clip(m, self.conf.m_mins, self.conf.m_maxs)
 
-    def update(self, m_ag, reset=True, log=True):
+    def update(self, m_ag: ArrayLike, reset: bool = True, log: bool = True) -> np.ndarray:
         """Run motor command(s) ``m_ag`` (see explauto's ``Environment.update``).
 
         Validates the whole command before anything moves.
@@ -87,30 +104,31 @@ class _RobotEnvironment(Environment):
         check_array(m_ag, "m_ag", shape=shape, owner="%s.update" % type(self).__name__)
         return Environment.update(self, m_ag, reset=reset, log=log)
 
-    def random_motors(self, n=1):
+    def random_motors(self, n: int = 1) -> np.ndarray:
         """``n`` motor commands uniform in the motor bounds, from this environment's generator."""
         n = check_int(n, "n", low=1, high=10**8, owner="%s.random_motors" % type(self).__name__)
         lo, hi = self.conf.m_mins, self.conf.m_maxs
         return lo + (hi - lo) * self._rng.random((n, self.conf.m_ndims))
 
-    def observe(self):
+    def observe(self) -> Observation:
         """The robot's current :class:`~.sensing.Observation` (positions, velocities, haptics, object pose, events)."""
         return self.robot.observe()
 
-    def plot(self, ax, m=None, s=None, **kwargs):
+    def plot(self, ax: Axes, m: ArrayLike | None = None, s: ArrayLike | None = None, **kwargs: Any) -> Axes:
         """Draw the current world on a matplotlib ``ax`` (see :func:`~.drawing.draw_robot`)."""
         from .drawing import draw_robot
 
         return draw_robot(ax, self.robot, **kwargs)
 
     # ------------------------------------------------------------------ state
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Arrays + JSON metadata of the dynamic state (robot, generator), for checkpoints."""
         arrays = self.robot.snapshot().to_arrays()
         meta = {"rng": rng_state(self._rng)}
         return arrays, meta
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> None:
+        """Restore :meth:`get_state`'s output (the generator's state is checked before anything changes)."""
         from .robots import RobotState
 
         owner = "%s.set_state" % type(self).__name__
@@ -120,12 +138,12 @@ class _RobotEnvironment(Environment):
         self._sync_current()
 
     # ------------------------------------------------------------------ pickling
-    def __getstate__(self):
+    def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["subscribers"] = None  # observers (e.g. a running Experiment) are not part of the environment
         return state
 
-    def __setstate__(self, state):
+    def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         Observable.__init__(self)
 
@@ -199,10 +217,16 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
     """
 
     use_process = True
+    robot: BimanualTorso
 
-    def __init__(self, m_mins=None, m_maxs=None, s_mins=None, s_maxs=None, *, mode="absolute", arm="both",
-                 sips=None, obj="none", object_pose=(0.0, 1.3, 0.0), body="human", choose_m=False,
-                 random_state=None, world_kwargs=None, sensor_kwargs=None, control_kwargs=None):
+    def __init__(self, m_mins: ArrayLike | None = None, m_maxs: ArrayLike | None = None,
+                 s_mins: ArrayLike | None = None, s_maxs: ArrayLike | None = None, *,
+                 mode: Literal["absolute", "delta"] = "absolute", arm: Literal["both", "left", "right"] = "both",
+                 sips: Sequence[str | int] | None = None, obj: Literal["none", "box", "circle", "triangle"] = "none",
+                 object_pose: ArrayLike = (0.0, 1.3, 0.0), body: str | Sequence[float] = "human",
+                 choose_m: bool = False, random_state: RandomStateLike = None,
+                 world_kwargs: Mapping[str, Any] | None = None, sensor_kwargs: Mapping[str, Any] | None = None,
+                 control_kwargs: Mapping[str, Any] | None = None) -> None:
         owner = "BimanualTorsoEnvironment"
         self.mode = check_choice(mode, "mode", MODES, owner=owner)
         self.arm = check_choice(arm, "arm", ARMS, owner=owner)
@@ -251,30 +275,30 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
             raise ValueError("%s bounds must satisfy mins < maxs. Got m %s..%s, s %s..%s." % (
                 owner, self.conf.m_mins, self.conf.m_maxs, self.conf.s_mins, self.conf.s_maxs))
         self._initial_state = robot.snapshot()
-        self.current_motor_position = None
-        self.current_sensori_position = None
         self._sync_current()
 
     # ------------------------------------------------------------------ helpers
-    def _sip_index(self, sip):
+    def _sip_index(self, sip: str | int) -> int:
         try:
             return self.robot.sensor.index(sip)
         except ValueError as exc:
             raise ValueError("The 'sips' parameter of BimanualTorsoEnvironment: %s" % exc) from None
 
-    def _positions(self):
+    def _positions(self) -> np.ndarray:
         return self.robot.sip_positions()[list(self.sips)].ravel()
 
-    def _sync_current(self):
+    def _sync_current(self) -> None:
         self.current_motor_position = self.robot.joint_angles()[self._joints]
         self.current_sensori_position = self._positions()
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
+        """The number of commanded joints."""
         return len(self._joints)
 
     # ------------------------------------------------------------------ explauto API
-    def compute_sensori_effect(self, m_env):
+    def compute_sensori_effect(self, m_env: ArrayLike) -> np.ndarray:
+        """Run the (validated, clipped) command ``m_env`` on the robot; the sensory vector it gives."""
         m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
                         % type(self).__name__)
         robot = self.robot
@@ -291,7 +315,7 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
         self._sync_current()
         return np.concatenate([s_before, self.current_sensori_position - s_before])
 
-def _config(**kwargs):
+def _config(**kwargs: Any) -> dict[str, Any]:
     return kwargs
 
 
@@ -316,7 +340,7 @@ CONFIGURATIONS = {
 
 
 @functools.lru_cache(maxsize=64)
-def _testcases_cached(config_name, n_samples, seed):
+def _testcases_cached(config_name: str, n_samples: int, seed: int) -> np.ndarray:
     env = BimanualTorsoEnvironment(**dict(CONFIGURATIONS[config_name], random_state=seed))
     goals = []
     for m in env.random_motors(n_samples):
@@ -326,7 +350,7 @@ def _testcases_cached(config_name, n_samples, seed):
     return out
 
 
-def testcases(config_name, n_samples=100, seed=0):
+def testcases(config_name: str, n_samples: int = 100, seed: int = 0) -> np.ndarray:
     """Reachable sensory goals of a configuration (``n_samples`` x s_ndims).
 
     Each is the outcome of a random motor command executed from the reset
@@ -367,10 +391,15 @@ class MobilePusherEnvironment(_RobotEnvironment):
     """
 
     use_process = True
+    robot: MobilePusher
 
-    def __init__(self, m_mins=None, m_maxs=None, s_mins=None, s_maxs=None, *, mode="delta", obj="box",
-                 object_pose=(0.0, 1.3, 0.0), choose_m=False, random_state=None, pusher_kwargs=None,
-                 sensor_kwargs=None):
+    def __init__(self, m_mins: ArrayLike | None = None, m_maxs: ArrayLike | None = None,
+                 s_mins: ArrayLike | None = None, s_maxs: ArrayLike | None = None, *,
+                 mode: Literal["absolute", "delta"] = "delta",
+                 obj: Literal["none", "box", "circle", "triangle"] = "box",
+                 object_pose: ArrayLike = (0.0, 1.3, 0.0), choose_m: bool = False,
+                 random_state: RandomStateLike = None, pusher_kwargs: Mapping[str, Any] | None = None,
+                 sensor_kwargs: Mapping[str, Any] | None = None) -> None:
         owner = "MobilePusherEnvironment"
         self.mode = check_choice(mode, "mode", MODES, owner=owner)
         self.obj = check_choice(obj, "obj", OBJECTS + ("none",), owner=owner)
@@ -400,14 +429,15 @@ class MobilePusherEnvironment(_RobotEnvironment):
         self._initial_state = self.robot.snapshot()
         self._sync_current()
 
-    def _positions(self):
+    def _positions(self) -> np.ndarray:
         return self.robot.sip_positions().ravel()
 
-    def _sync_current(self):
+    def _sync_current(self) -> None:
         self.current_motor_position = self.robot.position()
         self.current_sensori_position = self._positions()
 
-    def compute_sensori_effect(self, m_env):
+    def compute_sensori_effect(self, m_env: ArrayLike) -> np.ndarray:
+        """Run the (validated, clipped) command ``m_env`` on the pusher; the sensory vector it gives."""
         m = check_array(m_env, "m_env", shape=(self.conf.m_ndims,), owner="%s.compute_sensori_effect"
                         % type(self).__name__)
         if self.mode == "absolute":
@@ -433,14 +463,14 @@ PUSHER_CONFIGURATIONS = {
 
 
 @functools.lru_cache(maxsize=16)
-def _pusher_testcases_cached(config_name, n_samples, seed):
+def _pusher_testcases_cached(config_name: str, n_samples: int, seed: int) -> np.ndarray:
     env = MobilePusherEnvironment(**dict(PUSHER_CONFIGURATIONS[config_name], random_state=seed))
     out = np.array([env.update(m, reset=True, log=False) for m in env.random_motors(n_samples)])
     out.flags.writeable = False
     return out
 
 
-def pusher_testcases(config_name, n_samples=100, seed=0):
+def pusher_testcases(config_name: str, n_samples: int = 100, seed: int = 0) -> np.ndarray:
     """Reachable sensory goals of a ``'mobile_pusher'`` configuration."""
     check_choice(config_name, "config_name", tuple(PUSHER_CONFIGURATIONS), owner="pusher_testcases")
     n = check_int(n_samples, "n_samples", low=1, high=100000, owner="pusher_testcases")
