@@ -178,7 +178,7 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
     def act() -> bool:
         pose = robot.object_pose()
         err = target[:2] - pose[:2]
-        wanted = speed * err / max(np.linalg.norm(err), 1e-9)
+        wanted = speed * err / max(float(np.linalg.norm(err)), 1e-9)
         options = motor_equivalence(maps, pose, wanted)
         if not options:
             return False
@@ -186,7 +186,7 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
         arm = 0 if best["actuator"] in robot.arm_sips[:3] else 1
         sl = robot.world.arm_slices[arm]
         reacher = bbb.reachers[arm]
-        direction = best["velocity"] / max(np.linalg.norm(best["velocity"]), 1e-9)
+        direction = best["velocity"] / max(float(np.linalg.norm(best["velocity"])), 1e-9)
         robot.rest()
         q = robot.joint_angles().copy()
         q[sl] = reacher.inverse(best["position"] - 0.1 * direction)

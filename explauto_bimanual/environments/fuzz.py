@@ -205,7 +205,11 @@ def fuzz_robot(robot: BimanualTorso | MobilePusher, n_commands: int, random_stat
     snapshot_every = check_int(snapshot_every, "snapshot_every", low=1, high=10**9, owner="fuzz_robot")
     joint_tolerance = check_real(joint_tolerance, "joint_tolerance", low=0.0, owner="fuzz_robot")
     rng = check_random_state(random_state, owner="fuzz_robot")
-    command = _pusher_command if isinstance(robot, MobilePusher) else _torso_command
+    command: Callable[[Any, np.random.Generator], str]
+    if isinstance(robot, MobilePusher):
+        command = _pusher_command
+    else:
+        command = _torso_command
     report = FuzzReport()
     for k in range(n_commands):
         kind = _run_command(robot, command, rng, report)
