@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from explauto.utils.config import make_configuration
 
-from explauto_bimanual.environments import BimanualTorso, MobilePusher
-from explauto_bimanual.environments.physics import ArmSpec, ObjectSpec, TorsoWorld, make_object
+from explauto_bimanual.environments import ArmSpec, BimanualTorso, MobilePusher, ObjectSpec, TorsoWorld, make_object
 from explauto_bimanual.environments.sensing import SensorConfig
 from explauto_bimanual.environments.torso_env import BimanualTorsoEnvironment
 from explauto_bimanual.experiments import EventBasedLearning

@@ -2,9 +2,13 @@
 
 Layers, each importing only the ones before it:
 
-* :mod:`.physics` -- ``TorsoWorld``, ``PusherWorld``: pymunk bodies, joints, damping, snapshots;
+* physics: :mod:`.specs` (arms, objects, arena; plain data), :mod:`.state` (``WorldState``),
+  :mod:`.contacts` (``ContactBlock``; numpy only), :mod:`.body_io` and :mod:`.batch_io` (reading and
+  writing bodies around each pymunk step), :mod:`.world` (``PhysicsWorld``: space, object, damping,
+  snapshots, the step loop), :mod:`.torso_world` (``TorsoWorld``), :mod:`.pusher_world` (``PusherWorld``);
 * :mod:`.sensing` -- SIPs, velocities, haptics, events (no pymunk);
-* :mod:`.robots` -- ``BimanualTorso``, ``MobilePusher``: world + sensor + the original's controllers;
+* robots: :mod:`.robot` (what every robot shares), :mod:`.torso_robot` (``BimanualTorso``),
+  :mod:`.pusher_robot` (``MobilePusher``), gathered in :mod:`.robots`;
 * :mod:`.torso_env` -- the Explauto ``Environment`` subclasses registered as
   ``'bimanual_torso'`` and ``'mobile_pusher'``;
 * :mod:`.checks` -- ``check_environment``;
@@ -12,9 +16,11 @@ Layers, each importing only the ones before it:
 * :mod:`.viewer` -- a live pygame window (extra ``viewer``; imported only when viewing).
 """
 
-from .physics import BODIES, OBJECTS, ArmSpec, ObjectSpec, PusherWorld, TorsoWorld, WorldState, human_arm, make_object
+from .pusher_world import PusherWorld
 from .robots import BimanualTorso, ControlConfig, GotoResult, MobilePusher, RobotState
 from .sensing import EVENT_KINDS, Event, Observation, SensorConfig, SIPSensor, SIPSpec, Trajectory
+from .specs import BODIES, OBJECTS, ArmSpec, ObjectSpec, human_arm, make_object
+from .state import WorldState
 from .torso_env import (
     CONFIGURATIONS,
     PUSHER_CONFIGURATIONS,
@@ -23,6 +29,7 @@ from .torso_env import (
     pusher_testcases,
     testcases,
 )
+from .torso_world import TorsoWorld
 
 __all__ = [
     "ArmSpec",

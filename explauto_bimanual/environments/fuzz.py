@@ -33,8 +33,8 @@ import numpy as np
 
 from explauto_bimanual._validation import check_int, check_random_state, check_real
 
-from .physics import ARENA
 from .robots import BimanualTorso, MobilePusher
+from .specs import ARENA
 
 __all__ = ["FuzzReport", "fuzz_robot"]
 

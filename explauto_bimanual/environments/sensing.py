@@ -35,7 +35,7 @@ import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_real
 
-from .physics import ContactBlock
+from .contacts import ContactBlock
 
 __all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
 

@@ -32,9 +32,9 @@ from explauto_bimanual._validation import (
     set_rng_state,
 )
 
-from .physics import BODIES, OBJECTS
 from .robots import BimanualTorso, ControlConfig, MobilePusher
 from .sensing import SensorConfig
+from .specs import BODIES, OBJECTS
 
 __all__ = [
     "BimanualTorsoEnvironment",

@@ -15,7 +15,7 @@ from explauto_bimanual.environments.drawing import draw_robot, save_animation  #
 
 
 def test_simulation_does_not_import_rendering():
-    code = ("import sys, explauto_bimanual.environments.robots as r, explauto_bimanual.environments.physics, "
+    code = ("import sys, explauto_bimanual.environments.robots as r, explauto_bimanual.environments.world, "
             "explauto_bimanual.environments.sensing; "
             "b = r.BimanualTorso(obj='box'); b.delta([0.3] * 6); b.observe(); "
             "print(any(m.startswith(('explauto_bimanual.environments.drawing', 'explauto_bimanual.environments.viewer',"

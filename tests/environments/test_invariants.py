@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from explauto_bimanual.environments import BimanualTorso, MobilePusher
-from explauto_bimanual.environments.physics import ARENA
+from explauto_bimanual.environments.specs import ARENA
 
 value = st.one_of(st.floats(-3.0, 3.0, allow_nan=False), st.sampled_from([-3.0, -1.0, 0.0, 1.0, 3.0]))
 delta_cmd = st.tuples(st.just("delta"), st.sampled_from([None, "left", "right"]), st.lists(value, min_size=6,

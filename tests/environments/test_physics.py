@@ -5,18 +5,19 @@ import pickle
 import numpy as np
 import pytest
 
-from explauto_bimanual.environments.physics import (
+from explauto_bimanual.environments.contacts import ContactBlock
+from explauto_bimanual.environments.pusher_world import PusherWorld
+from explauto_bimanual.environments.specs import (
     ARENA,
     BODIES,
     HUMAN_LENGTHS,
     ArmSpec,
-    PusherWorld,
-    TorsoWorld,
-    WorldState,
     human_arm,
     lateralised_limits,
     make_object,
 )
+from explauto_bimanual.environments.state import WorldState
+from explauto_bimanual.environments.torso_world import TorsoWorld
 
 
 def test_human_arm_geometry_and_masses():
@@ -58,43 +59,6 @@ def test_damping_per_step_matches_box2d():
     w.step(5)
     assert b.velocity.x == pytest.approx((1 / (1 + 0.002 * 70)) ** 5, rel=1e-9)
     assert b.angular_velocity == pytest.approx(2.0 * (1 / (1 + 0.002 * 50)) ** 5, rel=1e-9)
-
-
-@pytest.mark.parametrize("n_substeps", [1, 3])
-def test_plain_io_matches_batch_io(n_substeps):
-    from explauto_bimanual.environments.physics import _HAVE_BATCH, _BatchIO, _PlainIO
-
-    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps)
-    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps, batch_io=False)
-    assert isinstance(b._io, _PlainIO)
-    if _HAVE_BATCH:  # the fast path must not fall back silently
-        assert isinstance(a._io, _BatchIO)
-    runs = []
-    for w in (a, b):
-        w.set_motor_speeds(np.array([-3.0, -2.0, 1.0, -1.0, 2.0, -1.0]))
-        seen = []
-        read = w.joint_angle_reader()
-
-        def inside(t, w=w, seen=seen, read=read):  # state read inside the loop is the last step's
-            seen.append((w.joint_angles(), np.array(read()), w.body_poses()))
-            return False
-
-        steps, poses, contacts = w.run(40, before_step=inside)
-        runs.append((poses, contacts, seen, w.body_poses(), w.body_velocities(), w.joint_angles()))
-    (pa, ca, sa, fa, va, qa), (pb, cb, sb, fb, vb, qb) = runs
-    np.testing.assert_allclose(pa, pb, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(fa, fb, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(va, vb, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-12)
-    assert sum(len(c) for c in ca) > 0 and ca.counts().tolist() == cb.counts().tolist()
-    np.testing.assert_allclose(ca.points, cb.points, rtol=0, atol=1e-12)
-    for t, ((ja, ra, ba), (jb, rb, bb)) in enumerate(zip(sa, sb)):
-        np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(ra, ja)
-        np.testing.assert_array_equal(rb, jb)
-        np.testing.assert_allclose(ba, bb, rtol=0, atol=1e-12)
-        if t:  # before step t: the poses recorded after step t - 1
-            np.testing.assert_array_equal(ba, pa[t - 1])
 
 
 def test_motor_sign_is_box2d_convention():
@@ -255,63 +219,15 @@ def test_pusher_world_drives_and_pushes():
     np.testing.assert_allclose(w.pusher_position(), p, atol=1e-3)
 
 
-def test_body_reader_keeps_its_space_alive_and_rebuilds_survive_heavy_gc():
-    """The batch body reader holds the Space object itself, not only its C pointer.
-
-    (Holding only the pointer let a rebuilt world's C space outlive its Python
-    bodies and constraints; Chipmunk then aborted with "space locked" / "removed
-    twice" when the garbage collector freed it.)
-    """
-    import gc
-
-    from explauto_bimanual.environments import BimanualTorso
-    from explauto_bimanual.environments.physics import _BatchIO
-
-    robot = BimanualTorso(obj="box")
-    io = robot.world._io
-    if isinstance(io, _BatchIO):
-        assert io._space is robot.world._space
-    threshold = gc.get_threshold()
-    gc.set_threshold(5, 1, 1)
-    try:
-        for _ in range(30):
-            robot.delta([0.5, -0.5, 0.2, -0.5, 0.5, -0.2])
-            robot.snapshot()
-        gc.collect()
-    finally:
-        gc.set_threshold(*threshold)
-    assert set(robot.world._bodies) <= set(robot.world._space.bodies)
-
-
-def test_replaced_and_dropped_spaces_are_detached_before_the_garbage_collector_sees_them():
-    """pymunk objects are freed by the cyclic collector, in any order and in any thread (a Dask thread
-    aborted a clean-clone run this way); a world detaches every constraint, shape and body of a space it
-    replaces or drops, so that each object's free touches only itself."""
+def test_worlds_survive_garbage_collection_in_another_thread():
+    """pymunk objects are freed by the cyclic collector, in any order and in any thread (e.g. a Dask thread):
+    worlds built, rebuilt (snapshot, restore, servos engaged), stepped and dropped while another thread
+    collects must leave the process intact."""
     import gc
     import threading
 
-    from pymunk._chipmunk import ffi, lib
+    from explauto_bimanual.environments import BimanualTorso, MobilePusher
 
-    from explauto_bimanual.environments import BimanualTorso, MobilePusher, TorsoWorld
-
-    world = TorsoWorld(obj="box")
-    old_space = world._space
-    old = list(old_space.bodies), list(old_space.shapes), list(old_space.constraints)
-    world.restore(world.snapshot())
-    assert world._space is not old_space
-    assert all(lib.cpBodyGetSpace(b._body) == ffi.NULL for b in old[0])
-    assert all(lib.cpShapeGetSpace(s._shape) == ffi.NULL for s in old[1])
-    assert all(lib.cpConstraintGetSpace(c._constraint) == ffi.NULL for c in old[2])
-    live = world._space
-    assert all(lib.cpBodyGetSpace(b._body) != ffi.NULL for b in live.bodies)
-    finalizer = world._finalizer
-    del world
-    gc.collect()
-    assert not finalizer.alive
-    assert all(lib.cpBodyGetSpace(b._body) == ffi.NULL for b in list(live.bodies))
-    del old, old_space, live
-
-    # garbage collection in another thread while worlds are built, rebuilt, stepped and dropped here
     stop = threading.Event()
 
     def collect():
@@ -321,21 +237,27 @@ def test_replaced_and_dropped_spaces_are_detached_before_the_garbage_collector_s
 
     t = threading.Thread(target=collect)
     t.start()
+    threshold = gc.get_threshold()
+    gc.set_threshold(5, 1, 1)
     try:
         for i in range(16):
             robot = BimanualTorso(obj=("box", "circle", "triangle")[i % 3]) if i % 4 else MobilePusher(obj="box")
             robot.restore(robot.snapshot())
             robot.delta([0.4] * (6 if isinstance(robot, BimanualTorso) else 2))
+            if isinstance(robot, BimanualTorso):
+                robot.world.engage_servos([0, 1, 2], [0.3, -0.3, -0.2])
+                robot.world.run(3)
             del robot
     finally:
+        gc.set_threshold(*threshold)
         stop.set()
         t.join()
 
 
 def test_worlds_survive_a_collector_thread(tmp_path):
-    """Regression: before worlds detached their spaces, this aborted in 2-6 s ("Cannot remove a body
-    that was not added to the space", or a segfault): a thread's garbage collection freed the pymunk
-    objects of dropped worlds while the main thread was stepping others."""
+    """A thread's garbage collection frees the pymunk objects of dropped worlds while the main thread steps
+    others (Chipmunk aborts, e.g. "Cannot remove a body that was not added to the space", or segfaults, if
+    a Python object outlives its C counterpart or the reverse)."""
     import subprocess
     import sys
 
@@ -374,8 +296,6 @@ def test_worlds_survive_a_collector_thread(tmp_path):
 
 # ---------------------------------------------------------------- ContactBlock
 def test_contact_block_is_a_sequence_of_per_step_arrays():
-    from explauto_bimanual.environments.physics import ContactBlock
-
     per_step = [np.zeros((0, 2)), np.array([[1.0, 2.0], [3.0, 4.0]]), np.zeros((0, 2)), np.array([[5.0, 6.0]])]
     block = ContactBlock.from_arrays(per_step)
     assert len(block) == 4
@@ -400,8 +320,6 @@ def test_contact_block_is_a_sequence_of_per_step_arrays():
 
 
 def test_contact_block_rejects_unsorted_or_mismatched_indices():
-    from explauto_bimanual.environments.physics import ContactBlock
-
     with pytest.raises(ValueError, match="sorted"):
         ContactBlock(np.zeros((2, 2)), [1, 0], 2)
     with pytest.raises(ValueError, match=r"\[0, 2\)"):
@@ -412,8 +330,6 @@ def test_contact_block_rejects_unsorted_or_mismatched_indices():
 
 def test_run_contacts_match_the_live_contact_points():
     """The recorded block holds, step by step, what object_contacts() reports after that step."""
-    from explauto_bimanual.environments.physics import ContactBlock
-
     w = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3))  # just beside the left forearm
     w.set_motor_speeds(np.array([-3.0, 0.0, 0.0, 0.0, 0.0, 0.0]))  # swing the left arm into it
     live = []
@@ -425,54 +341,71 @@ def test_run_contacts_match_the_live_contact_points():
 
 
 # ---------------------------------------------------------------- position servos
-def _constraint_handles(world):
-    from pymunk._chipmunk import ffi, lib
-
-    seen = []
-    cb = ffi.callback("void(cpConstraint *, void *)", lambda c, data: seen.append(int(ffi.cast("uintptr_t", c))))
-    lib.cpSpaceEachConstraint(world._space._space, cb, ffi.NULL)
-    return seen
-
-
-def _handle(c):
-    from pymunk._chipmunk import ffi
-
-    return int(ffi.cast("uintptr_t", c._constraint))
+def _rebuilt_in_order(world, engaged, targets, servo_before_limit=True):
+    """``world`` with every joint constraint taken out and added back, joint by joint, in the given order."""
+    space = world._space
+    space.remove(*[c for cs in world._joint_constraints for c in cs])
+    for j, (motor, limit, pivot) in enumerate(world._joint_constraints):
+        drive = world._servos[j] if j in engaged else motor
+        if j in engaged:
+            drive.phase = targets[engaged.index(j)]
+        space.add(*((drive, limit, pivot) if servo_before_limit else (limit, drive, pivot)))
+    return world
 
 
-def test_servos_take_the_motors_place_in_the_solving_order_and_give_it_back():
-    w = TorsoWorld()
-    built = [_handle(c) for c in w._constraint_list]
-    assert _constraint_handles(w) == built
-    w.engage_servos([1, 4], [0.3, -0.2])
-    assert w.servos_engaged == (1, 4)
-    engaged = _constraint_handles(w)
-    assert len(engaged) == len(built)
-    for j, slot in enumerate(w._motor_slots):
-        assert engaged[slot] == (_handle(w._servos[j]) if j in (1, 4) else built[slot])
-    w.release_servos()
-    assert w.servos_engaged == () and _constraint_handles(w) == built
-    w.release_servos()  # no-op
-    assert _constraint_handles(w) == built
+def _run_poses(world, n=60):
+    return world.run(n)[1]
 
 
-def test_servo_swaps_keep_the_solving_order_whatever_the_joint_sets():
-    # a swap only rewrites the constraint array from the first changed slot: check every kind of sequence
-    w = TorsoWorld()
-    built = [_handle(c) for c in w._constraint_list]
+# a servo target beyond joint 1's and joint 4's limits: the servo presses them against the limits
+_PAST_LIMITS = ([1, 4], [0.5, -0.5])
+
+
+def test_servos_take_the_motors_place_in_the_solving_order():
+    """Engaged servos are solved where their motors were: before the joint's limit and pivot (Box2D's order)."""
+    joints, targets = _PAST_LIMITS
+    engaged = TorsoWorld(obj="box")
+    engaged.engage_servos(joints, targets)
+    assert engaged.servos_engaged == (1, 4)
+    reference = _rebuilt_in_order(TorsoWorld(obj="box"), joints, targets)
+    wrong = _rebuilt_in_order(TorsoWorld(obj="box"), joints, targets, servo_before_limit=False)
+    got, want, other = _run_poses(engaged), _run_poses(reference), _run_poses(wrong)
+    np.testing.assert_array_equal(got, want)
+    assert not np.array_equal(got, other)  # the order matters here: the test can tell
+    a = engaged.joint_angles()
+    assert np.all(a <= engaged.joint_maxs + 0.02) and np.all(a >= engaged.joint_mins - 0.02)
+
+
+@pytest.mark.parametrize("sequence", [([3, 4, 5], [0, 1, 2], [5], [0], list(range(6)), [2, 3], [4, 5], [0, 5], [1])])
+def test_servo_swaps_keep_the_solving_order_whatever_the_joint_sets(sequence):
+    """Engaging one set after another, with or without releasing, always gives the built order."""
+    w = TorsoWorld(obj="box")
+    w.set_motor_speeds(np.array([-3.0, 2.0, 1.0, 3.0, -2.0, -1.0]))
     rng = np.random.default_rng(0)
-    for joints in ([3, 4, 5], [0, 1, 2], [5], [0], list(range(6)), [2, 3], [4, 5], [0, 5], [1]):
-        w.engage_servos(joints, rng.uniform(-0.5, 0.5, len(joints)))  # engaging releases the previous set first
-        want = [_handle(w._servos[j]) if j in joints else built[slot] for j, slot in enumerate(w._motor_slots)]
-        got = _constraint_handles(w)
-        assert [got[slot] for slot in w._motor_slots] == want
-        assert [h for i, h in enumerate(got) if i not in w._motor_slots] == \
-            [h for i, h in enumerate(built) if i not in w._motor_slots]
+    for joints in sequence:
+        targets = rng.uniform(-0.5, 0.5, len(joints)).tolist()
+        w.engage_servos(joints, targets)  # engaging releases the previous set first
+        reference = pickle.loads(pickle.dumps(w))  # the same state, constraints built afresh
+        w.release_servos()
+        w.engage_servos(joints, targets)
+        _rebuilt_in_order(reference, list(joints), targets)
+        np.testing.assert_array_equal(_run_poses(w, 5), _run_poses(reference, 5))
         if rng.random() < 0.5:
             w.release_servos()
-            assert _constraint_handles(w) == built
     w.release_servos()
-    assert _constraint_handles(w) == built
+    fresh = pickle.loads(pickle.dumps(w))
+    np.testing.assert_array_equal(_run_poses(w, 20), _run_poses(fresh, 20))
+
+
+def test_released_servos_give_the_motors_back():
+    a, b = TorsoWorld(obj="box"), TorsoWorld(obj="box")
+    for w in (a, b):
+        w.set_motor_speeds(np.array([-3.0, 2.0, 1.0, 3.0, -2.0, -1.0]))
+    a.engage_servos([1, 4], [0.3, -0.2])
+    a.release_servos()
+    assert a.servos_engaged == ()
+    a.release_servos()  # no-op
+    np.testing.assert_array_equal(_run_poses(a), _run_poses(b))
 
 
 def _relative_speeds(w):
@@ -514,7 +447,7 @@ def test_servos_bad_input_leaves_the_world_unchanged():
         with pytest.raises(ValueError):
             w.engage_servos(joints, targets)
         assert w.servos_engaged == ()
-        assert _constraint_handles(w) == [_handle(c) for c in w._constraint_list]
+    np.testing.assert_array_equal(_run_poses(w), _run_poses(TorsoWorld()))
 
 
 def test_rebuilding_or_dropping_a_world_with_engaged_servos_is_safe():

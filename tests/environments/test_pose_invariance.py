@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from explauto_bimanual.environments import BimanualTorso, MobilePusher
-from explauto_bimanual.environments.physics import OBJECTS, make_object
+from explauto_bimanual.environments.specs import OBJECTS, make_object
 
 # One operation of a sequence: (name, x, y, angle) -- the numbers are used by 'teleport' only.
 OPS = st.tuples(st.sampled_from(["snapshot", "restore", "teleport", "robot_snapshot", "robot_restore", "copy",
@@ -103,13 +103,13 @@ def test_no_sequence_of_snapshots_restores_and_teleports_moves_a_pusher_body(obj
 
 def test_a_rebuild_interrupted_half_way_leaves_a_world_that_restore_rebuilds(monkeypatch):
     """Ctrl-C may land inside a rebuild; the ``finally: restore(saved)`` of a probe must still work."""
-    from explauto_bimanual.environments import physics
+    from explauto_bimanual.environments import world as physics
 
     robot = BimanualTorso(obj="triangle")
     robot.delta(np.full(6, 0.5))
     saved = robot.snapshot()
     calls = []
-    original = physics._set_pose
+    original = physics.set_pose
 
     def interrupted(body, pose):
         calls.append(1)
@@ -117,10 +117,10 @@ def test_a_rebuild_interrupted_half_way_leaves_a_world_that_restore_rebuilds(mon
             raise KeyboardInterrupt
         original(body, pose)
 
-    monkeypatch.setattr(physics, "_set_pose", interrupted)
+    monkeypatch.setattr(physics, "set_pose", interrupted)
     with pytest.raises(KeyboardInterrupt):
         robot.restore(saved)
-    monkeypatch.setattr(physics, "_set_pose", original)
+    monkeypatch.setattr(physics, "set_pose", original)
     robot.restore(saved)
     assert robot.world.snapshot().equals(saved.world)
     robot.delta(np.full(6, -0.5))

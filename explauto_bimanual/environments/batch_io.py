@@ -1,0 +1,158 @@
+"""Body I/O through ``pymunk.batch``: the interface of :class:`~.body_io.PlainBodyIO`, one call per step.
+
+pymunk's batch module reads or writes one field set of every body of a
+space in one call (and the arbiters' contact points in another). It is
+documented as experimental and may change in any pymunk release, so this
+module is the only user of it, ``setup.cfg`` pins the pymunk versions it was
+tested on, and ``tests/environments/test_body_io.py`` checks that both I/O
+classes give the same trajectories. Only the public functions
+(``get_space_bodies``, ``set_space_bodies``, ``get_space_arbiters``,
+``Buffer``, the layouts) are used; every read is copied out of pymunk's
+buffers before the next call may reallocate them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+
+from .body_io import damping_coefficients
+from .contacts import ContactBlock
+
+__all__ = ["BatchBodyIO"]
+
+_BF = batch.BodyFields
+_AF = batch.ArbiterFields
+_READ = _BF.ANGLE | _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+_WRITE = _BF.FORCE | _BF.TORQUE
+_ARBITERS = _AF.BODY_A_ID | _AF.BODY_B_ID | _AF.CONTACT_COUNT | _AF.POINT_A_1 | _AF.POINT_B_1 | _AF.POINT_A_2 \
+    | _AF.POINT_B_2
+
+
+def _columns(layout: batch.Layout, fields: Sequence[tuple[batch.BodyFields | batch.ArbiterFields, int]]) -> list[int]:
+    return [layout[f][0] + k for f, k in fields]
+
+
+_READ_LAYOUT = batch.get_body_layout(_READ)
+#: columns of x, y, angle, vx, vy, w in a read record
+_STATE_COLS = np.array(_columns(_READ_LAYOUT, [(_BF.POSITION, 0), (_BF.POSITION, 1), (_BF.ANGLE, 0),
+                                               (_BF.VELOCITY, 0), (_BF.VELOCITY, 1), (_BF.ANGULAR_VELOCITY, 0)]))
+_WRITE_LAYOUT = batch.get_body_layout(_WRITE)
+_FORCE_COLS = np.array(_columns(_WRITE_LAYOUT, [(_BF.FORCE, 0), (_BF.FORCE, 1), (_BF.TORQUE, 0)]))
+_ARB_LAYOUT = batch.get_arbiter_layout(_ARBITERS)
+_ARB_INTS = _columns(_ARB_LAYOUT, [(_AF.BODY_A_ID, 0), (_AF.BODY_B_ID, 0), (_AF.CONTACT_COUNT, 0)])
+_ARB_POINTS = _columns(_ARB_LAYOUT, [(_AF.POINT_A_1, 0), (_AF.POINT_A_1, 1), (_AF.POINT_B_1, 0), (_AF.POINT_B_1, 1),
+                                     (_AF.POINT_A_2, 0), (_AF.POINT_A_2, 1), (_AF.POINT_B_2, 0), (_AF.POINT_B_2, 1)])
+
+
+class BatchBodyIO:
+    """Body I/O through pymunk's batch functions (see :class:`~.body_io.PlainBodyIO` for the interface).
+
+    pymunk lists the space's bodies in its own order (rows); ``self._rows[i]``
+    is the row of the world's body ``i``. Per pymunk step one call writes
+    every body's damping force and torque and one reads every pose and
+    velocity; per world step one call appends every arbiter's contact points
+    to a buffer that is parsed once at the end of the command.
+    """
+
+    def __init__(self, space: pymunk.Space, bodies: Sequence[pymunk.Body], lin: np.ndarray, ang: np.ndarray,
+                 object_body: pymunk.Body | None, h: float) -> None:
+        self._space = space
+        ids = batch.Buffer()
+        batch.get_space_bodies(space, _BF.BODY_ID, ids)
+        row_of = {body_id: row for row, body_id in enumerate(np.frombuffer(ids.int_buf(), dtype=np.uintp).tolist())}
+        self._rows = np.array([row_of[b.id] for b in bodies], dtype=np.intp)
+        self._n_rows = len(row_of)
+        self._read_buf = batch.Buffer()
+        self._read_stride = _READ_LAYOUT.float_stride
+        self._raw = np.zeros((self._n_rows, self._read_stride))  # the last read, in pymunk's row order
+        coef = np.zeros((self._n_rows, 3))
+        coef[self._rows] = damping_coefficients(bodies, lin, ang, h)
+        self._coef = coef
+        self._vel_cols = _STATE_COLS[3:]
+        self._forces = np.zeros((self._n_rows, _WRITE_LAYOUT.float_stride))
+        self._write_buf = batch.Buffer()
+        self._write_buf.set_float_buf(self._forces)  # written in place before every write call
+        self._object_id = None if object_body is None else object_body.id
+        self._arb_buf = batch.Buffer()
+        self._marks: list[int] = []
+        self._poses: list[np.ndarray] = []
+        self.refresh()
+
+    def refresh(self) -> None:
+        buf = self._read_buf
+        buf.clear()
+        batch.get_space_bodies(self._space, _READ, buf)
+        self._raw[...] = np.frombuffer(buf.float_buf(), dtype=float).reshape(self._n_rows, self._read_stride)
+
+    def apply_damping(self) -> None:
+        self._forces[:, _FORCE_COLS] = self._raw[:, self._vel_cols] * self._coef
+        batch.set_space_bodies(self._space, _WRITE, self._write_buf)
+
+    def _state(self, cols: np.ndarray | int) -> np.ndarray:
+        return self._raw[self._rows[:, None] if isinstance(cols, np.ndarray) else self._rows, cols]
+
+    def poses(self) -> np.ndarray:
+        return self._state(_STATE_COLS[:3])
+
+    def velocities(self) -> np.ndarray:
+        return self._state(_STATE_COLS[3:])
+
+    def angles(self) -> np.ndarray:
+        return self._state(int(_STATE_COLS[2]))
+
+    def angular_velocities(self) -> np.ndarray:
+        return self._state(int(_STATE_COLS[5]))
+
+    def start_recording(self) -> None:
+        self._poses = []
+        self._marks = []
+        self._arb_buf.clear()
+
+    def record(self) -> None:
+        self._poses.append(self._raw[:, _STATE_COLS[:3]])
+        if self._object_id is not None:
+            batch.get_space_arbiters(self._space, _ARBITERS, self._arb_buf)  # appended to the command's arbiters
+            self._marks.append(len(self._arb_buf.int_buf()))
+
+    def recorded(self) -> tuple[np.ndarray, ContactBlock]:
+        t = len(self._poses)
+        poses = np.array(self._poses).reshape(t, self._n_rows, 3)[:, self._rows]
+        if self._object_id is None or not self._marks or not self._marks[-1]:
+            return poses, ContactBlock.empty(t)
+        ints, floats = self._arbiters(self._arb_buf)
+        per_step = np.diff(np.array(self._marks, dtype=np.int64), prepend=0) // (ints.itemsize * ints.shape[1])
+        return poses, self._contact_block(t, ints, floats, np.repeat(np.arange(t, dtype=np.int64), per_step))
+
+    @staticmethod
+    def _arbiters(buf: batch.Buffer) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 3) body ids and counts and (n, 8) points of the arbiters in ``buf``, copied out of it."""
+        ints = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, _ARB_LAYOUT.int_stride)[:, _ARB_INTS]
+        floats = np.frombuffer(buf.float_buf(), dtype=float).reshape(-1, _ARB_LAYOUT.float_stride)[:, _ARB_POINTS]
+        return ints, floats
+
+    def _contact_block(self, t: int, ints: np.ndarray, floats: np.ndarray, step_of: np.ndarray) -> ContactBlock:
+        """The object's contact points (midpoint of each contact's two points), per step in arbiter order."""
+        oid = self._object_id
+        mask = ((ints[:, 0] == oid) | (ints[:, 1] == oid)) & (ints[:, 2] > 0)
+        if not mask.any():
+            return ContactBlock.empty(t)
+        sel, count, steps = floats[mask], ints[mask, 2], step_of[mask]
+        p1 = (sel[:, 0:2] + sel[:, 2:4]) / 2
+        p2 = (sel[:, 4:6] + sel[:, 6:8]) / 2
+        pts = np.stack([p1, p2], axis=1).reshape(-1, 2)  # each arbiter's first point, then its second
+        keep = np.stack([np.ones(len(count), dtype=bool), count >= 2], axis=1).ravel()
+        return ContactBlock._trusted(pts[keep], np.repeat(steps, 2)[keep].astype(np.int64), t)
+
+    def contacts(self) -> np.ndarray:
+        if self._object_id is None:
+            return np.zeros((0, 2))
+        buf = batch.Buffer()
+        batch.get_space_arbiters(self._space, _ARBITERS, buf)
+        if not len(buf.int_buf()):
+            return np.zeros((0, 2))
+        ints, floats = self._arbiters(buf)
+        return np.array(self._contact_block(1, ints, floats, np.zeros(len(ints), dtype=np.int64))[0])
