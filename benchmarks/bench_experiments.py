@@ -3,7 +3,8 @@
 Each algorithm is warmed up to a realistic model size, then a window of
 iterations is timed and profiled (cProfile); time is attributed by source file:
 
-* physics: pymunk and ``environments/physics.py``;
+* physics: pymunk and the world modules of ``environments/`` (``world.py``, ``torso_world.py``,
+  ``pusher_world.py``, ``body_io.py``, ``batch_io.py``);
 * sensing: ``environments/sensing.py`` (SIP signals, haptics, events);
 * model queries: ``sensorimotor_models``, ``interest_models``, scipy's kd-trees;
 * control/other: everything else (controllers, reflex, experiment logic, numpy glue).
@@ -17,10 +18,12 @@ import time
 
 from explauto_bimanual.experiments import BehaviorBasedBabbling, ContextGoalBabbling, EventBasedLearning
 
+_PHYSICS = tuple("environments/%s.py" % m for m in ("world", "torso_world", "pusher_world", "body_io", "batch_io"))
+
 
 def _category(filename):
     f = filename.replace("\\", "/")
-    if "pymunk" in f or f.endswith("environments/physics.py") or "cpSpace" in f or "_chipmunk" in f:
+    if "pymunk" in f or f.endswith(_PHYSICS) or "cpSpace" in f or "_chipmunk" in f:
         return "physics"
     if f.endswith("environments/sensing.py"):
         return "sensing"

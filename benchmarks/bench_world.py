@@ -11,20 +11,21 @@ interleaved and repeated, in one process:
   number of steps, with the motor rates set through pymunk's public API
   (no damping, no recording, no sensing).
 
-Ratios are ours / bare (the issue's target is <= 1.5) and physics / bare, each
-the median over rounds of the ratio measured within one round.
+Ratios are ours / bare and physics / bare (reported, not targets), each the
+median over rounds of the ratio measured within one round.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from explauto_bimanual.environments import BimanualTorso, BimanualTorsoEnvironment
 
 
-def _median_time(fn, repeats):
+def _median_time(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -33,7 +34,7 @@ def _median_time(fn, repeats):
     return float(np.median(times))
 
 
-def run(quick=False):
+def run(quick: bool = False) -> list[dict]:
     n_delta = 100 if quick else 400
     n_goto = 20 if quick else 60
     repeats = 3 if quick else 9

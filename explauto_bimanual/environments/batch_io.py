@@ -32,16 +32,32 @@ _ARBITERS = _AF.BODY_A_ID | _AF.BODY_B_ID | _AF.CONTACT_COUNT | _AF.POINT_A_1 | 
     | _AF.POINT_B_2
 
 
+def _span(layout: batch.Layout, fields: Sequence[batch.BodyFields]) -> slice:
+    """The columns of ``fields``, which must be adjacent in this order in ``layout``'s records."""
+    start = layout[fields[0]][0]
+    stop = start
+    for f in fields:
+        offset, size = layout[f]
+        if offset != stop:
+            raise ImportError("pymunk.batch packs %s apart; this module was written for pymunk 7.4's layout" % fields)
+        stop += size
+    return slice(start, stop)
+
+
 def _columns(layout: batch.Layout, fields: Sequence[tuple[batch.BodyFields | batch.ArbiterFields, int]]) -> list[int]:
     return [layout[f][0] + k for f, k in fields]
 
 
 _READ_LAYOUT = batch.get_body_layout(_READ)
-#: columns of x, y, angle, vx, vy, w in a read record
-_STATE_COLS = np.array(_columns(_READ_LAYOUT, [(_BF.POSITION, 0), (_BF.POSITION, 1), (_BF.ANGLE, 0),
-                                               (_BF.VELOCITY, 0), (_BF.VELOCITY, 1), (_BF.ANGULAR_VELOCITY, 0)]))
+_VELOCITY = _span(_READ_LAYOUT, [_BF.VELOCITY, _BF.ANGULAR_VELOCITY])  # (vx, vy, w)
+_POSE = _span(_READ_LAYOUT, [_BF.ANGLE, _BF.POSITION])  # (angle, x, y)
 _WRITE_LAYOUT = batch.get_body_layout(_WRITE)
-_FORCE_COLS = np.array(_columns(_WRITE_LAYOUT, [(_BF.FORCE, 0), (_BF.FORCE, 1), (_BF.TORQUE, 0)]))
+_FORCE = _span(_WRITE_LAYOUT, [_BF.FORCE, _BF.TORQUE])  # (fx, fy, torque)
+#: (x, y, angle) and (vx, vy, w) columns of a read record
+_POSE_COLS = np.array(_columns(_READ_LAYOUT, [(_BF.POSITION, 0), (_BF.POSITION, 1), (_BF.ANGLE, 0)]))
+_VEL_COLS = np.arange(_VELOCITY.start, _VELOCITY.stop)
+_ANGLE_COL = _READ_LAYOUT[_BF.ANGLE][0]
+_ANGULAR_VELOCITY_COL = _READ_LAYOUT[_BF.ANGULAR_VELOCITY][0]
 _ARB_LAYOUT = batch.get_arbiter_layout(_ARBITERS)
 _ARB_INTS = _columns(_ARB_LAYOUT, [(_AF.BODY_A_ID, 0), (_AF.BODY_B_ID, 0), (_AF.CONTACT_COUNT, 0)])
 _ARB_POINTS = _columns(_ARB_LAYOUT, [(_AF.POINT_A_1, 0), (_AF.POINT_A_1, 1), (_AF.POINT_B_1, 0), (_AF.POINT_B_1, 1),
@@ -69,16 +85,16 @@ class BatchBodyIO:
         self._read_buf = batch.Buffer()
         self._read_stride = _READ_LAYOUT.float_stride
         self._raw = np.zeros((self._n_rows, self._read_stride))  # the last read, in pymunk's row order
+        self._marks: list[int] = []
         coef = np.zeros((self._n_rows, 3))
         coef[self._rows] = damping_coefficients(bodies, lin, ang, h)
         self._coef = coef
-        self._vel_cols = _STATE_COLS[3:]
         self._forces = np.zeros((self._n_rows, _WRITE_LAYOUT.float_stride))
+        self._force_view = self._forces[:, _FORCE]
         self._write_buf = batch.Buffer()
         self._write_buf.set_float_buf(self._forces)  # written in place before every write call
         self._object_id = None if object_body is None else object_body.id
         self._arb_buf = batch.Buffer()
-        self._marks: list[int] = []
         self._poses: list[np.ndarray] = []
         self.refresh()
 
@@ -86,26 +102,27 @@ class BatchBodyIO:
         buf = self._read_buf
         buf.clear()
         batch.get_space_bodies(self._space, _READ, buf)
-        self._raw[...] = np.frombuffer(buf.float_buf(), dtype=float).reshape(self._n_rows, self._read_stride)
+        # a view of pymunk's buffer, valid until the next read (which may reallocate it): only copies leave
+        self._raw = np.frombuffer(buf.float_buf(), dtype=float).reshape(self._n_rows, self._read_stride)
 
     def apply_damping(self) -> None:
-        self._forces[:, _FORCE_COLS] = self._raw[:, self._vel_cols] * self._coef
+        np.multiply(self._raw[:, _VELOCITY], self._coef, out=self._force_view)
         batch.set_space_bodies(self._space, _WRITE, self._write_buf)
 
     def _state(self, cols: np.ndarray | int) -> np.ndarray:
         return self._raw[self._rows[:, None] if isinstance(cols, np.ndarray) else self._rows, cols]
 
     def poses(self) -> np.ndarray:
-        return self._state(_STATE_COLS[:3])
+        return self._state(_POSE_COLS)
 
     def velocities(self) -> np.ndarray:
-        return self._state(_STATE_COLS[3:])
+        return self._state(_VEL_COLS)
 
     def angles(self) -> np.ndarray:
-        return self._state(int(_STATE_COLS[2]))
+        return self._state(_ANGLE_COL)
 
     def angular_velocities(self) -> np.ndarray:
-        return self._state(int(_STATE_COLS[5]))
+        return self._state(_ANGULAR_VELOCITY_COL)
 
     def start_recording(self) -> None:
         self._poses = []
@@ -113,14 +130,15 @@ class BatchBodyIO:
         self._arb_buf.clear()
 
     def record(self) -> None:
-        self._poses.append(self._raw[:, _STATE_COLS[:3]])
+        self._poses.append(self._raw[:, _POSE].copy())  # (angle, x, y) per row, reordered once at the end
         if self._object_id is not None:
             batch.get_space_arbiters(self._space, _ARBITERS, self._arb_buf)  # appended to the command's arbiters
             self._marks.append(len(self._arb_buf.int_buf()))
 
     def recorded(self) -> tuple[np.ndarray, ContactBlock]:
         t = len(self._poses)
-        poses = np.array(self._poses).reshape(t, self._n_rows, 3)[:, self._rows]
+        order = _POSE_COLS - _POSE.start
+        poses = np.array(self._poses).reshape(t, self._n_rows, 3)[:, self._rows[:, None], order[None, :]]
         if self._object_id is None or not self._marks or not self._marks[-1]:
             return poses, ContactBlock.empty(t)
         ints, floats = self._arbiters(self._arb_buf)

@@ -41,16 +41,11 @@ __all__ = ["BimanualTorso", "ControlConfig", "SettlingRule"]
 class ControlConfig:
     """Motor-control constants (the original code's).
 
-    ``position_control`` chooses how :meth:`BimanualTorso.goto` and
-    :meth:`~BimanualTorso.track` run the original's P-control (motor speed
-    ``-K_i (angle_i - target_i)``, torque-limited), with the angle Box2D's
-    motor saw, the one after the step's position update:
-
-    * ``'servo'`` (default): Chipmunk evaluates it inside every step (a
-      gear-joint servo per joint, see :meth:`TorsoWorld.engage_servos`);
-    * ``'python'``: Python sets the motor speeds before each step, from the
-      angle read after the previous step plus ``dt`` times the joint's speed
-      (the position update Chipmunk makes at the start of the step).
+    Absolute moves (:meth:`BimanualTorso.goto`, :meth:`~BimanualTorso.track`)
+    run the original's P-control, motor speed ``-K_i (angle_i - target_i)``
+    with the motor's torque limit, evaluated by Chipmunk inside every step
+    (a gear-joint servo per joint, see :meth:`TorsoWorld.engage_servos`) from
+    the angle Box2D's motor saw, the one after the step's position update.
     """
 
     goto_tolerance: float = 0.05
@@ -58,7 +53,6 @@ class ControlConfig:
     goto_stall_tolerance: float = 0.01
     goto_max_steps: int = 500
     goto_sequential: bool = False
-    position_control: str = "servo"
     delta_speed_gain: float = 12.0
     delta_hold_steps: int = 10
     delta_total_steps: int = 25
@@ -70,7 +64,6 @@ class ControlConfig:
         check_int(self.goto_stall_steps, "goto_stall_steps", low=1, high=100000, owner=o)
         check_real(self.goto_stall_tolerance, "goto_stall_tolerance", low=0.0, owner=o)
         check_int(self.goto_max_steps, "goto_max_steps", low=1, high=10**7, owner=o)
-        check_choice(self.position_control, "position_control", ("servo", "python"), owner=o)
         check_real(self.delta_speed_gain, "delta_speed_gain", low=0.0, owner=o)
         check_int(self.delta_hold_steps, "delta_hold_steps", low=0, high=10**6, owner=o)
         check_int(self.delta_total_steps, "delta_total_steps", low=1, high=10**6, owner=o)
@@ -323,27 +316,13 @@ class BimanualTorso(Robot):
 
     def _position_control(self, joints: np.ndarray, tgt: np.ndarray, n_steps: int,
                           settled: Callable[[int], bool] | None = None) -> int:
-        """Drive ``joints`` toward ``tgt`` for up to ``n_steps`` steps (until ``settled(t)``), then brake."""
+        """Servo ``joints`` toward ``tgt`` for up to ``n_steps`` steps (until ``settled(t)``), then brake."""
         world = self.world
-        if self.control.position_control == "servo":
-            world.engage_servos(joints, tgt)
-            try:
-                n = self._run(n_steps, settled)
-            finally:
-                world.release_servos()
-        else:
-            neg_gains = -world.p_gains[joints]
-            dt = world.dt
-
-            def control(t: int) -> bool:
-                if settled is not None and settled(t):
-                    return True
-                # the angle after this step's position update, which Chipmunk makes before solving the motors
-                q = world.joint_angles()[joints] + dt * world.joint_speeds()[joints]
-                world.set_motor_speeds(neg_gains * (q - tgt), joints)
-                return False
-
-            n = self._run(n_steps, control)
+        world.engage_servos(joints, tgt)
+        try:
+            n = self._run(n_steps, settled)
+        finally:
+            world.release_servos()
         world.stop()
         return n
 

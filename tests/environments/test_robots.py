@@ -251,7 +251,7 @@ def test_pusher_goto_and_delta():
     assert p.sip_labels == ("p0", "s1", "s2")
 
 
-# ---------------------------------------------------------------- position control modes
+# ---------------------------------------------------------------- position control
 def _reference_goto_steps(q_init, poses, world, joints, tgt, cc):
     """The original's errorMinWorldLoop, replayed on the recorded angles: steps taken and reason per arm."""
     a = poses[:, : world.n_joints, 2]
@@ -276,9 +276,8 @@ def _reference_goto_steps(q_init, poses, world, joints, tgt, cc):
     return len(Q) - 1, reasons
 
 
-@pytest.mark.parametrize("mode", ["servo", "python"])
-def test_goto_stops_at_the_first_step_the_settling_rule_allows(mode):
-    cc = ControlConfig(position_control=mode)
+def test_goto_stops_at_the_first_step_the_settling_rule_allows():
+    cc = ControlConfig()
     r = BimanualTorso(obj="box", control_config=cc)
     rng = np.random.default_rng(5)
     seen = set()
@@ -298,24 +297,16 @@ def test_goto_stops_at_the_first_step_the_settling_rule_allows(mode):
     assert {"converged", "stalled"} <= seen
 
 
-def test_servo_and_python_position_control_reach_the_same_postures():
+def test_goto_and_track_reach_their_targets_and_give_the_motors_back():
     target = np.array([0.6, -0.8, -0.5, -0.6, 0.8, 0.5])
-    out = {}
-    for mode in ("servo", "python"):
-        r = BimanualTorso(control_config=ControlConfig(position_control=mode))
-        res = r.goto(target)
-        r.track(target + 0.1, 40)
-        out[mode] = (res, r.joint_angles())
-        assert r.world.servos_engaged == ()
-    (rs, qs), (rp, qp) = out["servo"], out["python"]
-    assert rs.reason == rp.reason == "converged"
-    assert abs(rs.steps - rp.steps) <= 0.1 * rp.steps
-    np.testing.assert_allclose(qs, qp, atol=0.01)
-
-
-def test_position_control_mode_is_validated():
-    with pytest.raises(ValueError, match="position_control"):
-        ControlConfig(position_control="pid")
+    r = BimanualTorso()
+    res = r.goto(target)
+    assert res.reason == "converged" and res.error <= ControlConfig().goto_tolerance * 2
+    assert r.world.servos_engaged == ()
+    np.testing.assert_array_equal(r.world.motor_speeds(), 0.0)
+    r.track(target + 0.1, 120)
+    assert r.world.servos_engaged == ()
+    np.testing.assert_allclose(r.joint_angles(), target + 0.1, atol=0.02)
 
 
 def test_a_listener_snapshotting_during_goto_is_safe():
