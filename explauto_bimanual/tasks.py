@@ -73,6 +73,7 @@ def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
 
 def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
     pose = robot.object_pose()
+    assert pose is not None  # _setup placed the object (set_object_pose refuses a world without one)
     pos = float(np.linalg.norm(target[:2] - pose[:2]))
     ang = float(abs(_wrap(target[2] - pose[2]))) if rotation_visible else 0.0
     return pos, ang

@@ -5,6 +5,7 @@ from __future__ import annotations
 import collections.abc
 import operator
 from collections.abc import Iterable, Sequence
+from typing import TypeAlias, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -17,8 +18,11 @@ _NO_STEPS = np.zeros(0, dtype=np.int64)
 _NO_STEPS.flags.writeable = False
 _EMPTY_BLOCKS: dict[int, ContactBlock] = {}
 
+#: One step's contact points: a ``(k, 2)`` array or a sequence of ``k`` ``(x, y)`` pairs.
+StepContacts: TypeAlias = np.ndarray | Sequence[Sequence[float]]
 
-class ContactBlock(collections.abc.Sequence):
+
+class ContactBlock(collections.abc.Sequence[np.ndarray]):
     """The object's contact points over ``T`` consecutive steps, stored flat.
 
     A sequence of ``T`` read-only ``(k_t, 2)`` arrays (``block[t]`` are the
@@ -29,6 +33,10 @@ class ContactBlock(collections.abc.Sequence):
     """
 
     __slots__ = ("points", "step_index", "n_steps", "_bounds")
+    points: np.ndarray
+    step_index: np.ndarray
+    n_steps: int
+    _bounds: np.ndarray | None
 
     def __init__(self, points: npt.ArrayLike, step_index: npt.ArrayLike, n_steps: int) -> None:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -65,25 +73,25 @@ class ContactBlock(collections.abc.Sequence):
         return block
 
     @classmethod
-    def from_arrays(cls, contacts: ContactBlock | Iterable[npt.ArrayLike]) -> ContactBlock:
+    def from_arrays(cls, contacts: ContactBlock | Iterable[StepContacts]) -> ContactBlock:
         """From a sequence of per-step ``(k_t, 2)`` arrays (a ContactBlock is returned as is)."""
         if isinstance(contacts, ContactBlock):
             return contacts
-        contacts = list(contacts)
-        lens = np.fromiter(map(len, contacts), dtype=np.int64, count=len(contacts))
+        steps = list(contacts)
+        lens = np.fromiter(map(len, steps), dtype=np.int64, count=len(steps))
         if not lens.any():
-            return cls.empty(len(contacts))
-        pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 2) for c in contacts if len(c)])
-        return cls._trusted(pts, np.repeat(np.arange(len(contacts), dtype=np.int64), lens), len(contacts))
+            return cls.empty(len(steps))
+        pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 2) for c in steps if len(c)])
+        return cls._trusted(pts, np.repeat(np.arange(len(steps), dtype=np.int64), lens), len(steps))
 
     @classmethod
-    def concatenate(cls, blocks: Iterable[ContactBlock | Sequence[npt.ArrayLike]]) -> ContactBlock:
+    def concatenate(cls, blocks: Iterable[ContactBlock | Iterable[StepContacts]]) -> ContactBlock:
         """One block of consecutive blocks (sequences of per-step arrays or ContactBlocks)."""
-        blocks = [cls.from_arrays(b) for b in blocks]
-        if len(blocks) == 1:
-            return blocks[0]
-        offsets = np.cumsum([0] + [b.n_steps for b in blocks])
-        with_points = [(b, o) for b, o in zip(blocks, offsets[:-1].tolist()) if len(b.points)]
+        parts = [cls.from_arrays(b) for b in blocks]
+        if len(parts) == 1:
+            return parts[0]
+        offsets = np.cumsum([0] + [b.n_steps for b in parts])
+        with_points = [(b, o) for b, o in zip(parts, offsets[:-1].tolist()) if len(b.points)]
         if not with_points:
             return cls.empty(int(offsets[-1]))
         return cls._trusted(np.concatenate([b.points for b, _ in with_points]),
@@ -96,7 +104,13 @@ class ContactBlock(collections.abc.Sequence):
     def __len__(self) -> int:
         return self.n_steps
 
-    def __getitem__(self, t: int | slice) -> np.ndarray | ContactBlock:  # type: ignore[override]
+    @overload
+    def __getitem__(self, t: int) -> np.ndarray: ...
+
+    @overload
+    def __getitem__(self, t: slice) -> ContactBlock: ...
+
+    def __getitem__(self, t: int | slice) -> np.ndarray | ContactBlock:
         if isinstance(t, slice):
             return ContactBlock.from_arrays([self[i] for i in range(*t.indices(self.n_steps))])
         n = self.n_steps

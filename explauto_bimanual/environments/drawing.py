@@ -9,10 +9,22 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from explauto_bimanual._io import _umask
+
+if TYPE_CHECKING:
+    from matplotlib.animation import AbstractMovieWriter, FuncAnimation
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from .robot import Robot
+    from .sensing import Trajectory
 
 __all__ = ["animate", "draw_robot", "draw_world", "save_animation"]
 
@@ -20,14 +32,18 @@ _COLORS = {"wall": "#7f7f7f", "torso": "#4d4d4d", "arm": "#3b6ea5", "object": "#
 _SIP_COLORS = {"arm": "#1f3b73", "object": "#8c3b0c", "pusher": "#2f5f27"}
 
 
-def _transform(vertices, pose):
+def _transform(vertices: npt.ArrayLike, pose: Sequence[float] | np.ndarray) -> np.ndarray:
     v = np.asarray(vertices, dtype=float)
     c, s = np.cos(pose[2]), np.sin(pose[2])
     return np.stack([pose[0] + c * v[:, 0] - s * v[:, 1], pose[1] + s * v[:, 0] + c * v[:, 1]], axis=1)
 
 
-def draw_world(ax, geometry, poses, *, sip_positions=None, velocities=None, haptics=None, sip_labels=None,
-               sip_groups=None, velocity_scale=1.0, show_walls=True, target=None, alpha=1.0, limits="arena"):
+def draw_world(ax: Axes, geometry: Iterable[Mapping[str, Any]], poses: npt.ArrayLike, *,
+               sip_positions: npt.ArrayLike | None = None, velocities: npt.ArrayLike | None = None,
+               haptics: npt.ArrayLike | None = None, sip_labels: Sequence[str] | None = None,
+               sip_groups: Sequence[str] | None = None, velocity_scale: float = 1.0, show_walls: bool = True,
+               target: Mapping[str, Any] | None = None, alpha: float = 1.0,
+               limits: str | Sequence[float] = "arena") -> Axes:
     """Draw shapes at ``poses`` plus optional SIP markers, velocity arrows and haptic rings.
 
     Parameters
@@ -97,13 +113,17 @@ def draw_world(ax, geometry, poses, *, sip_positions=None, velocities=None, hapt
     if limits == "arena":
         ax.set_xlim(-3.3, 3.3)
         ax.set_ylim(-1.3, 5.3)
-    elif limits != "auto":
+    elif not isinstance(limits, str):
         ax.set_xlim(limits[0], limits[1])
         ax.set_ylim(limits[2], limits[3])
+    elif limits != "auto":
+        raise ValueError("The 'limits' parameter of draw_world must be 'arena', 'auto' or (xmin, xmax, ymin, ymax). "
+                         "Got %r instead." % (limits,))
     return ax
 
 
-def draw_robot(ax, robot, *, labels=True, velocities=True, haptics=True, velocity_scale=1.0, **kwargs):
+def draw_robot(ax: Axes, robot: Robot, *, labels: bool = True, velocities: bool = True, haptics: bool = True,
+               velocity_scale: float = 1.0, **kwargs: Any) -> Axes:
     """Draw a robot (``BimanualTorso`` or ``MobilePusher``) in its current state."""
     obs = robot.observe()
     groups = [s.group for s in robot.sensor.sips]
@@ -113,9 +133,19 @@ def draw_robot(ax, robot, *, labels=True, velocities=True, haptics=True, velocit
                       velocity_scale=velocity_scale, **kwargs)
 
 
-def animate(robot, trajectory, *, every=5, velocity_scale=1.0, figsize=(5, 5), title=None, target=None,
-            limits="arena"):
+def animate(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, velocity_scale: float = 1.0,
+            figsize: tuple[float, float] = (5, 5), title: str | None = None, target: Mapping[str, Any] | None = None,
+            limits: str | Sequence[float] = "arena") -> FuncAnimation:
     """A ``matplotlib.animation.FuncAnimation`` of a recorded trajectory of ``robot``."""
+    return _animation(robot, trajectory, every=every, velocity_scale=velocity_scale, figsize=figsize, title=title,
+                      target=target, limits=limits)[1]
+
+
+def _animation(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, velocity_scale: float = 1.0,
+               figsize: tuple[float, float] = (5, 5), title: str | None = None,
+               target: Mapping[str, Any] | None = None,
+               limits: str | Sequence[float] = "arena") -> tuple[Figure, FuncAnimation]:
+    """:func:`animate`'s animation and the figure it draws on (which its caller closes)."""
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation
 
@@ -126,7 +156,7 @@ def animate(robot, trajectory, *, every=5, velocity_scale=1.0, figsize=(5, 5), t
     frames = list(range(0, len(trajectory.steps), max(1, int(every))))
     fig, ax = plt.subplots(figsize=figsize)
 
-    def draw(k):
+    def draw(k: int) -> list[Artist]:
         ax.clear()
         i = frames[k]
         draw_world(ax, geometry, trajectory.body_poses[i], sip_positions=trajectory.positions[i],
@@ -135,10 +165,11 @@ def animate(robot, trajectory, *, every=5, velocity_scale=1.0, figsize=(5, 5), t
         ax.set_title(title or "step %d" % trajectory.steps[i], fontsize=9)
         return []
 
-    return FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    return fig, FuncAnimation(fig, draw, frames=len(frames), blit=False)
 
 
-def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
+def save_animation(robot: Robot, trajectory: Trajectory | None, path: str | os.PathLike[str], *, fps: int = 20,
+                   every: int = 5, **kwargs: Any) -> str | os.PathLike[str]:
     """Write a trajectory as a GIF (Pillow) or MP4 (needs ffmpeg), chosen by ``path``'s suffix."""
     import matplotlib.pyplot as plt
     from matplotlib import animation
@@ -146,12 +177,13 @@ def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".gif", ".mp4"):
         raise ValueError("The 'path' parameter of save_animation must end in .gif or .mp4. Got %r instead." % path)
-    anim = animate(robot, trajectory, every=every, **kwargs)
+    fig, anim = _animation(robot, trajectory, every=every, **kwargs)
+    writer: AbstractMovieWriter
     if ext == ".gif":
         writer = animation.PillowWriter(fps=fps)
     else:
         if not animation.FFMpegWriter.isAvailable():
-            plt.close(anim._fig)
+            plt.close(fig)
             raise RuntimeError("MP4 export needs ffmpeg on the PATH; write a .gif instead.")
         writer = animation.FFMpegWriter(fps=fps)
     directory = os.path.dirname(os.path.abspath(path))
@@ -164,7 +196,7 @@ def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
         anim.save(tmp, writer=writer)
         os.replace(tmp, path)
     finally:
-        plt.close(anim._fig)
+        plt.close(fig)
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path

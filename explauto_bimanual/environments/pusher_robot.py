@@ -53,9 +53,10 @@ class MobilePusher(Robot):
         w = self.world
         sips = [SIPSpec("pusher", w.pusher_index, (0.0, 0.0), True, "pusher")]
         if w.has_object:
-            oi = w.object_index
+            oi, spec = w.object_index, w.object_spec
+            assert oi is not None and spec is not None  # has_object
             sips.append(SIPSpec("object_centre", oi, (0.0, 0.0), True, "object"))
-            sips.append(SIPSpec("object_marker", oi, w.object_spec.marker, w.object_spec.marker_rotates, "object"))
+            sips.append(SIPSpec("object_marker", oi, spec.marker, spec.marker_rotates, "object"))
         self.sip_names = tuple(s.name for s in sips)
         self.sip_labels = ("p0",) + tuple("s%d" % i for i in range(1, len(sips)))
         self.object_sips = tuple(range(1, len(sips)))
@@ -110,7 +111,7 @@ class MobilePusher(Robot):
             world.set_velocity(v)
 
         def stop(t: int) -> bool:
-            return np.linalg.norm(tgt - world.pusher_position()) <= self.goto_tolerance
+            return bool(np.linalg.norm(tgt - world.pusher_position()) <= self.goto_tolerance)
 
         n = self._run(self.goto_max_steps, before, stop)
         world.stop()

@@ -12,7 +12,7 @@ from explauto_bimanual._validation import check_int
 
 from .contacts import ContactBlock
 from .pusher_world import PusherWorld
-from .sensing import Observation, SIPSensor, Trajectory
+from .sensing import Event, EventBlock, Observation, SIPSensor, Trajectory
 from .state import WorldState
 from .torso_world import TorsoWorld
 
@@ -67,14 +67,16 @@ class Robot:
 
     world: TorsoWorld | PusherWorld
     sensor: SIPSensor
+    sip_names: tuple[str, ...]
+    sip_labels: tuple[str, ...]
     max_pending_steps = 2000
 
     def _init_robot(self) -> None:
-        self._pending = []
+        self._pending: list[tuple[np.ndarray, np.ndarray, ContactBlock]] = []  # (steps, poses, contacts) blocks
         self._pending_steps = 0
         self._command_start = self.world.steps + 1
-        self._command_parts = []
-        self._listeners = []
+        self._command_parts: list[Trajectory] = []
+        self._listeners: list[Callable[[Trajectory], Any]] = []
 
     def _run(self, n_steps: int, before_step: Callable[[int], bool | None] | None = None,
              stop: Callable[[int], bool | None] | None = None,
@@ -140,7 +142,7 @@ class Robot:
         return dataclasses.replace(obs, events=self.events)
 
     @property
-    def events(self) -> tuple:
+    def events(self) -> tuple[Event, ...]:
         """Events of the last command (a tuple of :class:`~.sensing.Event`)."""
         self._sync()
         return tuple(e for part in self._command_parts for e in part.events)
@@ -202,7 +204,7 @@ def _slice_trajectory(traj: Trajectory, k: int) -> Trajectory:
         return traj
     first = traj.steps[k] if k < len(traj.steps) else np.inf
     events = traj.events
-    events = events.since(first) if hasattr(events, "since") else tuple(e for e in events if e.step >= first)
+    events = events.since(first) if isinstance(events, EventBlock) else tuple(e for e in events if e.step >= first)
     return Trajectory(traj.steps[k:], traj.body_poses[k:], traj.positions[k:], traj.velocities[k:],
                       traj.haptics[k:], events)
 

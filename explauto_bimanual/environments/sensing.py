@@ -30,17 +30,26 @@ from __future__ import annotations
 import collections.abc
 import dataclasses
 import math
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import Literal, TypeAlias, overload
 
 import numpy as np
+import numpy.typing as npt
 
 from explauto_bimanual._validation import check_choice, check_int, check_real
 
-from .contacts import ContactBlock
+from .contacts import ContactBlock, StepContacts
 
 __all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
 
 #: The event kinds: speed onset/offset and haptic onset/offset.
 EVENT_KINDS = ("speed_up", "speed_down", "touch", "release")
+
+#: A sensed block's per-step arrays: SIP positions (T, n, 2), velocities (T, n, 2), haptics (T, n), object poses
+#: (T, 3) or None; the same four for one step in an :class:`Event`.
+SensedArrays: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]
+#: One field of an :class:`Event` seen as a tuple.
+EventField: TypeAlias = int | str | tuple[int, ...] | np.ndarray | None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,7 +85,7 @@ class SensorConfig:
     context_haptic: float = 0.01
     context_sips: tuple[int, ...] | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         o = "SensorConfig"
         check_real(self.velocity_gain, "velocity_gain", low=0.0, low_inclusive=False, owner=o)
         check_int(self.velocity_lag, "velocity_lag", low=1, high=10000, owner=o)
@@ -95,7 +104,7 @@ class SensorConfig:
             check_real(self.context_haptic, "context_haptic", low=0.0, owner=o)
 
     @classmethod
-    def original(cls, arm_sips=(0, 1, 2, 3, 4, 5)):
+    def original(cls, arm_sips: Iterable[int] = (0, 1, 2, 3, 4, 5)) -> SensorConfig:
         """The authors' code: speed onsets only; context = arm SIPs with h > 0.3."""
         return cls(event_kinds=("speed_up",), context_speed=np.inf, context_haptic=0.3,
                    context_sips=tuple(arm_sips))
@@ -119,60 +128,83 @@ class Event:
     __slots__ = ("step", "sip", "kind", "context", "_block", "_t", "_arrays")
     _fields = ("step", "sip", "kind", "context", "positions", "velocities", "haptics", "object_pose")
 
-    def __init__(self, step, sip, kind, context, positions, velocities, haptics, object_pose):
+    step: int
+    sip: int
+    kind: str
+    context: tuple[int, ...]
+    _block: SensedArrays | None  # the sensed block's arrays, read at row _t
+    _t: int | None
+    _arrays: SensedArrays | None  # or this event's own arrays
+
+    def __init__(self, step: int, sip: int, kind: str, context: tuple[int, ...], positions: np.ndarray,
+                 velocities: np.ndarray, haptics: np.ndarray, object_pose: np.ndarray | None) -> None:
         self.step, self.sip, self.kind, self.context = step, sip, kind, context
         self._arrays = (positions, velocities, haptics, object_pose)
         self._block = self._t = None
 
     @classmethod
-    def _from_block(cls, step, sip, kind, context, block, t):
+    def _from_block(cls, step: int, sip: int, kind: str, context: tuple[int, ...], block: SensedArrays,
+                    t: int) -> Event:
         e = cls.__new__(cls)
         e.step, e.sip, e.kind, e.context = step, sip, kind, context
         e._block, e._t, e._arrays = block, t, None
         return e
 
-    def _get(self, k):
+    @overload
+    def _get(self, k: Literal[0, 1, 2]) -> np.ndarray: ...
+
+    @overload
+    def _get(self, k: Literal[3]) -> np.ndarray | None: ...
+
+    def _get(self, k: int) -> np.ndarray | None:
         if self._arrays is not None:
             return self._arrays[k]
+        assert self._block is not None and self._t is not None  # an event holds its arrays or a block row
         a = self._block[k]
         return None if a is None else a[self._t]
 
     @property
-    def positions(self):
+    def positions(self) -> np.ndarray:
         return self._get(0)
 
     @property
-    def velocities(self):
+    def velocities(self) -> np.ndarray:
         return self._get(1)
 
     @property
-    def haptics(self):
+    def haptics(self) -> np.ndarray:
         return self._get(2)
 
     @property
-    def object_pose(self):
+    def object_pose(self) -> np.ndarray | None:
         return self._get(3)
 
-    def _tuple(self):
+    def _tuple(self) -> tuple[int, int, str, tuple[int, ...], np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         return (self.step, self.sip, self.kind, self.context, self._get(0), self._get(1), self._get(2), self._get(3))
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[EventField]:
         return iter(self._tuple())
 
-    def __len__(self):
+    def __len__(self) -> int:
         return 8
 
-    def __getitem__(self, i):
+    @overload
+    def __getitem__(self, i: int) -> EventField: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> tuple[EventField, ...]: ...
+
+    def __getitem__(self, i: int | slice) -> EventField | tuple[EventField, ...]:
         return self._tuple()[i]
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[Event], tuple[EventField, ...]]:
         return (Event, self._tuple())
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return "Event(step=%d, sip=%d, kind=%r, context=%r)" % (self.step, self.sip, self.kind, self.context)
 
 
-class EventBlock(collections.abc.Sequence):
+class EventBlock(collections.abc.Sequence[Event]):
     """The events of one sensed block: a read-only sequence whose :class:`Event` objects are made on first use.
 
     Detecting events is vectorised; making thousands of Python objects is not
@@ -183,12 +215,13 @@ class EventBlock(collections.abc.Sequence):
 
     __slots__ = ("_steps", "_sips", "_orders", "_keys", "_rows", "_kinds", "_cache", "_n_sips", "_block", "_items")
 
-    def __init__(self, steps, sips, orders, keys, rows, kinds, cache, n_sips, block):
+    def __init__(self, steps: np.ndarray, sips: np.ndarray, orders: np.ndarray, keys: np.ndarray, rows: np.ndarray,
+                 kinds: tuple[str, ...], cache: dict[int, tuple[int, ...]], n_sips: int, block: SensedArrays) -> None:
         self._steps, self._sips, self._orders, self._keys, self._rows = steps, sips, orders, keys, rows
         self._kinds, self._cache, self._n_sips, self._block = kinds, cache, n_sips, block
-        self._items = None
+        self._items: tuple[Event, ...] | None = None
 
-    def _all(self):
+    def _all(self) -> tuple[Event, ...]:
         if self._items is None:
             make = Event._from_block
             cache, n, kinds, block = self._cache, self._n_sips, self._kinds, self._block
@@ -203,7 +236,7 @@ class EventBlock(collections.abc.Sequence):
             self._items = tuple(out)
         return self._items
 
-    def since(self, step):
+    def since(self, step: float) -> EventBlock:
         """The events at world steps >= ``step`` (another lazy block)."""
         k = int(np.searchsorted(self._steps, step))
         if k == 0:
@@ -214,19 +247,25 @@ class EventBlock(collections.abc.Sequence):
             part._items = self._items[k:]
         return part
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self._steps)
 
-    def __bool__(self):
+    def __bool__(self) -> bool:
         return len(self._steps) > 0
 
-    def __getitem__(self, i):
+    @overload
+    def __getitem__(self, i: int) -> Event: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> tuple[Event, ...]: ...
+
+    def __getitem__(self, i: int | slice) -> Event | tuple[Event, ...]:
         return self._all()[i]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Event]:
         return iter(self._all())
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return "EventBlock(%d events)" % len(self)
 
 
@@ -251,16 +290,17 @@ class Trajectory:
     positions: np.ndarray  # (T, n_sips, 2)
     velocities: np.ndarray  # (T, n_sips, 2)
     haptics: np.ndarray  # (T, n_sips)
-    events: tuple[Event, ...]
+    events: Sequence[Event]  # a tuple or the sensor's lazy EventBlock
 
     @classmethod
-    def concatenate(cls, parts):
-        parts = [p for p in parts if p is not None and len(p.steps)]
-        if not parts:
+    def concatenate(cls, parts: Iterable[Trajectory | None]) -> Trajectory | None:
+        """One trajectory of consecutive ones (None and empty parts are skipped; None if nothing is left)."""
+        kept = [p for p in parts if p is not None and len(p.steps)]
+        if not kept:
             return None
-        return cls(np.concatenate([p.steps for p in parts]), np.concatenate([p.body_poses for p in parts]),
-                   np.concatenate([p.positions for p in parts]), np.concatenate([p.velocities for p in parts]),
-                   np.concatenate([p.haptics for p in parts]), tuple(e for p in parts for e in p.events))
+        return cls(np.concatenate([p.steps for p in kept]), np.concatenate([p.body_poses for p in kept]),
+                   np.concatenate([p.positions for p in kept]), np.concatenate([p.velocities for p in kept]),
+                   np.concatenate([p.haptics for p in kept]), tuple(e for p in kept for e in p.events))
 
 
 class SIPSensor:
@@ -274,7 +314,8 @@ class SIPSensor:
         Index of the object body (its pose is attached to events).
     """
 
-    def __init__(self, sips, config=None, object_body=None):
+    def __init__(self, sips: Iterable[SIPSpec], config: SensorConfig | None = None,
+                 object_body: int | None = None) -> None:
         self.sips = tuple(sips)
         if not self.sips:
             raise ValueError("The 'sips' parameter of SIPSensor must not be empty.")
@@ -293,18 +334,19 @@ class SIPSensor:
             self._context_mask = np.zeros(n, dtype=bool)
             self._context_mask[list(self.config.context_sips)] = True
         self._kinds = frozenset(self.config.event_kinds)
-        self._context_cache = {}  # (context bit mask, sip) -> context tuple; pure, never reset
+        # (context bit mask, sip) -> context tuple; pure, never reset
+        self._context_cache: dict[int, tuple[int, ...]] = {}
         self.reset()
 
     @property
-    def n_sips(self):
+    def n_sips(self) -> int:
         return len(self.sips)
 
     @property
-    def names(self):
+    def names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.sips)
 
-    def index(self, sip):
+    def index(self, sip: int | np.integer | str) -> int:
         """The index of a SIP given as an int, ``'s<k>'`` or its name (e.g. ``'object_centre'``).
 
         >>> from explauto_bimanual.environments import BimanualTorso
@@ -325,7 +367,7 @@ class SIPSensor:
                          % (sip, n - 1, n - 1, ", ".join(self.names)))
 
     # ------------------------------------------------------------------ state
-    def reset(self):
+    def reset(self) -> None:
         """Forget the history (velocities restart from zero, haptics to 0, detectors re-armed)."""
         n = self.n_sips
         lag = self.config.velocity_lag
@@ -340,17 +382,17 @@ class SIPSensor:
         self._hap_age = np.zeros(n)
         self._moving = np.zeros(n, dtype=bool)
         self._touching = np.zeros(n, dtype=bool)
-        self.object_pose = None
-        self.events = ()
+        self.object_pose: np.ndarray | None = None
+        self.events: Sequence[Event] = ()
 
-    def get_state(self):
+    def get_state(self) -> dict[str, np.ndarray]:
         """Arrays describing the sensor state (for snapshots and checkpoints)."""
         return {"history": self._history.copy(), "count": np.array(self._count), "positions": self.positions.copy(),
                 "velocities": self.velocities.copy(), "haptics": self.haptics.copy(), "moving": self._moving.copy(),
                 "touching": self._touching.copy(), "hap_value": self._hap_value.copy(), "hap_age": self._hap_age.copy(),
                 "object_pose": np.full(3, np.nan) if self.object_pose is None else self.object_pose.copy()}
 
-    def set_state(self, state):
+    def set_state(self, state: Mapping[str, npt.ArrayLike]) -> None:
         """Restore :meth:`get_state`'s output; shapes and values are checked first (states come from files too)."""
         current = {"history": self._history, "positions": self.positions, "velocities": self.velocities,
                    "haptics": self.haptics, "hap_value": self._hap_value, "hap_age": self._hap_age,
@@ -376,7 +418,7 @@ class SIPSensor:
         self.events = ()
 
     # ------------------------------------------------------------------ geometry
-    def sip_positions(self, poses):
+    def sip_positions(self, poses: np.ndarray) -> np.ndarray:
         """SIP positions for body poses ``(..., n_bodies, 3)`` -> ``(..., n_sips, 2)``."""
         p = poses[..., self._bodies, :]
         angle = np.where(self._rotates, p[..., 2], 0.0)
@@ -387,7 +429,8 @@ class SIPSensor:
         return np.stack([x, y], axis=-1)
 
     # ------------------------------------------------------------------ processing
-    def process(self, steps, poses, contacts):
+    def process(self, steps: npt.ArrayLike, poses: np.ndarray,
+                contacts: ContactBlock | Iterable[StepContacts]) -> Trajectory:
         """Advance the sensor over a block of ``T`` world steps.
 
         Parameters
@@ -466,7 +509,7 @@ class SIPSensor:
         object_poses = None if self.object_body is None else _frozen(poses[:, self.object_body, :])
         moving = _hysteresis(speed, cfg.speed_on, cfg.speed_off, self._moving, first_valid)
         touching = _hysteresis(hap, cfg.haptic_on, cfg.haptic_off, self._touching, 0)
-        events = ()
+        events: Sequence[Event] = ()
         if moving is not None or touching is not None:
             events = self._events(steps, pos, vel, speed, hap, object_poses,
                                   moving if moving is not None else np.broadcast_to(self._moving, (T, n)),
@@ -488,12 +531,13 @@ class SIPSensor:
         self.events = events
         return Trajectory(_frozen(np.asarray(steps)), _frozen(poses), pos, vel, hap, events)
 
-    def _events(self, steps, pos, vel, speed, hap, object_poses, moving, touching):
+    def _events(self, steps: npt.ArrayLike, pos: np.ndarray, vel: np.ndarray, speed: np.ndarray, hap: np.ndarray,
+                object_poses: np.ndarray | None, moving: np.ndarray, touching: np.ndarray) -> Sequence[Event]:
         cfg = self.config
         prev_m = np.concatenate([self._moving[None, :], moving[:-1]])
         prev_t = np.concatenate([self._touching[None, :], touching[:-1]])
         kinds = self._kinds
-        changes = []
+        changes: list[tuple[str, np.ndarray]] = []
         if "speed_up" in kinds:
             changes.append(("speed_up", moving & ~prev_m))
         if "speed_down" in kinds:
@@ -502,7 +546,9 @@ class SIPSensor:
             changes.append(("touch", touching & ~prev_t))
         if "release" in kinds:
             changes.append(("release", ~touching & prev_t))
-        ts_parts, idx_parts, ord_parts = [], [], []
+        ts_parts: list[np.ndarray] = []
+        idx_parts: list[np.ndarray] = []
+        ord_parts: list[np.ndarray] = []
         for order, (_, mask) in enumerate(changes):
             ts, idx = np.nonzero(mask)
             if len(ts):
@@ -522,17 +568,17 @@ class SIPSensor:
                           tuple(kind for kind, _ in changes), self._context_cache, n,
                           (pos, vel, hap, object_poses))  # read-only arrays; events read their rows lazily
 
-    def observation(self):
+    def observation(self) -> Observation:
         """The current :class:`Observation` (copies)."""
         return Observation(self.positions.copy(), self.velocities.copy(), self.haptics.copy(),
                            None if self.object_pose is None else self.object_pose.copy(), tuple(self.events),
                            self.names)
 
 
-_DECAY_TABLES = {}
+_DECAY_TABLES: dict[float, np.ndarray] = {}
 
 
-def _decay_factors(decay, age):
+def _decay_factors(decay: float, age: np.ndarray) -> np.ndarray:
     """``decay ** -age`` for integral ``age >= 0``, through a table of the same ``np.power`` values.
 
     Bit-identical to ``np.power(decay, -age)`` (the table holds that function's
@@ -554,12 +600,12 @@ def _decay_factors(decay, age):
     return np.power(decay, -age)
 
 
-def _frozen(a):
+def _frozen(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
 
 
-def _hysteresis(x, on, off, initial, first_valid):
+def _hysteresis(x: np.ndarray, on: float, off: float, initial: np.ndarray, first_valid: int) -> np.ndarray | None:
     """State per (t, i): becomes True where x >= on, False where x < off, else keeps the previous value.
 
     Rows before ``first_valid`` keep the previous state. Returns None when no

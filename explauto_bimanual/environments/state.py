@@ -45,7 +45,8 @@ class WorldState:
                 or steps < 0:
             raise ValueError("WorldState.from_arrays: poses, velocities and motor rates must be finite and steps a "
                              "non-negative int. Got steps %r." % (steps,))
-        return cls(*state, int(steps), extra)
+        poses, velocities, motor_rates = state
+        return cls(poses, velocities, motor_rates, int(steps), extra)
 
     def equals(self, other: WorldState) -> bool:
         """Bit-for-bit equality."""

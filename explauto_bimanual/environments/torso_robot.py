@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -87,7 +87,7 @@ class SettlingRule:
     decision is the exact sum's.
     """
 
-    def __init__(self, joint_angles: Callable[[], np.ndarray], groups: Sequence[Sequence[int]],
+    def __init__(self, joint_angles: Callable[[], np.ndarray], groups: Sequence[Iterable[int]],
                  targets: Sequence[Sequence[float]], control: ControlConfig) -> None:
         self._angles = joint_angles
         self._groups = [[int(j) for j in g] for g in groups]
@@ -199,8 +199,8 @@ class BimanualTorso(Robot):
             start += arm.n_joints
         self.arm_sips = tuple(range(len(sips)))
         if w.has_object:
-            oi = w.object_index
-            spec = w.object_spec
+            oi, spec = w.object_index, w.object_spec
+            assert oi is not None and spec is not None  # has_object
             sips.append(SIPSpec("object_centre", oi, (0.0, 0.0), True, "object"))
             sips.append(SIPSpec("object_marker", oi, spec.marker, spec.marker_rotates, "object"))
         self.object_sips = tuple(range(len(self.arm_sips), len(sips)))

@@ -164,7 +164,7 @@ class TorsoWorld(PhysicsWorld):
                 else:
                     shape.filter = pymunk.ShapeFilter(categories=CAT_ARM)
                 self._add_shape(shape, "arm", body)
-                anchor_prev = tuple(base) if prev is static else (0.0, prev_len / 2)
+                anchor_prev = (base[0], base[1]) if prev is static else (0.0, prev_len / 2)
                 pivot = pymunk.PivotJoint(prev, body, anchor_prev, (0.0, -length / 2))
                 limit = pymunk.RotaryLimitJoint(prev, body, arm.joint_mins[i], arm.joint_maxs[i])
                 motor = pymunk.SimpleMotor(prev, body, 0.0)

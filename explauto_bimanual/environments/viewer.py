@@ -32,11 +32,21 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+import types
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from explauto_bimanual._io import _umask
 from explauto_bimanual._validation import check_int, check_real
+
+if TYPE_CHECKING:
+    import pygame
+
+    from .robot import Robot
+    from .sensing import Trajectory
 
 __all__ = ["LiveViewer", "ViewerUnavailableError", "pygame_available"]
 
@@ -51,7 +61,7 @@ _BACKGROUND = (250, 250, 247)
 _OFFSCREEN_DRIVERS = ("offscreen", "dummy")  # SDL video drivers that open no window
 
 
-def pygame_available():
+def pygame_available() -> bool:
     """True when pygame can be imported (the ``viewer`` extra is installed)."""
     try:
         import pygame  # noqa: F401
@@ -60,7 +70,7 @@ def pygame_available():
     return True
 
 
-def _import_pygame():
+def _import_pygame() -> types.ModuleType:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     try:
         import pygame
@@ -94,8 +104,9 @@ class LiveViewer:
         Window caption.
     """
 
-    def __init__(self, robot, *, size=(640, 640), limits=(-3.3, 3.3, -1.3, 5.3), every=5, real_time=1.0,
-                 velocity_scale=0.5, headless=False, title="explauto-bimanual"):
+    def __init__(self, robot: Robot, *, size: tuple[int, int] = (640, 640),
+                 limits: Sequence[float] = (-3.3, 3.3, -1.3, 5.3), every: int = 5, real_time: float | None = 1.0,
+                 velocity_scale: float = 0.5, headless: bool = False, title: str = "explauto-bimanual") -> None:
         owner = "LiveViewer"
         if not (hasattr(robot, "add_listener") and hasattr(robot, "world") and hasattr(robot, "sensor")):
             raise TypeError("The 'robot' parameter of LiveViewer must be a BimanualTorso or MobilePusher. "
@@ -122,6 +133,7 @@ class LiveViewer:
         self.closed = False
         self._pg = _import_pygame()
         pg = self._pg
+        self._screen: pygame.Surface
         if self.headless:  # a plain surface: no display, no video driver needed
             self._screen = pg.Surface(self.size)
         else:
@@ -141,7 +153,7 @@ class LiveViewer:
         self._geometry = robot.world.geometry()
         self._groups = [s.group for s in robot.sensor.sips]
         self._dt = robot.world.dt
-        self._last_frame = None
+        self._last_frame: float | None = None
         # scale: the same factor on both axes (equal aspect), world y up
         xmin, xmax, ymin, ymax = self.limits
         self._scale = min(w / (xmax - xmin), h / (ymax - ymin))
@@ -151,13 +163,13 @@ class LiveViewer:
         self.draw(robot.world.body_poses(), obs.positions, obs.velocities, obs.haptics)
 
     # ------------------------------------------------------------------ lifecycle
-    def __enter__(self):
+    def __enter__(self) -> LiveViewer:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def close(self):
+    def close(self) -> None:
         """Stop listening to the robot and close the window (idempotent)."""
         if self.closed:
             return
@@ -170,13 +182,14 @@ class LiveViewer:
             self._pg.display.quit()
 
     # ------------------------------------------------------------------ drawing
-    def _to_screen(self, xy):
+    def _to_screen(self, xy: npt.ArrayLike) -> np.ndarray:
         xy = np.asarray(xy, dtype=float)
         ox, oy = self._origin
         s = self._scale
         return np.stack([ox + s * xy[..., 0], oy - s * xy[..., 1]], axis=-1)
 
-    def draw(self, poses, positions=None, velocities=None, haptics=None):
+    def draw(self, poses: npt.ArrayLike, positions: npt.ArrayLike | None = None,
+             velocities: npt.ArrayLike | None = None, haptics: npt.ArrayLike | None = None) -> pygame.Surface:
         """Draw one frame: body ``poses`` (n_bodies, 3) and optional SIP signals; returns the surface."""
         pg = self._pg
         screen = self._screen
@@ -220,7 +233,7 @@ class LiveViewer:
             pg.display.flip()
         return screen
 
-    def _on_block(self, trajectory):
+    def _on_block(self, trajectory: Trajectory | None) -> None:
         if self.closed or trajectory is None or not len(trajectory.steps):
             return
         pg = self._pg
@@ -234,7 +247,7 @@ class LiveViewer:
                       trajectory.haptics[i])
             self._pace()
 
-    def _pace(self):
+    def _pace(self) -> None:
         if self.real_time is None:
             return
         period = self.every * self._dt / self.real_time
@@ -246,11 +259,11 @@ class LiveViewer:
                 now += wait
         self._last_frame = now
 
-    def pixels(self):
+    def pixels(self) -> np.ndarray:
         """The current frame as an (height, width, 3) uint8 array (copy)."""
         return np.transpose(self._pg.surfarray.array3d(self._screen), (1, 0, 2)).copy()
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike[str]) -> str:
         """Write the current frame as a PNG (atomically)."""
         path = os.fspath(path)
         if not path.lower().endswith(".png"):

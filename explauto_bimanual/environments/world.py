@@ -73,7 +73,8 @@ class PhysicsWorld:
         self.dt = check_real(dt, "dt", low=0.0, low_inclusive=False, high=0.1, owner=owner)
         self.n_substeps = check_int(n_substeps, "n_substeps", low=1, high=1000, owner=owner)
         self.iterations = check_int(iterations, "iterations", low=1, high=10000, owner=owner)
-        self.gravity = tuple(float(v) for v in check_array(gravity, "gravity", shape=(2,), owner=owner))
+        gx, gy = check_array(gravity, "gravity", shape=(2,), owner=owner)
+        self.gravity = (float(gx), float(gy))
         if np.hypot(*self.gravity) > MAX_GRAVITY:
             raise ValueError("The 'gravity' parameter of %s must have a norm of at most %g (the original's is "
                              "0.001). Got %r instead." % (owner, MAX_GRAVITY, self.gravity))
@@ -155,11 +156,11 @@ class PhysicsWorld:
         if self.object_spec is not None:
             body = self._new_body("object", self.object_damping, self.angular_damping)
             set_pose(body, self._initial_object_pose)
-            shape = _object_shape(body, self.object_spec)
-            shape.density = self.object_spec.density
-            shape.friction = self.friction
-            shape.filter = pymunk.ShapeFilter(categories=CAT_OBJECT)
-            self._add_shape(shape, "object", body)
+            obj_shape = _object_shape(body, self.object_spec)
+            obj_shape.density = self.object_spec.density
+            obj_shape.friction = self.friction
+            obj_shape.filter = pymunk.ShapeFilter(categories=CAT_OBJECT)
+            self._add_shape(obj_shape, "object", body)
             self._object_body = body
         self._building_names = False
         self._lin_factor = np.array(self._lin_factor)
@@ -396,7 +397,7 @@ class PhysicsWorld:
         self._build(snapshot)
 
 
-def check_in_arena(pose: Sequence[float], name: str, owner: str) -> None:
+def check_in_arena(pose: Sequence[float] | np.ndarray, name: str, owner: str) -> None:
     """Raise ``ValueError`` unless ``pose``'s (x, y) lies strictly inside the arena."""
     xmin, xmax, ymin, ymax = ARENA
     x, y = pose[0], pose[1]
@@ -426,4 +427,6 @@ def box_shape(body: pymunk.Body, half: Sequence[float], centre: Sequence[float] 
 def _object_shape(body: pymunk.Body, spec: ObjectSpec) -> pymunk.Shape:
     if spec.kind == "circle":
         return pymunk.Circle(body, spec.size)
-    return pymunk.Poly(body, spec.vertices())
+    vertices = spec.vertices()
+    assert vertices is not None  # every kind but the circle is a polygon
+    return pymunk.Poly(body, vertices)
