@@ -30,7 +30,7 @@ editing or copying its files:
   which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
-  ``from_file`` (a safe npz format instead of pickle), ``ExperimentPool.settings``
+  ``from_file`` (npz + JSON instead of pickle, from :mod:`explauto_bimanual.logs`), ``ExperimentPool.settings``
   (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug, now
   vectorised), and explauto's ``pool._f`` worker (default testcases, see E2).
 * **Integer halving**: seven methods of explauto's ``mdmsds`` context mode use
@@ -74,7 +74,6 @@ __all__ = [
     "check_explauto_version",
     "check_python",
     "is_applied",
-    "log_topic_arrays",
 ]
 
 #: The only explauto release this layer knows how to repair.
@@ -415,145 +414,6 @@ def _pool_worker(args):
     return xp.log
 
 
-_LOG_FORMAT = "explauto-bimanual/experiment-log"
-_LOG_VERSION = 1
-
-
-def log_topic_arrays(log):
-    """An ExperimentLog's topics as ``({'topic:<name>': float array}, {name: nested lists})``.
-
-    Topics whose messages stack into one float array go to the first dict, the
-    others (ragged) to the second, JSON-able. Used by ``ExperimentLog.save`` and
-    by experiment checkpoints.
-    """
-    arrays, ragged = {}, {}
-    for topic, messages in log._logs.items():
-        try:
-            arr = numpy.asarray(messages, dtype=float)
-            if arr.dtype == object:
-                raise ValueError
-            arrays["topic:" + topic] = arr
-        except (ValueError, TypeError):
-            ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
-    return arrays, ragged
-
-
-def _log_save(self, filename, mode="npz"):
-    """Save this ExperimentLog to ``filename`` (npz arrays + JSON metadata).
-
-    Replaces explauto's text-mode pickle (broken on Python 3, and unsafe to
-    load). The write is atomic. ``mode`` must be ``'npz'``.
-    """
-    from explauto_bimanual._io import save_npz
-
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.save must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
-    arrays, ragged = log_topic_arrays(self)
-    conf = self.conf
-    meta = {
-        "conf": None
-        if conf is None
-        else {k: numpy.asarray(getattr(conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins", "s_maxs")},
-        "expl_dims": [int(d) for d in self.expl_dims],
-        "inf_dims": [int(d) for d in self.inf_dims],
-        "counts": {k: int(v) for k, v in self.counts.items()},
-        "eval_errors": [numpy.asarray(e, dtype=float).tolist() for e in self.eval_errors],
-        "eval_at": [int(t) for t in getattr(self, "eval_at", [])] if hasattr(self, "eval_at") else None,
-        "n_purge": int(self.n_purge),
-        "ragged_topics": ragged,
-        "topics": sorted(self._logs),
-    }
-    save_npz(filename, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
-
-
-def checked_log_contents(arrays, topics, ragged, counts, eval_errors, eval_at, n_purge, widths):
-    """A saved log's contents, checked: ``(logs, counts, eval_errors, eval_at)``; ValueError if inconsistent.
-
-    ``widths`` maps topics to their message width (``choice``, ``inference``,
-    ``motor``, ``sensori``). Values are not checked for finiteness: logs are
-    records, and NaN marks e.g. a step without a goal.
-    """
-    if not (isinstance(topics, list) and all(isinstance(t, str) for t in topics) and isinstance(ragged, dict)):
-        raise ValueError("'topics' must be a list of names and 'ragged_topics' a JSON object")
-    if not (isinstance(counts, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
-                                             for v in counts.values())):
-        raise ValueError("'counts' must map topics to non-negative ints")
-    if isinstance(n_purge, bool) or not isinstance(n_purge, int) or n_purge < 0:
-        raise ValueError("'n_purge' must be a non-negative int")
-    unlisted = sorted(k for k in arrays if not k.startswith("topic:") or k[6:] not in topics or k[6:] in ragged)
-    if unlisted or not set(ragged) <= set(topics):
-        raise ValueError("arrays %s (or ragged topics) are not among the listed topics" % unlisted[:5])
-    logs = {}
-    for topic in topics:
-        if topic in ragged:
-            if not isinstance(ragged[topic], list):
-                raise ValueError("ragged topic %.100r must be a list of messages" % topic)
-            messages = [numpy.asarray(m, dtype=float) for m in ragged[topic]]
-        else:
-            arr = arrays.get("topic:" + topic)
-            if arr is None or arr.ndim < 1:
-                raise ValueError("topic %.100r has no array of messages" % topic)
-            if topic in widths and (arr.ndim != 2 or arr.shape[1] != widths[topic]):
-                raise ValueError("topic %r must hold (n, %d) messages; got shape %s" % (topic, widths[topic],
-                                                                                        arr.shape))
-            messages = list(arr.astype(float))
-        # messages added since the last purge (explauto's add counts each): all of them if never purged
-        if len(messages) > counts.get(topic, 0) or (n_purge == 0 and len(messages) != counts.get(topic, 0)):
-            raise ValueError("topic %.100r holds %d messages but its count is %.20r"
-                             % (topic, len(messages), counts.get(topic)))
-        logs[topic] = messages
-    if not (isinstance(eval_errors, list) and all(isinstance(e, list) for e in eval_errors)):
-        raise ValueError("'eval_errors' must be a list of lists of errors")
-    eval_errors = [[float(v) for v in e] for e in eval_errors]
-    if eval_at is not None and not (isinstance(eval_at, list) and all(
-            isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in eval_at)):
-        raise ValueError("'eval_at' must be a list of non-negative ints")
-    return logs, counts, eval_errors, eval_at
-
-
-def log_widths(conf, expl_dims, inf_dims):
-    """Message widths of explauto's standard log topics."""
-    widths = {"choice": len(expl_dims), "inference": len(inf_dims)}
-    if conf is not None:
-        widths.update(motor=conf.m_ndims, sensori=conf.s_ndims)
-    return widths
-
-
-def _log_from_file(cls, filename, mode="npz"):
-    """Load an ExperimentLog written by :meth:`ExperimentLog.save` (contents checked first)."""
-    from explauto_bimanual._io import conf_from_meta, file_contents, load_npz
-
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.from_file must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
-    arrays, meta = load_npz(filename, fmt=_LOG_FORMAT, version=_LOG_VERSION)
-    with file_contents(filename, "ExperimentLog file"):
-        c = meta["conf"]
-        conf = None if c is None else conf_from_meta(c, filename)
-        dims = meta["expl_dims"], meta["inf_dims"]
-        if not all(isinstance(d, list) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in d)
-                   for d in dims):
-            raise ValueError("expl_dims and inf_dims must be lists of non-negative ints")
-        n_purge = meta["n_purge"]
-        logs, counts, eval_errors, eval_at = checked_log_contents(
-            arrays, meta["topics"], meta["ragged_topics"], meta["counts"], meta["eval_errors"], meta["eval_at"],
-            n_purge, log_widths(conf, *dims))
-        log = cls(conf, *dims)
-    log._logs.clear()
-    log._logs.update(logs)
-    log.counts.update(counts)
-    log.eval_errors = eval_errors
-    if eval_at is not None:
-        log.eval_at = eval_at
-    log.n_purge = n_purge
-    return log
-
-
 def _wrap_bfgs_init(original):
     def __init__(self, *args, **kwargs):
         original(self, *args, **kwargs)
@@ -654,6 +514,8 @@ def _patch_methods():
     from explauto.interest_model.gmm_progress import GmmInterest
     from explauto.sensorimotor_model.non_parametric import NonParametric
 
+    from explauto_bimanual import logs
+
     _floor_halving(ContextEnvironment, "random_dm", 1)
     _floor_halving(ContextEnvironment, "compute_sensori_effect", 2)
     _floor_halving(Agent, "choose", 6)
@@ -665,8 +527,8 @@ def _patch_methods():
     GmmInterest.sample = _gmm_interest_sample
     DiscreteProgress.sample_given_context = _discrete_progress_sample_given_context
     log_module.density_image = _density_image
-    ExperimentLog.save = _log_save
-    ExperimentLog.from_file = classmethod(_log_from_file)
+    ExperimentLog.save = logs.save_log
+    ExperimentLog.from_file = classmethod(logs.load_log)
     ExperimentPool.settings = property(_pool_settings, doc=_pool_settings.__doc__)
     pool_module._f = _pool_worker
 

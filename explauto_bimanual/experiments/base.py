@@ -26,19 +26,25 @@ resumed run, or the run that wrote it, differ from one without checkpoints.
 
 Subclasses implement ``_iteration()`` (one step of the algorithm),
 ``_evaluate()`` (a list of per-test errors) and ``_components()`` (the
-stateful parts), and keep their constructor arguments JSON-serialisable.
+stateful parts). Their configuration is their constructor's signature: each
+parameter is kept as the attribute of its name (or one :attr:`~BimanualExperiment.param_attributes`
+names), :meth:`~BimanualExperiment.get_params` reads them as scikit-learn does, and
+``config.json`` holds them as JSON, so a new parameter is saved and resumed with
+no other code; a folder written before a parameter existed resumes with its default.
 """
 
 from __future__ import annotations
 
 import contextlib
 import glob
+import inspect
 import json
 import os
 import re
 import sys
 import threading
 import warnings
+from typing import Any
 
 import numpy as np
 from explauto.agent.agent import Agent
@@ -54,7 +60,7 @@ from explauto_bimanual._validation import (
     rng_state,
     set_rng_state,
 )
-from explauto_bimanual.compat import checked_log_contents, log_topic_arrays, log_widths
+from explauto_bimanual.logs import log_state, restore_log
 
 __all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "ExperimentConfigError"]
 
@@ -74,7 +80,7 @@ class CheckpointWarning(RuntimeWarning):
     """:meth:`BimanualExperiment.resume` used another checkpoint than ``latest.json`` names (it says why)."""
 
 
-def check_seed(random_state, owner):
+def check_seed(random_state: int | None, owner: str) -> int | None:
     """Experiments are reproducible from an int seed (None: a fresh seed from numpy's global generator)."""
     if random_state is not None and (isinstance(random_state, bool) or not isinstance(random_state, (int, np.integer))
                                      or random_state < 0):
@@ -118,18 +124,29 @@ class BimanualExperiment(Experiment):
     #: algorithms with episodes put them at their ends.
     canonical_every = 10
 
-    def _setup_common(self, config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
-                      th_error):
+    #: Constructor parameters that are not part of the experiment's identity: left out of :meth:`get_params`
+    #: and ``config.json`` (:meth:`resume` passes them itself).
+    runtime_params: tuple[str, ...] = ("progress", "checkpoint_dir")
+    #: Constructor parameters held by an attribute of another name, ``{parameter: attribute}`` (every other
+    #: parameter is the attribute of its own name).
+    param_attributes: dict[str, str] = {}
+    #: The constructor parameter holding the error under which :meth:`run` stops.
+    stop_parameter: str = "th_error"
+
+    def _setup_common(self, env: Any, agent: Any, random_state: int | None, progress: bool | None,
+                      checkpoint_dir: str | os.PathLike | None, checkpoint_every: int, stop_error: float | None
+                      ) -> None:
+        """Set the parameters every experiment has and explauto's ``Experiment`` state (called by ``__init__``)."""
         owner = type(self).__name__
         if random_state is not None and not isinstance(random_state, (int, np.integer)):
             raise TypeError("The 'random_state' parameter of %s must be an int or None (experiments are "
                             "reproducible from their seed). Got %r instead." % (owner, random_state))
-        self.config = dict(config)
-        self.random_state = random_state
+        self.random_state = None if random_state is None else int(random_state)
         self.rng = check_random_state(random_state, owner=owner)
         self.progress = progress
         self.checkpoint_every = check_int(checkpoint_every, "checkpoint_every", low=0, high=10**9, owner=owner)
-        self.th_error = None if th_error is None else check_real(th_error, "th_error", low=0.0, owner=owner)
+        setattr(self, self.stop_parameter, None if stop_error is None else check_real(
+            stop_error, self.stop_parameter, low=0.0, owner=owner))
         self.checkpoint_dir = None if checkpoint_dir is None else os.fspath(checkpoint_dir)
         Experiment.__init__(self, env, agent)
         self.evaluation = None
@@ -139,6 +156,59 @@ class BimanualExperiment(Experiment):
         if self.checkpoint_dir is not None and self.checkpoint_every and random_state is None:
             raise ExperimentConfigError("%s: checkpointing needs an int 'random_state' (resume must replay the run)"
                                         % owner)
+
+    # ------------------------------------------------------------------ parameters
+    @classmethod
+    def param_names(cls) -> list[str]:
+        """The constructor's parameter names, in order, without :attr:`runtime_params`."""
+        names = []
+        for p in list(inspect.signature(cls.__init__).parameters.values())[1:]:
+            if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                raise TypeError("%s.__init__ must name each of its parameters (get_params reads them from its "
+                                "signature); it has %s" % (cls.__name__, p))
+            if p.name not in cls.runtime_params:
+                names.append(p.name)
+        return names
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor's parameters as this experiment holds them (as scikit-learn's ``get_params``).
+
+        Each is read from the attribute of its name (or the one :attr:`param_attributes`
+        maps it to), so ``type(xp)(**xp.get_params())`` builds the same experiment;
+        ``config.json`` of a checkpoint directory holds them as JSON.
+        """
+        params = {}
+        for name in self.param_names():
+            attribute = self.param_attributes.get(name, name)
+            try:
+                params[name] = getattr(self, attribute)
+            except AttributeError:
+                raise AttributeError("%s.get_params: the constructor parameter %r is not stored as the attribute %r"
+                                     % (type(self).__name__, name, attribute)) from None
+        return params
+
+    @classmethod
+    def _with_defaults(cls, config: dict[str, Any]) -> dict[str, Any]:
+        """A JSON config with the parameters it lacks at their defaults (a folder written before they existed)."""
+        defaults = {}
+        for name, p in inspect.signature(cls.__init__).parameters.items():
+            if name in cls.param_names() and p.default is not p.empty:
+                try:
+                    defaults[name] = json.loads(json.dumps(p.default))
+                except (TypeError, ValueError):
+                    continue
+        return {**defaults, **config}
+
+    @classmethod
+    def _same_document(cls, a: dict[str, Any], b: dict[str, Any]) -> bool:
+        """Whether two ``config.json`` documents describe the same experiment."""
+        if not (isinstance(a, dict) and isinstance(b, dict)):
+            return False
+        if {k: v for k, v in a.items() if k != "config"} != {k: v for k, v in b.items() if k != "config"}:
+            return False
+        if not (isinstance(a.get("config"), dict) and isinstance(b.get("config"), dict)):
+            return False
+        return cls._with_defaults(a["config"]) == cls._with_defaults(b["config"])
 
     # ------------------------------------------------------------------ explauto API
     def evaluate_at(self, eval_at, testcases=None, mode=None):
@@ -204,8 +274,8 @@ class BimanualExperiment(Experiment):
                     bar.set_postfix(error="%.3f" % np.mean(self.log.eval_errors[-1]), refresh=False)
                 if self.checkpoint_dir and self.checkpoint_every and self._checkpoint_due(self.current_step):
                     self.checkpoint()
-                if self.th_error is not None and self.log.eval_errors and \
-                        np.mean(self.log.eval_errors[-1]) < self.th_error:
+                stop_error = getattr(self, self.stop_parameter)
+                if stop_error is not None and self.log.eval_errors and np.mean(self.log.eval_errors[-1]) < stop_error:
                     self.stopped_reason = "th_error"
                     break
         self._running.clear()
@@ -265,8 +335,17 @@ class BimanualExperiment(Experiment):
         env.emit("sensori", np.array(sensori, dtype=float))
 
     # ------------------------------------------------------------------ checkpoints
-    def _config_document(self):
-        return {"kind": self.kind, "class": type(self).__name__, "config": self.config}
+    def _config_document(self) -> dict[str, Any]:
+        """``config.json``'s contents: the experiment's kind, class and :meth:`get_params` as JSON."""
+        config = {}
+        for name, value in self.get_params().items():
+            try:
+                config[name] = json.loads(json.dumps(value))
+            except (TypeError, ValueError):
+                raise ExperimentConfigError("%s cannot write checkpoints: its parameter %r is %.100r, not a JSON "
+                                            "value (resume rebuilds the experiment from config.json)"
+                                            % (type(self).__name__, name, value)) from None
+        return {"kind": self.kind, "class": type(self).__name__, "config": config}
 
     def _prepare_checkpoint_dir(self):
         d = self.checkpoint_dir
@@ -277,7 +356,7 @@ class BimanualExperiment(Experiment):
         doc = self._config_document()
         if os.path.exists(path):
             existing = load_json(path, what="a checkpoint configuration (config.json)")
-            if existing != json.loads(json.dumps(doc)):
+            if not self._same_document(existing, doc):
                 raise CheckpointError("checkpoint directory %r holds another configuration (%s %s); refusing to "
                                       "write there" % (d, existing.get("class"), existing.get("config")))
             if self.current_step == 0 and self._checkpoints():
@@ -301,7 +380,7 @@ class BimanualExperiment(Experiment):
         meta["current_step"] = self.current_step
         meta["rng"] = rng_state(self.rng)
         meta["extra"] = self._extra_state()
-        log_arrays, log_meta = _log_state(self.log)
+        log_arrays, log_meta = log_state(self.log)
         arrays.update({"log/" + k: v for k, v in log_arrays.items()})
         meta["log"] = log_meta
         return arrays, meta
@@ -331,7 +410,7 @@ class BimanualExperiment(Experiment):
         self.current_step = int(meta["current_step"])
         set_rng_state(self.rng, meta["rng"], "rng", owner)
         self._load_extra_state(meta["extra"])
-        _load_log(self.log, {k[4:]: v for k, v in arrays.items() if k.startswith("log/")}, meta["log"])
+        restore_log(self.log, {k[4:]: v for k, v in arrays.items() if k.startswith("log/")}, meta["log"])
 
     def _extra_state(self):
         return {}
@@ -412,7 +491,7 @@ class BimanualExperiment(Experiment):
             xp = build()
             try:
                 arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
-                if meta.get("config_document", doc) != doc:
+                if not target._same_document(meta.get("config_document", doc), doc):
                     raise FileFormatError("%r was written by another configuration than %r holds (%.200r)"
                                           % (path, cfg_path, meta.get("config_document")))
                 with file_contents(path, "checkpoint"):
@@ -451,36 +530,12 @@ def _latest_checkpoint(d):
 _EXPERIMENTS = {}
 
 
-def register_experiment(cls):
+def register_experiment(cls: type[BimanualExperiment]) -> type[BimanualExperiment]:
     """Make ``cls`` resumable by name from a checkpoint directory."""
     _EXPERIMENTS[cls.__name__] = cls
     return cls
 
 
-def make_agent(conf, sm_model, im_model):
+def make_agent(conf: Any, sm_model: Any, im_model: Any) -> Agent:
     """An explauto Agent holding the experiment's main models (for explauto's logs and tools)."""
     return Agent(conf, sm_model, im_model)
-
-
-def _log_state(log):
-    arrays, ragged = log_topic_arrays(log)
-    meta = {"counts": {k: int(v) for k, v in log.counts.items()},
-            "eval_errors": [[float(e) for e in errs] for errs in log.eval_errors],
-            "eval_at": [int(t) for t in getattr(log, "eval_at", [])],
-            "topics": sorted(log._logs), "ragged": ragged}
-    return arrays, meta
-
-
-def _load_log(log, arrays, meta):
-    logs, counts, eval_errors, eval_at = checked_log_contents(
-        arrays, meta["topics"], meta["ragged"], meta["counts"], meta["eval_errors"], meta["eval_at"], log.n_purge,
-        log_widths(log.conf, log.expl_dims, log.inf_dims))
-    if eval_at is None:
-        raise ValueError("the log's 'eval_at' must be a list of steps. Got None instead.")
-    log._logs.clear()
-    log._logs.update(logs)
-    log.counts.clear()
-    log.counts.update(counts)
-    log.eval_errors = eval_errors
-    log.eval_at = eval_at
-

@@ -118,13 +118,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
                 raise ExperimentConfigError("%s in %r arm mode needs delta_maps for %s. Got %s."
                                             % (owner, self.arm_mode, sorted(needed), sorted(delta_maps)))
         im_name, im_conf = tuple(interest_model)
-        config = dict(obj=obj, arm_mode=arm_mode, hand_control=hand_control, context=context,
-                      delta_maps=delta_maps, pretrain_iterations=pretrain_iterations,
-                      trials_per_episode=trials_per_episode, goal_limit=goal_limit, alpha_limit=alpha_limit,
-                      eval_magnitude=eval_magnitude, update_threshold=update_threshold,
-                      interest_model=[im_name, im_conf], reacher_samples=reacher_samples, normalize=bool(normalize),
-                      n_neighbors=n_neighbors, eval_every=eval_every,
-                      random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
+        self.delta_maps, self.interest_model = delta_maps, (im_name, im_conf)
+        self.reacher_samples, self.normalize, self.n_neighbors = reacher_samples, bool(normalize), n_neighbors
         seeds = _spawn(check_random_state(random_state, owner=owner), 10)
         robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
         self._robot = robot
@@ -141,7 +136,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.delta_models = self._delta_models(delta_maps, seeds[4])
         agent = make_agent(conf, _NullModel(conf), self.im)
         env = _BimanualLogEnvironment(conf, robot)
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[5])
         self._trial = 0
         self._eval_state = self._fixed_grasp(seeds[6])

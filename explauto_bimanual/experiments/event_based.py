@@ -340,6 +340,7 @@ class EventBasedLearning(BimanualExperiment):
     """
 
     kind = "event_based_learning"
+    stop_parameter = "th_error_stop"  # `th_error` is the event learner's update threshold
 
     def __init__(self, obj="box", body="human", *, reaches_per_pose=4, reach_offset=0.3, targets=(6, 7),
                  actuators=None, triples_for=(6,), two_point=(6, 7), th_error=0.01, map_policy="causal",
@@ -349,16 +350,15 @@ class EventBasedLearning(BimanualExperiment):
         owner = "EventBasedLearning"
         check_seed(random_state, owner)
         check_choice(obj, "obj", ("box", "circle", "triangle"), owner=owner)
-        config = dict(obj=obj, body=body, reaches_per_pose=reaches_per_pose, reach_offset=reach_offset,
-                      targets=None if targets is None else list(targets),
-                      actuators=None if actuators is None else list(actuators), triples_for=list(triples_for),
-                      two_point=None if two_point is None else list(two_point),
-                      th_error=th_error, map_policy=map_policy,
-                      event_kinds=None if event_kinds is None else list(event_kinds), n_tests=n_tests,
-                      test_events=test_events,
-                      eval_every=eval_every, reacher_samples=reacher_samples, n_neighbors=n_neighbors,
-                      random_state=random_state,
-                      checkpoint_every=checkpoint_every, th_error_stop=th_error_stop)
+        self.obj, self.body = obj, body
+        # the event learner's parameters, as given (the learner holds them checked and completed)
+        self.targets = None if targets is None else tuple(targets)
+        self.actuators = None if actuators is None else tuple(actuators)
+        self.triples_for = tuple(triples_for)
+        self.two_point = None if two_point is None else tuple(two_point)
+        self.th_error, self.map_policy, self.n_neighbors = th_error, map_policy, n_neighbors
+        self.event_kinds = None if event_kinds is None else tuple(event_kinds)
+        self.reacher_samples = reacher_samples
         self.reaches_per_pose = check_int(reaches_per_pose, "reaches_per_pose", low=1, high=10**6, owner=owner)
         # rebuilt at the end of a pose (the next reach starts from a teleport), about every 10 reaches
         self.canonical_every = self.reaches_per_pose * -(-10 // self.reaches_per_pose)
@@ -376,7 +376,7 @@ class EventBasedLearning(BimanualExperiment):
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[2] % 2**31),
                          arm_reacher(robot, "right", reacher_samples, seeds[3] % 2**31))
         agent = make_agent(env.conf, _NullModel(env.conf), _NullInterest(env.conf.s_dims))
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
                            th_error_stop)
         self.rng = np.random.default_rng(seeds[4])
         self._arm = 0
@@ -406,7 +406,7 @@ class EventBasedLearning(BimanualExperiment):
 
     def _make_tests(self, seed):
         """Held-out (i, j, p_j, v_j, p_i, v_i) tuples from events of a separate play session."""
-        env = build_environment("bimanual_torso", "default", seed, obj=self.config["obj"], body=self.config["body"])
+        env = build_environment("bimanual_torso", "default", seed, obj=self.obj, body=self.body)
         robot = env.robot
         rng = np.random.default_rng(seed)
         tests = []

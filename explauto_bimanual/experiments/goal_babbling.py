@@ -90,6 +90,7 @@ class ContextGoalBabbling(BimanualExperiment):
 
     kind = "context_goal_babbling"
     canonical_every = 20  # an iteration is one delta command (~1.5 ms), a rebuild ~1 ms
+    param_attributes = {"evaluation": "evaluation_kind"}  # explauto's Experiment holds its Evaluation as `evaluation`
 
     def __init__(self, environment_config="delta", sensorimotor_model=("context_nn", "default"),
                  interest_model=("context_discretized_progress", "default"), *, p_abs=1 / 6, schedule="random",
@@ -100,11 +101,9 @@ class ContextGoalBabbling(BimanualExperiment):
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
         im_name, im_conf = tuple(interest_model)
-        config = dict(environment_config=environment_config, sensorimotor_model=[sm_name, sm_conf],
-                      interest_model=[im_name, im_conf], p_abs=p_abs, schedule=schedule,
-                      absolute_goals=absolute_goals, n_bootstrap=n_bootstrap, n_tests=n_tests, eval_every=eval_every,
-                      evaluation=evaluation, error=error, update_threshold=update_threshold, random_state=random_state,
-                      checkpoint_every=checkpoint_every, th_error=th_error)
+        self.environment_config = environment_config
+        self.sensorimotor_model, self.interest_model = (sm_name, sm_conf), (im_name, im_conf)
+        self.initial_absolute_map, self.initial_reachability = initial_absolute_map, initial_reachability
         self.p_abs = check_real(p_abs, "p_abs", low=0.0, high=1.0, owner=owner)
         self.schedule = check_choice(schedule, "schedule", ("random", "fixed"), owner=owner)
         self.absolute_goals = check_choice(absolute_goals, "absolute_goals", ("reachability", "uniform"), owner=owner)
@@ -139,11 +138,9 @@ class ContextGoalBabbling(BimanualExperiment):
         if initial_reachability is not None:
             for k in range(self.n_sips):
                 self.reach[k].grid = np.array(initial_reachability[k].grid, dtype=float)
-        if initial_absolute_map is not None or initial_reachability is not None:
-            config["initial_maps"] = True  # not JSON-serialisable: such a run cannot be resumed by name
         self.sm, self.im = sm, im
         agent = make_agent(env.conf, sm, im)
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[5])
         self._make_tests(seeds[6])
         self._bootstrapped = False
@@ -171,7 +168,7 @@ class ContextGoalBabbling(BimanualExperiment):
         Each test keeps the robot state at its posture, so evaluations start
         from exactly the same physical state.
         """
-        env = build_environment("bimanual_torso", self.config["environment_config"], seed)
+        env = build_environment("bimanual_torso", self.environment_config, seed)
         rng = np.random.default_rng(seed)
         lo, hi = env.conf.m_mins[: self.n_joints], env.conf.m_maxs[: self.n_joints]
         arm = None if env.arm == "both" else env.arm
@@ -390,9 +387,8 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
         im_name, im_conf = tuple(interest_model)
-        config = dict(environment_config=environment_config, sensorimotor_model=[sm_name, sm_conf],
-                      interest_model=[im_name, im_conf], n_tests=n_tests, eval_every=eval_every, error=error,
-                      random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
+        self.environment_config = environment_config
+        self.sensorimotor_model, self.interest_model = (sm_name, sm_conf), (im_name, im_conf)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**5, owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
@@ -405,7 +401,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.sm = build_sensorimotor_model(env.conf, sm_name, sm_conf, seeds[1])
         self.im = build_interest_model(env.conf, env.conf.s_dims, im_name, im_conf, seeds[2])
         agent = make_agent(env.conf, self.sm, self.im)
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[3])
         from explauto_bimanual.environments import testcases
 

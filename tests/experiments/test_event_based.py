@@ -92,7 +92,7 @@ def test_from_settings():
     xp = EventBasedLearning.from_settings(make_settings("bimanual_torso", "goal", "random", "context_nn",
                                                         environment_config="triangle"), random_state=0,
                                           eval_every=0, reacher_samples=500)
-    assert xp.config["obj"] == "triangle"
+    assert xp.get_params()["obj"] == "triangle"
     with pytest.raises(ExperimentConfigError, match="with an object"):
         EventBasedLearning.from_settings(make_settings("bimanual_torso", "goal", "random", "context_nn"))
     bbb = BehaviorBasedBabbling.from_settings(
