@@ -15,16 +15,25 @@ certain; the paper's normalised distance by default).
 * :func:`bimanual_gradient` -- the bimanual map's inverse over a grid of object positions (Fig. 7);
 * :func:`probe_gradient` -- the ground truth: the same pushes executed on a snapshot of the world;
 * :func:`motor_equivalence` -- which actuators can produce a wanted object motion (§3.2.2);
-* :func:`plot_gradient`, :func:`plot_bimanual_gradient` -- the figures.
+* :func:`plot_gradient`, :func:`plot_bimanual_gradient`, :func:`plot_object_outline` -- the figures.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from explauto_bimanual.environments import ObjectSpec
+    from explauto_bimanual.sensorimotor_models import SensoryMap
 
 __all__ = [
     "AffordanceGradient",
@@ -36,6 +45,7 @@ __all__ = [
     "pair_gradient",
     "plot_bimanual_gradient",
     "plot_gradient",
+    "plot_object_outline",
     "predict_probes",
     "probe_gradient",
     "two_point_gradient",
@@ -69,11 +79,12 @@ class AffordanceGradient:
     second_effect: np.ndarray | None = None
     label: str = ""
 
-    def confident(self, cutoff):
+    def confident(self, cutoff: float) -> np.ndarray:
         """Mask of directions whose certainty distance is at most ``cutoff``."""
         return self.certainty <= cutoff
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-able values (arrays as lists)."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in dataclasses.asdict(self).items()}
 
 
@@ -104,8 +115,9 @@ def _object_pose(object_pose):
     return pose
 
 
-def affordance_gradient(sensory_map, object_pose, *, radius=0.5, n_directions=20, speed=None, normalized=True,
-                        label=None):
+def affordance_gradient(sensory_map: SensoryMap, object_pose: ArrayLike, *, radius: float = 0.5,
+                        n_directions: int = 20, speed: float | None = None, normalized: bool = True,
+                        label: str | None = None) -> AffordanceGradient:
     """AG_ij of a two-SIP map (one actuator, one target): the predicted effect of pushes from every direction.
 
     Parameters
@@ -168,8 +180,9 @@ def _rotation(targets, v_centre, v_marker):
     return (r[0] * dv[:, 1] - r[1] * dv[:, 0]) / max(float(r @ r), 1e-12)
 
 
-def two_point_gradient(two_point_map, object_pose, *, marker, marker_rotates=True, radius=0.5, n_directions=20,
-                       speed=None, normalized=True):
+def two_point_gradient(two_point_map: SensoryMap, object_pose: ArrayLike, *, marker: ArrayLike,
+                       marker_rotates: bool = True, radius: float = 0.5, n_directions: int = 20,
+                       speed: float | None = None, normalized: bool = True) -> AffordanceGradient:
     """AG with rotation from a two-point map f_{6,7,j} (paper Fig. 6 left).
 
     ``marker`` is s7's offset in the object frame (see
@@ -193,8 +206,8 @@ def two_point_gradient(two_point_map, object_pose, *, marker, marker_rotates=Tru
                               pred[:, 1], "AG_6,7,%d" % two_point_map.actuators[0])
 
 
-def pair_gradient(three_map, object_pose, *, radius=0.5, spread=np.pi / 4, n_directions=20, speed=None,
-                  normalized=True):
+def pair_gradient(three_map: SensoryMap, object_pose: ArrayLike, *, radius: float = 0.5, spread: float = np.pi / 4,
+                  n_directions: int = 20, speed: float | None = None, normalized: bool = True) -> AffordanceGradient:
     """AG_ijk of a three-SIP map: both actuators push towards the centre, ``spread`` apart around each direction."""
     pose = _object_pose(object_pose)
     if len(three_map.actuators) != 2:
@@ -214,7 +227,8 @@ def pair_gradient(three_map, object_pose, *, radius=0.5, spread=np.pi / 4, n_dir
                               label="AG_%d,%d,%d" % ((three_map.targets[0],) + three_map.actuators))
 
 
-def inverse_gradient(sensory_map, object_pose, *, magnitude=0.2, n_directions=16, normalized=True):
+def inverse_gradient(sensory_map: SensoryMap, object_pose: ArrayLike, *, magnitude: float = 0.2,
+                     n_directions: int = 16, normalized: bool = True) -> AffordanceGradient:
     """Inverse queries: for wanted target velocities in every direction, where and how the actuator must move.
 
     Returns an :class:`AffordanceGradient` whose ``effect`` are the wanted
@@ -234,7 +248,8 @@ def inverse_gradient(sensory_map, object_pose, *, magnitude=0.2, n_directions=16
                               label="inverse AG_%d,%d" % (sensory_map.targets[0], sensory_map.actuators[0]))
 
 
-def bimanual_gradient(bimanual_map, positions, goal, *, alpha=0.0, normalized=True):
+def bimanual_gradient(bimanual_map: SensoryMap, positions: ArrayLike, goal: ArrayLike, *, alpha: float = 0.0,
+                      normalized: bool = True) -> dict[str, np.ndarray]:
     """The bimanual map's inverse on a grid (Fig. 7a-b): hand movements for object motion ``goal`` at each position.
 
     Returns a dict with ``positions`` (G, 2), ``left``/``right`` (G, 2) hand
@@ -251,8 +266,9 @@ def bimanual_gradient(bimanual_map, positions, goal, *, alpha=0.0, normalized=Tr
 
 
 # ---------------------------------------------------------------------- ground truth
-def probe_gradient(robot, object_pose, *, actuator="pusher", radius=None, n_directions=20, speed=3.0, n_steps=60,
-                   reacher=None, settle_steps=0):
+def probe_gradient(robot: Any, object_pose: ArrayLike, *, actuator: str = "pusher", radius: float | None = None,
+                   n_directions: int = 20, speed: float = 3.0, n_steps: int = 60, reacher: Any = None
+                   ) -> AffordanceGradient:
     """The ground truth of an AG: each push executed on a copy of the world.
 
     For every direction the world is restored to the same snapshot (object at
@@ -333,7 +349,8 @@ def probe_gradient(robot, object_pose, *, actuator="pusher", radius=None, n_dire
                               label="probe %s" % actuator)
 
 
-def predict_probes(sensory_map, probe, normalized=True):
+def predict_probes(sensory_map: SensoryMap, probe: AffordanceGradient, normalized: bool = True
+                   ) -> AffordanceGradient:
     """The map's predictions for the actuator states a probe actually produced (incidence, velocity at onset).
 
     Compare with ``probe.effect`` (e.g. :func:`direction_agreement`) to validate a learned AG.
@@ -375,7 +392,7 @@ def _measured(robot, target, source, pose0):
     return np.asarray(traj.velocities[:, target].mean(axis=0), dtype=float), rotation, None
 
 
-def direction_agreement(predicted, measured, min_norm=1e-3):
+def direction_agreement(predicted: ArrayLike, measured: ArrayLike, min_norm: float = 1e-3) -> float:
     """Mean cosine between predicted and measured effect directions where both are non-negligible."""
     p = np.asarray(predicted, dtype=float)
     m = np.asarray(measured, dtype=float)
@@ -388,7 +405,8 @@ def direction_agreement(predicted, measured, min_norm=1e-3):
 
 
 # ---------------------------------------------------------------------- motor equivalence
-def motor_equivalence(maps, object_pose, goal_velocity, *, tolerance=0.1, normalized=True):
+def motor_equivalence(maps: Mapping[int, SensoryMap], object_pose: ArrayLike, goal_velocity: ArrayLike, *,
+                      tolerance: float = 0.1, normalized: bool = True) -> list[dict[str, Any]]:
     """Which actuators can produce the object velocity ``goal_velocity`` (paper §3.2.2).
 
     For each map f_{i,j} (``maps``: {j: SensoryMap}) the inverse gives where
@@ -417,7 +435,11 @@ def motor_equivalence(maps, object_pose, goal_velocity, *, tolerance=0.1, normal
 
 
 # ---------------------------------------------------------------------- plots
-def _object_outline(ax, spec, pose, **kwargs):
+def plot_object_outline(ax: Axes, spec: ObjectSpec | None, pose: ArrayLike, **kwargs: Any) -> None:
+    """Draw the outline of the object ``spec`` at ``pose`` (x, y, angle) on ``ax`` (nothing when ``spec`` is None).
+
+    ``kwargs`` go to the matplotlib patch (default: not filled, black edge).
+    """
     from matplotlib.patches import Circle, Polygon
 
     if spec is None:
@@ -433,8 +455,9 @@ def _object_outline(ax, spec, pose, **kwargs):
     ax.add_patch(Polygon(pts, closed=True, **kwargs))
 
 
-def plot_gradient(ax, ag, *, object_spec=None, scale=1.0, cutoff=None, certainty_scale=0.3, rotation_scale=1.0,
-                  color="tab:blue", second_color="tab:orange", title=None):
+def plot_gradient(ax: Axes, ag: AffordanceGradient, *, object_spec: ObjectSpec | None = None, scale: float = 1.0,
+                  cutoff: float | None = None, certainty_scale: float = 0.3, rotation_scale: float = 1.0,
+                  color: Any = "tab:blue", second_color: Any = "tab:orange", title: str | None = None) -> Axes:
     """Draw an AG like the paper's Figs. 5-6: effect arrows from the incidence points, certainty circles
     (bigger = less certain), rotation rings (green +, blue -), and the object outline."""
     from matplotlib.patches import Circle
@@ -442,7 +465,7 @@ def plot_gradient(ax, ag, *, object_spec=None, scale=1.0, cutoff=None, certainty
     ok = np.isfinite(ag.effect).all(axis=1)
     if cutoff is not None:
         ok &= ag.certainty <= cutoff
-    _object_outline(ax, object_spec, ag.object_pose)
+    plot_object_outline(ax, object_spec, ag.object_pose)
     p, e = ag.incidence[ok], ag.effect[ok] * scale
     ax.quiver(p[:, 0], p[:, 1], e[:, 0], e[:, 1], angles="xy", scale_units="xy", scale=1.0, color=color,
               width=0.006)
@@ -465,11 +488,12 @@ def plot_gradient(ax, ag, *, object_spec=None, scale=1.0, cutoff=None, certainty
     return ax
 
 
-def plot_bimanual_gradient(ax, bg, *, object_spec=None, scale=2.0, title=None):
+def plot_bimanual_gradient(ax: Axes, bg: Mapping[str, np.ndarray], *, object_spec: ObjectSpec | None = None,
+                           scale: float = 2.0, title: str | None = None) -> Axes:
     """Draw the bimanual AG (Fig. 7a-b): the object's wanted motion and the two hands' movements at each position."""
     P = bg["positions"]
     for k, p in enumerate(P):
-        _object_outline(ax, object_spec, np.r_[p, 0.0], edgecolor="0.7")
+        plot_object_outline(ax, object_spec, np.r_[p, 0.0], edgecolor="0.7")
         ax.annotate("", xy=p + scale * bg["goal"], xytext=p, arrowprops=dict(arrowstyle="->", color="k", lw=1.2))
         for side, offset, color in (("left", -0.12, "tab:blue"), ("right", 0.12, "tab:red")):
             d = bg[side][k] * scale

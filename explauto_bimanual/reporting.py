@@ -1,29 +1,54 @@
-"""Figures and ``report.md`` of a :class:`~explauto_bimanual.study.Study` (presentation layer).
+"""Figures and ``report.md`` of a study folder (presentation layer), drawn from what its stages saved.
 
-Everything here reads what the study's stages saved (``stages/*/done.json`` metrics and
-the ``.npz`` maps) and never runs an experiment, so a report can be redrawn from a
-finished or half-finished study directory with :func:`make_figures` / :func:`make_report`.
+Everything here reads a study's output folder -- ``metrics.json`` (which
+:class:`~explauto_bimanual.study.Study` writes from the stages' ``done.json``
+files) and the ``.npz`` artefacts under ``stages/`` -- and never runs an
+experiment, so the figures and report of a finished or half-finished study can
+be redrawn with :func:`make_figures` and :func:`write_report`. Figures are drawn
+on ``matplotlib.figure.Figure`` objects (no pyplot, no backend to choose).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-__all__ = ["make_figures", "make_report", "plot_curve_band"]
+from explauto_bimanual._io import atomic_write_text, load_json
+
+__all__ = ["PAPER", "make_figures", "make_report", "plot_curve_band", "plot_sweep", "write_report"]
+
+#: Numbers reported in (or read from) the paper and the authors' data, for the report.
+PAPER = {
+    "delta_map_tuples": 2501,
+    "absolute_map_tuples": "1816-1950 (per arm)",
+    "f_6_0": 8553, "f_6_1": 1146, "f_6_2": 567, "f_6_3": 7404,
+    "bimanual_tuples": 5720,
+    "fig4d_absolute_squared_error": "0.7 -> 0.15",
+    "fig4e_delta_norm_error": "1.37 -> 1.05",
+    "bimanual_angle_error": "1.15 -> 0.6-0.7 rad",
+    "ebl_time": "about 3 h on a quad-core i7 laptop (the object models)",
+}
 
 
-def _plt():
-    import matplotlib
+class _Folder:
+    """A study folder as the figures read it: its path, ``metrics.json`` and objects."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    def __init__(self, out: str) -> None:
+        self.out = os.fspath(out)
+        self.metrics = load_json(self.path("metrics.json"), what="a study's metrics (metrics.json)")
+        self.objects = list(self.metrics.get("objects", []))
 
-    return plt
+    def path(self, *parts: str) -> str:
+        return os.path.join(self.out, *parts)
 
 
-def plot_curve_band(ax, x, curves, label=None, color=None, band="ci95"):
+def plot_curve_band(ax: Axes, x: Sequence[float], curves: Any, label: str | None = None, color: Any = None,
+                    band: str = "ci95") -> Any:
     """Mean of ``curves`` (n_runs, n_points) with a band: 'ci95' (normal approx.), 'std' or 'minmax'."""
     c = np.asarray(curves, dtype=float)
     if c.ndim == 1:
@@ -40,22 +65,24 @@ def plot_curve_band(ax, x, curves, label=None, color=None, band="ci95"):
     return line
 
 
-def _save(fig, study, name):
-    path = study._path("figures", name)
+def _save(fig: Figure, study: _Folder, name: str) -> str:
+    path = study.path("figures", name)
     fig.savefig(path, dpi=90)
-    _plt().close(fig)
     return path
 
 
-def _fig_reachability(study):
-    from explauto_bimanual.study import _load_learner
+def _event_learner(path: str) -> Any:
+    from explauto_bimanual.experiments import EventLearner
 
-    path = study._path("stages", "events", "learner_%s.npz" % study.objects[0])
-    if not os.path.exists(path):
+    return EventLearner.load(path) if os.path.exists(path) else None
+
+
+def _fig_reachability(study: _Folder) -> str | None:
+    learner = _event_learner(study.path("stages", "events", "learner_%s.npz" % study.objects[0]))
+    if learner is None:
         return None
-    learner = _load_learner(path)
-    plt = _plt()
-    fig, axes = plt.subplots(1, 5, figsize=(16, 3.6))
+    fig = Figure(figsize=(16, 3.6))
+    axes = fig.subplots(1, 5)
     learner.reach.plot(axes, titles={(0, 3): "end-effectors s0, s3", (1, 4): "wrists s1, s4",
                                      (2, 5): "elbows s2, s5", (6,): "object centre s6", (7,): "object marker s7"})
     for ax in axes:
@@ -66,10 +93,10 @@ def _fig_reachability(study):
     return _save(fig, study, "fig3_reachability.png")
 
 
-def _fig_learning_curves(study):
+def _fig_learning_curves(study: _Folder) -> str | None:
     m = study.metrics
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
     ab = m.get("absolute_map")
     if ab and ab.get("eval_at"):
         x = ab["eval_at"]
@@ -94,12 +121,12 @@ def _fig_learning_curves(study):
     return _save(fig, study, "fig4_learning_curves.png")
 
 
-def _fig_events(study):
+def _fig_events(study: _Folder) -> str | None:
     ev = study.metrics.get("events")
     if not ev:
         return None
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
     for obj in study.objects:
         e = ev.get(obj)
         if not e:
@@ -119,22 +146,22 @@ def _fig_events(study):
     return _save(fig, study, "fig_event_learning.png")
 
 
-def _fig_bimanual(study):
+def _fig_bimanual(study: _Folder) -> str | None:
     from explauto_bimanual import affordances as A
     from explauto_bimanual.environments import make_object
-    from explauto_bimanual.sensorimotor_models.mappings import _Map
+    from explauto_bimanual.sensorimotor_models import SensoryMap
 
     bb = study.metrics.get("bimanual")
     if not bb:
         return None
     obj = study.objects[0]
-    path = study._path("stages", "bimanual", "bimanual_%s.npz" % obj)
+    path = study.path("stages", "bimanual", "bimanual_%s.npz" % obj)
     if not os.path.exists(path):
         return None
-    bimanual = _Map.load(path)
+    bimanual = SensoryMap.load(path)
     spec = make_object(obj)
-    plt = _plt()
-    fig, axes = plt.subplots(1, 4, figsize=(18, 4.4))
+    fig = Figure(figsize=(18, 4.4))
+    axes = fig.subplots(1, 4)
     xs, ys = np.meshgrid([-0.6, 0.0, 0.6], [0.9, 1.5])
     positions = np.c_[xs.ravel(), ys.ravel()]
     for ax, (goal, name) in zip(axes[:2], (((0.0, 0.15), "up"), ((0.0, -0.15), "down (toward the body)"))):
@@ -157,13 +184,13 @@ def _fig_bimanual(study):
     return _save(fig, study, "fig7_bimanual.png")
 
 
-def _fig_tasks(study):
+def _fig_tasks(study: _Folder) -> str | None:
     t = study.metrics.get("tasks")
     if not t:
         return None
-    plt = _plt()
     objs = [o for o in study.objects if o in t]
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    fig = Figure(figsize=(6, 3.6))
+    ax = fig.subplots()
     x = np.arange(len(objs))
     bi = [t[o]["peg_in_hole"]["bimanual"]["success_rate"] for o in objs]
     single = [t[o]["peg_in_hole"]["single_arm"]["success_rate"] for o in objs]
@@ -179,12 +206,12 @@ def _fig_tasks(study):
     return _save(fig, study, "fig_task_success.png")
 
 
-def _fig_transfer(study):
+def _fig_transfer(study: _Folder) -> str | None:
     tr = study.metrics.get("transfer")
     if not tr:
         return None
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig = Figure(figsize=(10, 3.8))
+    axes = fig.subplots(1, 2)
     mo = tr["motor"]
     axes[0].bar(range(3), [mo["human_map_on_human_body"], mo["human_map_on_long_forearm"],
                            mo["relearned_on_long_forearm"]], color=["tab:green", "tab:red", "tab:blue"])
@@ -200,15 +227,133 @@ def _fig_transfer(study):
     return _save(fig, study, "fig_transfer.png")
 
 
-def make_figures(study):
-    """Draw every figure the study's finished stages allow; returns ``{name: path}``."""
-    out = {}
-    for name, fn in (("fig3", _fig_reachability), ("fig4", _fig_learning_curves), ("events", _fig_events),
-                     ("fig7", _fig_bimanual), ("tasks", _fig_tasks), ("transfer", _fig_transfer)):
-        path = fn(study)
+def _fig_affordance_gradients(study: _Folder) -> str | None:
+    """Fig. 5: AG_6,j of the torso for j = 0..3 at two object positions (the box's maps, else the first object's)."""
+    from explauto_bimanual import affordances as A
+    from explauto_bimanual.environments import make_object
+    from explauto_bimanual.stages import AG_POSITIONS
+
+    if "affordances" not in study.metrics:
+        return None
+    obj = "box" if "box" in study.objects else study.objects[0]
+    learner = _event_learner(study.path("stages", "events", "learner_%s.npz" % obj))
+    if learner is None:
+        return None
+    spec = make_object("box")
+    fig = Figure(figsize=(13, 6.5))
+    axes = fig.subplots(len(AG_POSITIONS), 4)
+    for r, pos in enumerate(AG_POSITIONS):
+        for j in range(4):
+            ax = axes[r, j]
+            f = learner.pairs.get((6, j))
+            if f is None or f.size() == 0:
+                ax.set_axis_off()
+                continue
+            ag = A.affordance_gradient(f, pos)
+            A.plot_gradient(ax, ag, object_spec=spec, scale=2.0, title="AG_6,%d at %s (%d tuples)"
+                            % (j, pos[:2], f.size()))
+    fig.tight_layout()
+    return _save(fig, study, "fig5_affordance_gradients.png")
+
+
+def _fig_objects_vs_pusher(study: _Folder) -> str | None:
+    """Fig. 6: per object, the torso's two-point AG (rotations) next to the mobile pusher's."""
+    from explauto_bimanual import affordances as A
+    from explauto_bimanual.environments import make_object
+
+    if "affordances" not in study.metrics:
+        return None
+    learners = {o: _event_learner(study.path("stages", "events", "learner_%s.npz" % o)) for o in study.objects}
+    pushers = {o: _event_learner(study.path("stages", "pusher", "learner_%s.npz" % o)) for o in study.objects}
+    fig = Figure(figsize=(8, 3.6 * len(study.objects)))
+    axes = fig.subplots(len(study.objects), 2, squeeze=False)
+    for r, obj in enumerate(study.objects):
+        spec = make_object(obj)
+        panels = ((learners[obj], (0.0, 1.0, 0.0), 0.5, "torso %s: AG_6,7,0 (%d tuples)"),
+                  (pushers[obj], (0.0, 1.3, 0.0), 0.6, "mobile pusher %s (%d tuples)"))
+        for c, (learner, pose, radius, title) in enumerate(panels):
+            tp = None if learner is None else learner.two_points.get(0)
+            if tp is None or not tp.size():
+                axes[r, c].set_axis_off()
+                continue
+            ag = A.two_point_gradient(tp, pose, marker=spec.marker, marker_rotates=spec.marker_rotates, radius=radius)
+            title = title % (obj, tp.size())
+            A.plot_gradient(axes[r, c], ag, object_spec=spec, scale=2.0, rotation_scale=0.5, title=title)
+    fig.tight_layout()
+    return _save(fig, study, "fig6_objects_vs_pusher.png")
+
+
+def _episode(study: _Folder) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
+    from explauto_bimanual.stages import load_episode
+
+    path = study.path("stages", "tasks", "episode.npz")
+    if "tasks" not in study.metrics or not os.path.exists(path):
+        return None
+    return load_episode(path)
+
+
+def _fig_peg_in_hole(study: _Folder) -> str | None:
+    """Fig. 8: the object's poses after each action of the peg-in-hole episode, and its target (dashed)."""
+    from matplotlib import colormaps
+
+    from explauto_bimanual.affordances import plot_object_outline
+    from explauto_bimanual.environments import make_object
+
+    episode = _episode(study)
+    if episode is None:
+        return None
+    arrays, meta = episode
+    spec, path = make_object(meta["obj"]), arrays["path"]
+    fig = Figure(figsize=(5, 5))
+    ax = fig.subplots()
+    for k, pose in enumerate(path):
+        plot_object_outline(ax, spec, pose, edgecolor=colormaps["viridis"](k / max(1, len(path) - 1)), lw=0.8)
+    plot_object_outline(ax, spec, arrays["target"], edgecolor="k", ls="--", lw=1.5)
+    ax.plot(path[:, 0], path[:, 1], "-", color="0.4", lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.6, 1.6)
+    ax.set_ylim(-0.2, 2.6)
+    ax.set_title("peg-in-hole: %d actions, %s (error %.2f)" % (meta["actions"],
+                                                              "success" if meta["success"] else "not reached",
+                                                              meta["position_error"]), fontsize=9)
+    return _save(fig, study, "fig8_peg_in_hole.png")
+
+
+def _animation_peg_in_hole(study: _Folder) -> str | None:
+    """The peg-in-hole episode as a GIF, drawn on a torso rebuilt with the episode's object."""
+    from explauto_bimanual.environments import BimanualTorso, Trajectory
+    from explauto_bimanual.environments.drawing import save_animation
+
+    episode = _episode(study)
+    if episode is None or not episode[1]["trajectory"]:
+        return None
+    arrays, meta = episode
+    robot = BimanualTorso(obj=meta["obj"])
+    trajectory = Trajectory(arrays["steps"], arrays["body_poses"], arrays["positions"], arrays["velocities"],
+                            arrays["haptics"], ())
+    shape = [dict(g, body=-1) for g in robot.world.geometry() if g.get("role") == "object"]
+    return save_animation(robot, trajectory, study.path("figures", "peg_in_hole.gif"), every=12, fps=15,
+                          target={"geometry": shape, "pose": arrays["target"]}, limits=(-2.2, 2.2, -0.6, 2.6))
+
+
+_FIGURES: tuple[tuple[str, Callable[[_Folder], str | None]], ...] = (
+    ("fig3", _fig_reachability), ("fig4", _fig_learning_curves), ("events", _fig_events),
+    ("fig5", _fig_affordance_gradients), ("fig6", _fig_objects_vs_pusher), ("fig7", _fig_bimanual),
+    ("fig8", _fig_peg_in_hole), ("animation", _animation_peg_in_hole), ("tasks", _fig_tasks),
+    ("transfer", _fig_transfer))
+
+
+def make_figures(out: str | os.PathLike) -> dict[str, str]:
+    """Draw into ``out/figures`` every figure the study folder ``out``'s finished stages allow; returns
+    ``{name: path}``."""
+    study = _Folder(out)
+    os.makedirs(study.path("figures"), exist_ok=True)
+    drawn = {}
+    for name, draw in _FIGURES:
+        path = draw(study)
         if path is not None:
-            out[name] = path
-    return out
+            drawn[name] = path
+    return drawn
 
 
 def _fmt(v, digits=3):
@@ -225,8 +370,8 @@ def _first_last(curve):
     return "%.3f -> %.3f" % (curve[0], curve[-1])
 
 
-def _image(study, name, caption):
-    path = study._path("figures", name)
+def _image(study: _Folder, name: str, caption: str) -> list[str]:
+    path = study.path("figures", name)
     return ["![%s](figures/%s)" % (caption, name), ""] if os.path.exists(path) else []
 
 
@@ -236,12 +381,11 @@ def _machine():
     return "%s, %d cores, Python %s" % (platform.machine() or "?", os.cpu_count() or 1, platform.python_version())
 
 
-def make_report(study, metrics):
-    """``report.md``: our numbers next to the paper's, stage timings and the figures."""
-    from explauto_bimanual.study import PAPER
-
-    m = metrics
-    lines = ["# explauto-bimanual study (scale `%s`, seed %d)" % (study.scale, study.seed), ""]
+def make_report(out: str | os.PathLike) -> str:
+    """The text of ``report.md`` of the study folder ``out``: our numbers next to the paper's, stage times, figures."""
+    study = _Folder(out)
+    m = study.metrics
+    lines = ["# explauto-bimanual study (scale `%s`, seed %d)" % (m.get("scale"), m.get("seed")), ""]
     total = sum(float(v) for v in m.get("stage_seconds", {}).values())
     lines += ["Total stage time: **%.1f s** (%.1f min) on this machine (%s); the authors report %s."
               % (total, total / 60, _machine(), PAPER["ebl_time"]), ""]
@@ -345,3 +489,26 @@ def make_report(study, metrics):
                           ("fig_transfer.png", "body change")):
         lines += _image(study, name, caption)
     return "\n".join(lines)
+
+
+def write_report(out: str | os.PathLike) -> str:
+    """Write ``out/report.md`` (:func:`make_report`) atomically; returns its path."""
+    path = os.path.join(os.fspath(out), "report.md")
+    atomic_write_text(path, make_report(out))
+    return path
+
+
+def plot_sweep(summary: dict[str, dict[str, Any]], path: str, title: str | None = None) -> str:
+    """Mean learning curve per configuration of a sweep with its 95 % confidence band (PNG at ``path``)."""
+    fig = Figure(figsize=(6.5, 4))
+    ax = fig.subplots()
+    for config, s in summary.items():
+        if s["eval_at"]:
+            plot_curve_band(ax, s["eval_at"], s["curves"], label="%s (%d seeds)" % (config, len(s["seeds"])))
+    ax.set_xlabel("iterations (evaluated before iteration t, as explauto)")
+    ax.set_ylabel("evaluation error")
+    ax.set_title(title or "sweep: mean and 95 % confidence band", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    return path

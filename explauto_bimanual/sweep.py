@@ -159,29 +159,6 @@ def aggregate(results):
     return out
 
 
-def plot_sweep(summary, path, title=None):
-    """Mean learning curve per configuration with its 95 % confidence band (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from explauto_bimanual.reporting import plot_curve_band
-
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for config, s in summary.items():
-        if s["eval_at"]:
-            plot_curve_band(ax, s["eval_at"], s["curves"], label="%s (%d seeds)" % (config, len(s["seeds"])))
-    ax.set_xlabel("iterations (evaluated before iteration t, as explauto)")
-    ax.set_ylabel("evaluation error")
-    ax.set_title(title or "sweep: mean and 95 % confidence band", fontsize=10)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
 def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=200, *, params=None, n_jobs=-1,
               scheduler=None, connect_timeout=10.0, resume=False, force=False, progress=None):
     """Run ``algorithm`` for every configuration x seed; returns the summary dict (also in ``out/sweep.json``).
@@ -247,6 +224,8 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
     except BaseException:
         lock.discard()
         raise
+    from explauto_bimanual.reporting import plot_sweep
+
     try:
         if wipe:
             clear_folder(out)

@@ -84,7 +84,7 @@ for ax in axes:
     ax.set_ylim(-1, 3.5)
 plt.suptitle("Fig. 3: reachability maps")
 plt.show()''',
-        '''zero = np.mean([np.sum(t[5] ** 2) for t in ebl._tests])
+        '''zero = np.mean([np.sum(t[5] ** 2) for t in ebl.tests])
 plt.plot(ebl.log.eval_at, [np.mean(e) for e in ebl.log.eval_errors], label="object maps")
 plt.axhline(zero, color="0.5", ls="--", label="predicting no motion")
 plt.xlabel("reaches")
@@ -211,8 +211,8 @@ other = EventBasedLearning("box", body="long_forearm", random_state=5, eval_ever
                            reacher_samples=size(2000, 6000, 6000))
 same = EventBasedLearning("box", random_state=5, eval_every=0, n_tests=size(30, 300, 500),
                           reacher_samples=size(2000, 6000, 6000))
-print("object maps on human events:        %.4f" % np.mean(learned.learner.prediction_errors(same._tests)))
-print("object maps on long-forearm events: %.4f" % np.mean(learned.learner.prediction_errors(other._tests)))''',
+print("object maps on human events:        %.4f" % np.mean(learned.learner.prediction_errors(same.tests)))
+print("object maps on long-forearm events: %.4f" % np.mean(learned.learner.prediction_errors(other.tests)))''',
     ],
 }
 

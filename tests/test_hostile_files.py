@@ -92,15 +92,13 @@ def _log(d):
 
 
 def _learner(d):
-    from explauto_bimanual.study import _save_learner
-
     learner = EventLearner(n_sips=8, random_state=0)
     rng = np.random.default_rng(6)
     for _ in range(5):
         learner.pair_map(6, 0).update(actuator_pos=rng.random((1, 2)), actuator_vel=rng.random((1, 2)) - 0.5,
                                       target_pos=rng.random((1, 2)), target_vel=rng.random((1, 2)) - 0.5)
     learner.errors = [0.5, 0.25]
-    _save_learner(str(d / "learner.npz"), learner)
+    learner.save(str(d / "learner.npz"))
     return d / "learner.npz"
 
 
@@ -111,10 +109,8 @@ def _checkpoint(d):
     return run / "ckpt-000000020.npz"
 
 
-def _study_load_learner(path):
-    from explauto_bimanual.study import _load_learner
-
-    return _load_learner(str(path))
+def _load_learner(path):
+    return EventLearner.load(str(path))
 
 
 NPZ_LOADERS = {
@@ -125,7 +121,7 @@ NPZ_LOADERS = {
     "reachability": (_reach, ReachabilityMaps.load, lambda m: m.get_state()[0]),
     "experiment_log": (_log, lambda p: ExperimentLog.from_file(str(p)),
                        lambda log: {k: np.asarray(v) for k, v in log._logs.items()}),
-    "event_learner": (_learner, _study_load_learner, lambda m: m.get_state()[0]),
+    "event_learner": (_learner, _load_learner, lambda m: m.get_state()[0]),
     "checkpoint": (_checkpoint, lambda p: BimanualExperiment.resume(os.path.dirname(p)),
                    lambda xp: {k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")}),
 }

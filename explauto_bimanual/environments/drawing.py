@@ -115,16 +115,21 @@ def draw_robot(ax, robot, *, labels=True, velocities=True, haptics=True, velocit
 
 def animate(robot, trajectory, *, every=5, velocity_scale=1.0, figsize=(5, 5), title=None, target=None,
             limits="arena"):
-    """A ``matplotlib.animation.FuncAnimation`` of a recorded trajectory of ``robot``."""
-    import matplotlib.pyplot as plt
+    """A ``matplotlib.animation.FuncAnimation`` of a recorded trajectory of ``robot``.
+
+    Its figure is a bare ``matplotlib.figure.Figure`` (not registered with pyplot), so
+    no backend is needed and nothing stays open; display it with ``to_jshtml()``.
+    """
     from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
 
     if trajectory is None or len(trajectory.steps) == 0:
         raise ValueError("The 'trajectory' parameter of animate must hold at least one step.")
     geometry = robot.world.geometry()
     groups = [s.group for s in robot.sensor.sips]
     frames = list(range(0, len(trajectory.steps), max(1, int(every))))
-    fig, ax = plt.subplots(figsize=figsize)
+    fig = Figure(figsize=figsize)
+    ax = fig.add_subplot()
 
     def draw(k):
         ax.clear()
@@ -140,7 +145,6 @@ def animate(robot, trajectory, *, every=5, velocity_scale=1.0, figsize=(5, 5), t
 
 def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
     """Write a trajectory as a GIF (Pillow) or MP4 (needs ffmpeg), chosen by ``path``'s suffix."""
-    import matplotlib.pyplot as plt
     from matplotlib import animation
 
     ext = os.path.splitext(path)[1].lower()
@@ -151,7 +155,6 @@ def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
         writer = animation.PillowWriter(fps=fps)
     else:
         if not animation.FFMpegWriter.isAvailable():
-            plt.close(anim._fig)
             raise RuntimeError("MP4 export needs ffmpeg on the PATH; write a .gif instead.")
         writer = animation.FFMpegWriter(fps=fps)
     directory = os.path.dirname(os.path.abspath(path))
@@ -164,7 +167,6 @@ def save_animation(robot, trajectory, path, *, fps=20, every=5, **kwargs):
         anim.save(tmp, writer=writer)
         os.replace(tmp, path)
     finally:
-        plt.close(anim._fig)
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path

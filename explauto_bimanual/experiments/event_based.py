@@ -22,9 +22,11 @@ towards it from random directions.
 from __future__ import annotations
 
 import itertools
+import os
 
 import numpy as np
 
+from explauto_bimanual._io import expect_meta, file_contents, load_npz, save_npz
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.environments.sensing import EVENT_KINDS
 from explauto_bimanual.interest_models import ReachabilityMaps
@@ -35,6 +37,8 @@ from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed,
 from .behaviors import arm_reacher
 
 __all__ = ["EventBasedLearning", "EventLearner", "pusher_play"]
+
+_LEARNER_FORMAT = "explauto-bimanual/event-learner"
 
 
 class EventLearner:
@@ -263,6 +267,25 @@ class EventLearner:
         self.n_events, self.n_updates = counts
         self.errors = [float(e) for e in errors]
 
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the learner (its parameters, maps and counters) to the npz file ``path``, atomically."""
+        arrays, meta = self.get_state()
+        meta["init"] = dict(n_sips=self.n_sips, targets=list(self.targets), actuators=list(self.actuators),
+                            triples_for=list(self.triples_for),
+                            two_point=None if self.two_point is None else list(self.two_point),
+                            th_error=self.th_error, map_policy=self.map_policy, n_neighbors=self.n_neighbors)
+        save_npz(path, arrays, meta, fmt=_LEARNER_FORMAT, version=1)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> EventLearner:
+        """A learner read from a file :meth:`save` wrote (contents checked: FileFormatError naming the file)."""
+        arrays, meta = load_npz(path, fmt=_LEARNER_FORMAT, version=1)
+        init = expect_meta(meta, "init", path, dict)
+        with file_contents(path, "event-learner file"):
+            learner = cls(**init, random_state=0)
+            learner.set_state(arrays, meta)
+        return learner
+
 
 def pusher_play(robot, learner, n_pushes, rng, *, centre=(0.0, 1.3), spread=0.3, n_steps=60, speeds=(1.0, 4.0),
                 deviation=np.pi / 6):
@@ -327,7 +350,9 @@ class EventBasedLearning(BimanualExperiment):
         See :class:`EventLearner` (default targets: the object SIPs 6, 7;
         actuators: every SIP; triples for the object centre).
     n_tests : int, default=200
-        Held-out test tuples (events of a separate play session).
+        Held-out test tuples (events of a separate play session), kept as
+        ``tests``: ``(i, j, p_j, v_j, p_i, v_i)`` tuples, as
+        :meth:`EventLearner.prediction_errors` takes them.
     test_events : {'contact', 'all'}, default='contact'
         Which (event, actuator) pairs are held-out tests: those where the
         actuator SIP touches the object (haptic >= the sensor's ``haptic_on``),
@@ -380,7 +405,7 @@ class EventBasedLearning(BimanualExperiment):
                            th_error_stop)
         self.rng = np.random.default_rng(seeds[4])
         self._arm = 0
-        self._tests = self._make_tests(seeds[5])
+        self.tests = self._make_tests(seeds[5])
         self.learner.attach(robot)
         if self.eval_every:
             self.evaluate_at([])
@@ -448,7 +473,7 @@ class EventBasedLearning(BimanualExperiment):
         self.log.add("events", self.learner.n_events)
 
     def _evaluate(self):
-        return self.learner.prediction_errors(self._tests)
+        return self.learner.prediction_errors(self.tests)
 
     def _components(self):
         return {"env": self.env, "learner": self.learner}

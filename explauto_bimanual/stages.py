@@ -1,0 +1,359 @@
+"""The stages of the study (:mod:`explauto_bimanual.study`): each runs its experiments and saves what they learned.
+
+A stage is a function of the :class:`~explauto_bimanual.study.Study` that runs it:
+it writes its artefacts under ``stages/<name>/`` (the experiments' checkpoint
+folders, the learned maps as ``.npz``, the task episode) and returns its metrics
+(JSON-able), which the study saves as ``stages/<name>/done.json``. No stage draws:
+the figures are made from these artefacts by :mod:`explauto_bimanual.reporting`.
+
+1. ``delta_maps`` -- Context Goal Babbling of the two-arm delta map (Fig. 4e) and of
+   each arm's (used by the bimanual controller);
+2. ``absolute_map`` -- goal babbling of the absolute map (Fig. 4d);
+3. ``events`` -- Event-Based Learning during object play, per object: the object
+   maps f_{6,j}, f_{7,j}, two-point maps, reachability maps (Fig. 3);
+4. ``pusher`` -- systematic pushes of the mobile pusher, per object (Fig. 6 right);
+5. ``affordances`` -- AGs (Figs. 5-6) validated against executed probes, motor equivalence;
+6. ``bimanual`` -- Behavior-Based Babbling per object (Fig. 7);
+7. ``tasks`` -- peg-in-hole and pull-toward success rates, bimanual vs single arm,
+   and the episode shown in Fig. 8 and its animation;
+8. ``transfer`` -- a longer forearm: motor maps must be relearned, sensory maps hold.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from explauto_bimanual._io import load_npz, save_npz
+
+if TYPE_CHECKING:
+    from explauto_bimanual.experiments import BehaviorBasedBabbling, BimanualExperiment
+    from explauto_bimanual.study import Study
+
+__all__ = ["AG_POSITIONS", "EPISODE_FORMAT", "STAGES", "load_episode", "run_experiment", "run_stage", "save_episode"]
+
+STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "transfer")
+
+#: Format name of ``stages/tasks/episode.npz`` (the peg-in-hole episode of Fig. 8).
+EPISODE_FORMAT = "explauto-bimanual/task-episode"
+
+#: Object positions of Fig. 5's AGs and of their validation by executed pushes.
+AG_POSITIONS = ((0.0, 1.0, 0.0), (0.5, 1.0, 0.0))
+
+
+def run_experiment(make: Callable[..., BimanualExperiment], directory: str, n_iter: int,
+                   progress: bool | None) -> BimanualExperiment:
+    """Run ``make(checkpoint_dir=directory)`` for ``n_iter`` iterations, or resume the run found in ``directory``."""
+    from explauto_bimanual.experiments import BimanualExperiment
+
+    if os.path.exists(os.path.join(directory, "config.json")):
+        xp = BimanualExperiment.resume(directory, progress=progress)
+    else:
+        xp = make(checkpoint_dir=directory)
+    xp.run(n_iter)
+    return xp
+
+
+def run_stage(study: Study, name: str) -> dict[str, Any]:
+    """Run the stage ``name`` (one of :data:`STAGES`) of ``study``; returns its metrics."""
+    return _STAGE_FUNCTIONS[name](study)
+
+
+def _curve(log: Any, key: str | None = None) -> list[float]:
+    errors = log.eval_errors if key is None else list(log.logs[key])
+    return [float(np.mean(e)) for e in errors]
+
+
+def _nanmean(values: Sequence[float]) -> float:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else float("nan")
+
+
+def _chunks(values: Sequence[float], n: int) -> list[float]:
+    v = np.asarray(values, dtype=float)
+    if len(v) == 0:
+        return []
+    return [float(c.mean()) for c in np.array_split(v, min(n, len(v)))]
+
+
+def _summary(result: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in result.items() if k != "results"}
+
+
+# ---------------------------------------------------------------------- motor maps
+def delta_maps(study: Study) -> dict[str, Any]:
+    from explauto_bimanual.experiments import ContextGoalBabbling
+
+    d = study.stage_dir("delta_maps")
+    c = study.cfg
+    xp = run_experiment(lambda **kw: ContextGoalBabbling(
+        "delta", random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], progress=study.progress,
+        checkpoint_every=c["checkpoint_every"], error="norm", **kw), os.path.join(d, "both"), c["cgb"], study.progress)
+    xp.sm.save(os.path.join(d, "delta_both.npz"))
+    metrics = {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "absolute": _curve(xp.log, "eval_absolute"),
+               "context": _curve(xp.log, "eval_context"), "forward": _curve(xp.log, "eval_forward")}
+    for k, arm in enumerate(("left", "right")):
+        arm_xp = run_experiment(lambda arm=arm, k=k, **kw: ContextGoalBabbling(
+            "delta_" + arm, random_state=study.seed + 1 + k, eval_every=0, progress=study.progress,
+            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, arm), c["cgb_arm"], study.progress)
+        arm_xp.sm.save(os.path.join(d, "delta_%s.npz" % arm))
+        metrics["tuples_" + arm] = arm_xp.sm.size()
+    return metrics
+
+
+def absolute_map(study: Study) -> dict[str, Any]:
+    from explauto_bimanual.experiments import AbsoluteGoalBabbling
+
+    d = study.stage_dir("absolute_map")
+    c = study.cfg
+    xp = run_experiment(lambda **kw: AbsoluteGoalBabbling(
+        random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], progress=study.progress,
+        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, "run"), c["agb"], study.progress)
+    errors = [list(map(float, e)) for e in xp.log.eval_errors]
+    return {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "mean": [float(np.mean(e)) for e in errors],
+            "min": [float(np.min(e)) for e in errors], "max": [float(np.max(e)) for e in errors]}
+
+
+# ---------------------------------------------------------------------- sensory maps
+def events(study: Study) -> dict[str, Any]:
+    from explauto_bimanual.experiments import EventBasedLearning
+
+    d = study.stage_dir("events")
+    c = study.cfg
+    metrics = {}
+    for k, obj in enumerate(study.objects):
+        xp = run_experiment(lambda obj=obj, k=k, **kw: EventBasedLearning(
+            obj, random_state=study.seed + k, eval_every=max(1, c["ebl"][obj] // 10), n_tests=c["ebl_tests"],
+            reacher_samples=c["reacher_samples"], n_neighbors=study.n_neighbors, progress=study.progress,
+            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["ebl"][obj], study.progress)
+        xp.learner.save(os.path.join(d, "learner_%s.npz" % obj))
+        metrics[obj] = {"reaches": xp.current_step, "events": xp.learner.n_events,
+                        "updates": xp.learner.n_updates, "sizes": xp.learner.sizes(),
+                        "eval_at": xp.log.eval_at, "heldout_error": _curve(xp.log),
+                        "heldout_final": float(np.mean(xp.evaluate())),
+                        "zero_baseline": float(np.mean([np.sum(t[5] ** 2) for t in xp.tests])),
+                        "prequential_error": _chunks(xp.learner.errors, 10)}
+    return metrics
+
+
+def pusher(study: Study) -> dict[str, Any]:
+    from explauto_bimanual.environments import MobilePusher
+    from explauto_bimanual.experiments import EventLearner
+    from explauto_bimanual.experiments.event_based import pusher_play
+
+    d = study.stage_dir("pusher")
+    metrics = {}
+    for k, obj in enumerate(study.objects):
+        robot = MobilePusher(obj=obj)
+        learner = EventLearner(3, targets=(1, 2), two_point=(1, 2), n_neighbors=3, random_state=study.seed)
+        pusher_play(robot, learner, study.cfg["pusher"], np.random.default_rng(study.seed + k))
+        learner.save(os.path.join(d, "learner_%s.npz" % obj))
+        metrics[obj] = {"pushes": study.cfg["pusher"], "sizes": learner.sizes()}
+    return metrics
+
+
+def affordances(study: Study) -> dict[str, Any]:
+    """AGs against executed pushes (hands and pusher), and motor equivalence (Figs. 5-6 are drawn by reporting)."""
+    from explauto_bimanual import affordances as A
+    from explauto_bimanual.environments import BimanualTorso, MobilePusher
+    from explauto_bimanual.experiments import EventLearner, arm_reacher
+
+    c = study.cfg
+    learners = {o: EventLearner.load(study.path("stages", "events", "learner_%s.npz" % o)) for o in study.objects}
+    pushers = {o: EventLearner.load(study.path("stages", "pusher", "learner_%s.npz" % o)) for o in study.objects}
+    metrics = {"validation": {}, "motor_equivalence": []}
+    box = learners.get("box", next(iter(learners.values())))
+    torso = BimanualTorso(obj="box")
+    reachers = (arm_reacher(torso, "left", c["reacher_samples"], 0), arm_reacher(torso, "right",
+                                                                                 c["reacher_samples"], 1))
+    for obj in study.objects:
+        torso = BimanualTorso(obj=obj)
+        rows = {}
+        for j, arm in ((0, "left"), (3, "right")):
+            f = learners[obj].pairs.get((6, j))
+            if f is None or f.size() == 0:
+                continue
+            agree = []
+            for pos in AG_POSITIONS:
+                probe = A.probe_gradient(torso, pos, actuator=arm, n_directions=c["probes"],
+                                         reacher=reachers[0 if arm == "left" else 1])
+                agree.append(A.direction_agreement(A.predict_probes(f, probe).effect, probe.effect))
+            rows["hand_%s" % arm] = _nanmean(agree)
+        robot = MobilePusher(obj=obj)
+        f = pushers[obj].pairs.get((1, 0))
+        if f is not None and f.size():
+            probe = A.probe_gradient(robot, (0.0, 1.3, 0.0), n_directions=c["probes"])
+            rows["pusher"] = A.direction_agreement(A.predict_probes(f, probe).effect, probe.effect)
+        metrics["validation"][obj] = rows
+    # motor equivalence: which actuators move the box right/up at (0, 1)?
+    maps = {j: box.pairs[(6, j)] for j in range(6) if (6, j) in box.pairs}
+    for goal in ((0.2, 0.0), (0.0, 0.2), (0.0, -0.2)):
+        eq = A.motor_equivalence(maps, (0.0, 1.0, 0.0), goal, tolerance=0.1)
+        achieving = [e["actuator"] for e in eq if e["achieves"]]
+        metrics["motor_equivalence"].append({"goal": goal, "achieving": achieving,
+                                             "errors": {str(e["actuator"]): e["error"] for e in eq}})
+    return metrics
+
+
+# ---------------------------------------------------------------------- bimanual map and tasks
+def bimanual(study: Study) -> dict[str, Any]:
+    """Behaviour-Based Babbling per object.
+
+    The per-arm delta maps it turns hand goals into joint commands with are
+    learned by Context Goal Babbling whose absolute goals come from the hand
+    positions of reflex grasps (``BehaviorBasedBabbling``'s pretraining, as
+    many goals as stage 1's per-arm maps): the postures BBB acts from. Stage
+    1's whole-workspace maps are the option ``bbb_delta='workspace'``.
+    """
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+
+    d = study.stage_dir("bimanual")
+    c = study.cfg
+    workspace = {arm: study.path("stages", "delta_maps", "delta_%s.npz" % arm) for arm in ("left", "right")}
+    metrics = {}
+    for k, obj in enumerate(study.objects):
+        delta = workspace if study.bbb_delta == "workspace" else None
+        xp = run_experiment(lambda obj=obj, k=k, delta=delta, **kw: BehaviorBasedBabbling(
+            obj, delta_maps=delta, pretrain_iterations=c["cgb_arm"], random_state=study.seed + k,
+            eval_every=max(1, c["bbb"][obj] // 8), reacher_samples=c["reacher_samples"], progress=study.progress,
+            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["bbb"][obj], study.progress)
+        xp.bimanual.save(os.path.join(d, "bimanual_%s.npz" % obj))
+        for arm, model in xp.delta_models.items():
+            model.save(os.path.join(d, "delta_%s_%s.npz" % (obj, arm)))
+        metrics[obj] = {"tuples": xp.bimanual.size(), "eval_at": xp.log.eval_at, "mse": _curve(xp.log),
+                        "angle": _curve(xp.log, "eval_angle"),
+                        "delta_tuples": {arm: m.size() for arm, m in xp.delta_models.items()},
+                        "goal_error": _chunks(list(xp.log.logs["goal_error"]), 10)}
+    return metrics
+
+
+def _trained_bbb(study: Study, obj: str) -> BehaviorBasedBabbling:
+    """A BehaviorBasedBabbling holding the bimanual and delta maps stage ``bimanual`` saved for ``obj``."""
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+    from explauto_bimanual.sensorimotor_models import SensoryMap
+
+    d = study.path("stages", "bimanual")
+    delta = {arm: os.path.join(d, "delta_%s_%s.npz" % (obj, arm)) for arm in ("left", "right")}
+    bbb = BehaviorBasedBabbling(obj, delta_maps=delta, random_state=study.seed, eval_every=0,
+                                reacher_samples=study.cfg["reacher_samples"], progress=False)
+    trained = SensoryMap.load(os.path.join(d, "bimanual_%s.npz" % obj))
+    bbb.bimanual.set_state(*trained.get_state())
+    return bbb
+
+
+def tasks(study: Study) -> dict[str, Any]:
+    from explauto_bimanual import tasks as T
+    from explauto_bimanual.experiments import EventLearner
+
+    c = study.cfg
+    metrics = {}
+    rng = np.random.default_rng(study.seed)
+    budget = c["task_actions"]
+    for obj in study.objects:
+        bbb = _trained_bbb(study, obj)
+        learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
+        maps = {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
+        pairs = T.random_targets(c["task_targets"], rng)
+        bi = T.evaluate_task(lambda s, t, bbb=bbb: T.peg_in_hole(bbb, s, t, max_actions=budget), pairs)
+        single = T.evaluate_task(lambda s, t, bbb=bbb, maps=maps: T.single_arm_push(
+            bbb, maps, s, t, max_actions=budget), pairs) if maps else {"success_rate": float("nan"), "n": 0}
+        pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
+        pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
+                                         max_actions=c["task_actions"]) if maps else None
+        metrics[obj] = {"peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single)},
+                        "pull_toward": {"bimanual": pull_bi.to_dict(),
+                                        "single_arm": None if pull_single is None else pull_single.to_dict()}}
+        if obj == study.objects[0]:
+            # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
+            ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
+            start, target = pairs[ok[0] if ok else 0]
+            episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
+            save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
+            metrics["animation_episode"] = episode.to_dict()
+    return metrics
+
+
+def save_episode(path: str, obj: str, episode: Any) -> None:
+    """Write a recorded :class:`~explauto_bimanual.tasks.TaskResult` of ``obj`` (:func:`load_episode` reads it)."""
+    arrays = {"path": np.asarray(episode.path, dtype=float), "start": np.asarray(episode.start, dtype=float),
+              "target": np.asarray(episode.target, dtype=float)}
+    tr = episode.trajectory
+    if tr is not None:
+        arrays.update({"steps": tr.steps, "body_poses": tr.body_poses, "positions": tr.positions,
+                       "velocities": tr.velocities, "haptics": tr.haptics})
+    meta = {"obj": obj, "success": bool(episode.success), "actions": int(episode.actions),
+            "position_error": float(episode.position_error), "angle_error": float(episode.angle_error),
+            "trajectory": tr is not None}
+    save_npz(path, arrays, meta, fmt=EPISODE_FORMAT, version=1)
+
+
+def load_episode(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """``(arrays, meta)`` of a file :func:`save_episode` wrote (FileFormatError naming it if damaged)."""
+    return load_npz(path, fmt=EPISODE_FORMAT, version=1)
+
+
+# ---------------------------------------------------------------------- body change
+def transfer(study: Study) -> dict[str, Any]:
+    from explauto_bimanual import affordances as A
+    from explauto_bimanual.environments import BimanualTorso
+    from explauto_bimanual.experiments import ContextGoalBabbling, EventBasedLearning, EventLearner, arm_reacher
+    from explauto_bimanual.sensorimotor_models import ContextNearestNeighbor
+
+    c = study.cfg
+    d = study.stage_dir("transfer")
+    human = ContextNearestNeighbor.load(study.path("stages", "delta_maps", "delta_both.npz"))
+    # motor maps: the human body's delta map on the long-forearm body's tests, then relearned
+    probe = ContextGoalBabbling("long_forearm_delta", random_state=study.seed + 7, eval_every=0,
+                                n_tests=max(10, c["n_tests"]), error="norm", progress=False)
+    fresh_sm = probe.sm
+    probe.sm = human
+    before = probe.evaluate_all()
+    relearn = run_experiment(lambda **kw: ContextGoalBabbling(
+        "long_forearm_delta", random_state=study.seed + 7, eval_every=0, n_tests=max(10, c["n_tests"]),
+        error="norm", progress=study.progress, checkpoint_every=c["checkpoint_every"], **kw),
+        os.path.join(d, "relearn"), c["transfer_cgb"], study.progress)
+    after = relearn.evaluate_all()
+    probe.sm = fresh_sm
+    same_body = ContextGoalBabbling("delta", random_state=study.seed + 7, eval_every=0,
+                                    n_tests=max(10, c["n_tests"]), error="norm", progress=False)
+    same_body.sm = human
+    reference = same_body.evaluate_all()
+    # sensory maps: the human body's object maps on the long-forearm body's held-out events
+    learner = EventLearner.load(study.path("stages", "events", "learner_box.npz"))
+    long_play = EventBasedLearning("box", body="long_forearm", random_state=study.seed + 8, eval_every=0,
+                                   n_tests=c["ebl_tests"], reacher_samples=c["reacher_samples"], progress=False)
+    human_play = EventBasedLearning("box", random_state=study.seed + 8, eval_every=0, n_tests=c["ebl_tests"],
+                                    reacher_samples=c["reacher_samples"], progress=False)
+    sensory_new = float(np.mean(learner.prediction_errors(long_play.tests)))
+    sensory_same = float(np.mean(learner.prediction_errors(human_play.tests)))
+    no_map = float(np.mean([float(np.sum(t[5] ** 2)) for t in long_play.tests]))
+    # AG validity on the new body: the human-learned f_6,3 against pushes by the long arm, and (the
+    # reference) by the human arm, same poses and procedure
+    f = learner.pairs.get((6, 3))
+    agreement = {}
+    for body in ("human", "long_forearm"):
+        robot = BimanualTorso(body, obj="box")
+        reacher = arm_reacher(robot, "right", c["reacher_samples"], 3)
+        values = []
+        for pose in ((0.5, 1.0, 0.0), (0.3, 1.3, 0.0)):
+            if f is None or not f.size():
+                continue
+            probe_ag = A.probe_gradient(robot, pose, actuator="right", n_directions=c["probes"], reacher=reacher)
+            values.append(A.direction_agreement(A.predict_probes(f, probe_ag).effect, probe_ag.effect))
+        agreement[body] = _nanmean(values)
+    return {"motor": {"human_map_on_human_body": float(np.mean(reference["absolute"])),
+                      "human_map_on_long_forearm": float(np.mean(before["absolute"])),
+                      "relearned_on_long_forearm": float(np.mean(after["absolute"])),
+                      "relearn_iterations": relearn.current_step},
+            "sensory": {"human_maps_on_human_events": sensory_same,
+                        "human_maps_on_long_forearm_events": sensory_new, "no_map_baseline": no_map},
+            "ag_agreement_long_forearm": agreement["long_forearm"], "ag_agreement_human": agreement["human"]}
+
+
+_STAGE_FUNCTIONS: dict[str, Callable[[Study], dict[str, Any]]] = {
+    "delta_maps": delta_maps, "absolute_map": absolute_map, "events": events, "pusher": pusher,
+    "affordances": affordances, "bimanual": bimanual, "tasks": tasks, "transfer": transfer}
