@@ -2,6 +2,9 @@
 
 import json
 import os
+import subprocess
+import sys
+import warnings
 
 import pytest
 
@@ -13,15 +16,34 @@ FIGURES = ["fig3_reachability.png", "fig4_learning_curves.png", "fig5_affordance
            "fig_task_success.png", "fig_transfer.png", "peg_in_hole.gif"]
 
 
+def process_state():
+    """What no library function may change: matplotlib's backend, the warnings filters, numpy's print options."""
+    import matplotlib
+    import numpy as np
+
+    return {"backend": matplotlib.get_backend(), "warnings": list(warnings.filters),
+            "printoptions": np.get_printoptions(), "errstate": np.geterr()}
+
+
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
+    """The tiny study through the CLI, run under a backend other than the Agg the tests use."""
+    import matplotlib
+
     out = tmp_path_factory.mktemp("study") / "run"
-    assert main(["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]) == 0
-    return out
+    previous = matplotlib.get_backend()
+    matplotlib.use("pdf")
+    try:
+        before = process_state()
+        assert main(["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]) == 0
+        after = process_state()
+    finally:
+        matplotlib.use(previous)
+    return out, before, after
 
 
 def test_study_writes_everything(tiny_study):
-    out = tiny_study
+    out, _, _ = tiny_study
     for name in FIGURES:
         assert (out / "figures" / name).stat().st_size > 1000, name
     metrics = json.loads((out / "metrics.json").read_text())
@@ -36,7 +58,13 @@ def test_study_writes_everything(tiny_study):
         assert "figures/" + name in report
 
 
+def test_the_study_leaves_the_process_state_alone(tiny_study):
+    _, before, after = tiny_study
+    assert after == before
+
+
 def test_study_refuses_to_overwrite_and_resumes(tiny_study, capsys):
+    tiny_study = tiny_study[0]
     out = str(tiny_study)
     assert main(["study", "--scale", "tiny", "--out", out, "--objects", "box", "--no-progress"]) == 2
     assert "--resume" in capsys.readouterr().err
@@ -93,3 +121,21 @@ def test_resuming_a_run_of_other_code_is_refused_or_restarted(tmp_path, monkeypa
     Study(out, scale="tiny", objects=("box",), resume=True, progress=False, restart_stale=True)
     assert not (out / "stages" / "delta_maps").exists()  # started again
     assert json.loads((out / "study.json").read_text())["code"] == "0123456789abcdef"
+
+
+def test_importing_the_package_leaves_the_process_state_alone():
+    """In a fresh interpreter (the third-party libraries imported first: they may set their own filters)."""
+    code = """
+import warnings, numpy as np, matplotlib
+import scipy.ndimage, scipy.optimize, scipy.spatial, scipy.special, sklearn, pymunk, tqdm, joblib
+def state():
+    return (dict.__getitem__(matplotlib.rcParams, "backend"), list(warnings.filters), np.get_printoptions(),
+            np.geterr())
+before = state()
+import explauto_bimanual, explauto_bimanual.cli, explauto_bimanual.study, explauto_bimanual.sweep
+import explauto_bimanual.reporting, explauto_bimanual.experiments, explauto_bimanual.affordances
+assert state() == before, (before, state())
+"""
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
