@@ -25,6 +25,7 @@ import math
 import os
 import shlex
 import sys
+from collections.abc import Sequence
 
 __all__ = ["build_parser", "main"]
 
@@ -242,7 +243,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, "%s: error: %s%s (see %s --help)\n" % (PROG, where, " ".join(message.split()), self.prog))
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     from explauto_bimanual._version import __version__
     from explauto_bimanual.study import OBJECTS, SCALES
     from explauto_bimanual.sweep import ALGORITHMS, MAX_SEEDS
@@ -367,7 +368,7 @@ def _interrupts_not_swallowed():
         sys.unraisablehook = previous
 
 
-def main(argv=None):
+def main(argv: Sequence[str | os.PathLike] | None = None) -> int:
     """Entry point; returns the exit status (see the module docstring: 2 user error, 130 Ctrl-C)."""
     with _interrupts_not_swallowed():
         return _main(argv)

@@ -59,6 +59,7 @@ import textwrap
 import threading
 import time
 import types
+from collections.abc import Callable, Sequence
 
 import numpy
 
@@ -99,7 +100,7 @@ class ExplautoCompatError(ImportError):
 # --------------------------------------------------------------------------
 # Environment checks
 # --------------------------------------------------------------------------
-def check_python(version_info=None):
+def check_python(version_info: Sequence[int] | None = None) -> None:
     """Raise :class:`ExplautoCompatError` unless running on a supported CPython.
 
     Parameters
@@ -117,7 +118,7 @@ def check_python(version_info=None):
         )
 
 
-def check_explauto_version(version=None):
+def check_explauto_version(version: str | None = None) -> None:
     """Raise :class:`ExplautoCompatError` unless explauto 1.4.0 is installed.
 
     Parameters
@@ -151,7 +152,7 @@ _ABSTRACT_CLASSES = (
 _SORT_MODULES = ("explauto.interest_model.tree", "explauto.sensorimotor_model.inverse.cma")
 
 
-def check_explauto_converted():
+def check_explauto_converted() -> None:
     """Raise :class:`ExplautoCompatError` unless the imported explauto was converted like ``use_2to3``.
 
     An unconverted explauto 1.4.0 imports on Python 3 but misbehaves (Python-2
@@ -176,7 +177,7 @@ def check_explauto_converted():
                    % module_name)
 
 
-def is_applied():
+def is_applied() -> bool:
     """Whether :func:`apply` has completed in this process."""
     return _APPLIED
 
@@ -219,7 +220,7 @@ class NumpyProxy(types.ModuleType):
         Replacement for ``numpy.array`` (used for cma's ``copy=False`` calls).
     """
 
-    def __init__(self, array=None):
+    def __init__(self, array: Callable[..., numpy.ndarray] | None = None) -> None:
         super().__init__("numpy", "explauto-bimanual proxy of numpy")
         self.float = float
         self.int = int
@@ -533,7 +534,7 @@ def _patch_methods():
     pool_module._f = _pool_worker
 
 
-def apply():
+def apply() -> types.ModuleType:
     """Repair explauto 1.4.0 in this process (idempotent, thread-safe).
 
     Returns

@@ -19,6 +19,8 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +51,7 @@ class SweepDirectoryError(RuntimeError):
     """The output directory holds another sweep's results."""
 
 
-def parse_seeds(text):
+def parse_seeds(text: str | int) -> list[int]:
     """``'0-4'`` -> [0, 1, 2, 3, 4]; ``'1,5,9'``; ``'0-2,10'``; or an int n -> range(n) when given as int.
 
     At most :data:`MAX_SEEDS` seeds, each in [0, 2**31 - 1].
@@ -81,7 +83,8 @@ def parse_seeds(text):
     return seeds
 
 
-def run_one(algorithm, config, seed, n_iter, params=None):
+def run_one(algorithm: str, config: str, seed: int, n_iter: int, params: dict[str, Any] | None = None
+            ) -> dict[str, Any]:
     """One run (what each parallel job does); returns a JSON-able dict with the learning curve.
 
     Module-level and self-contained so that processes (loky, spawn) and Dask
@@ -139,7 +142,7 @@ def _ci95(values):
     return float(v.mean()), float(half)
 
 
-def aggregate(results):
+def aggregate(results: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Per configuration: seeds, mean final error with its 95 % CI half-width, mean curve and band."""
     by_config = {}
     for r in results:
@@ -159,8 +162,10 @@ def aggregate(results):
     return out
 
 
-def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=200, *, params=None, n_jobs=-1,
-              scheduler=None, connect_timeout=10.0, resume=False, force=False, progress=None):
+def run_sweep(out: str | os.PathLike, algorithm: str = "cgb", configs: Sequence[str] = ("delta",),
+              seeds: Sequence[int] = (0, 1, 2), n_iter: int = 200, *, params: dict[str, Any] | None = None,
+              n_jobs: int = -1, scheduler: str | None = None, connect_timeout: float = 10.0, resume: bool = False,
+              force: bool = False, progress: bool | None = None) -> dict[str, dict[str, Any]]:
     """Run ``algorithm`` for every configuration x seed; returns the summary dict (also in ``out/sweep.json``).
 
     Parameters

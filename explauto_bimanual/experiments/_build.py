@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import inspect
+from collections.abc import Sequence
+from typing import Any
 
 from explauto.environment import environments
 from explauto.interest_model import interest_models
@@ -31,7 +33,8 @@ def _lookup(registry, kind, name, config):
     return entry[0], dict(confs[config])
 
 
-def build_environment(name, config, seed=None, **overrides):
+def build_environment(name: str, config: str, seed: int | None = None, **overrides: Any) -> Any:
+    """The registered explauto environment ``name`` in configuration ``config`` (``overrides`` replace its entries)."""
     cls, kwargs = _lookup(environments, "environment", name, config)
     kwargs.update(overrides)
     if seed is not None and _accepts(cls, "random_state"):
@@ -39,7 +42,8 @@ def build_environment(name, config, seed=None, **overrides):
     return cls(**kwargs)
 
 
-def build_sensorimotor_model(conf, name, config, seed=None, **overrides):
+def build_sensorimotor_model(conf: Any, name: str, config: str, seed: int | None = None, **overrides: Any) -> Any:
+    """The registered explauto sensorimotor model ``name`` in configuration ``config`` for ``conf``."""
     cls, kwargs = _lookup(sensorimotor_models, "sensorimotor model", name, config)
     kwargs.update(overrides)
     if seed is not None and _accepts(cls, "random_state"):
@@ -47,7 +51,9 @@ def build_sensorimotor_model(conf, name, config, seed=None, **overrides):
     return cls(conf, **kwargs)
 
 
-def build_interest_model(conf, expl_dims, name, config, seed=None, **overrides):
+def build_interest_model(conf: Any, expl_dims: Sequence[int], name: str, config: str, seed: int | None = None,
+                         **overrides: Any) -> Any:
+    """The registered explauto interest model ``name`` in configuration ``config`` over ``expl_dims``."""
     cls, kwargs = _lookup(interest_models, "interest model", name, config)
     kwargs.update(overrides)
     if seed is not None and _accepts(cls, "random_state"):
@@ -55,7 +61,7 @@ def build_interest_model(conf, expl_dims, name, config, seed=None, **overrides):
     return cls(conf, expl_dims, **kwargs)
 
 
-def object_configuration(settings, owner):
+def object_configuration(settings: Any, owner: str) -> dict[str, Any]:
     """The ``'bimanual_torso'`` configuration dict of explauto ``settings`` that has an object (for from_settings)."""
     from explauto_bimanual.environments.torso_env import CONFIGURATIONS
 

@@ -44,6 +44,7 @@ import re
 import sys
 import threading
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,8 @@ from explauto_bimanual._validation import (
 )
 from explauto_bimanual.logs import log_state, restore_log
 
-__all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "ExperimentConfigError"]
+__all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "ExperimentConfigError", "NullInterestModel",
+           "NullSensorimotorModel", "make_agent", "register_experiment", "spawn_seeds"]
 
 _FORMAT = "explauto-bimanual/checkpoint"
 _VERSION = 1
@@ -89,7 +91,7 @@ def check_seed(random_state: int | None, owner: str) -> int | None:
     return random_state
 
 
-def _spawn(rng, n):
+def spawn_seeds(rng: np.random.Generator, n: int) -> list[int]:
     """``n`` independent child seeds from a generator (deterministic)."""
     return [int(s) for s in rng.integers(0, 2**63 - 1, size=n)]
 
@@ -211,7 +213,7 @@ class BimanualExperiment(Experiment):
         return cls._with_defaults(a["config"]) == cls._with_defaults(b["config"])
 
     # ------------------------------------------------------------------ explauto API
-    def evaluate_at(self, eval_at, testcases=None, mode=None):
+    def evaluate_at(self, eval_at: Sequence[int], testcases: Any = None, mode: Any = None) -> None:
         """Evaluate before the iterations in ``eval_at`` (explauto's convention).
 
         ``testcases`` may override the experiment's own fixed test set.
@@ -226,12 +228,12 @@ class BimanualExperiment(Experiment):
         for t in self._testcases_for_log():
             self.log.add("testcases", t)
 
-    def evaluate(self):
+    def evaluate(self) -> list[float]:
         """Run the evaluation now; returns the list of per-test errors (also logged)."""
         errors = [float(e) for e in self._evaluate()]
         return errors
 
-    def run(self, n_iter=-1, bg=False):
+    def run(self, n_iter: int = -1, bg: bool = False) -> BimanualExperiment:
         """Run until ``n_iter`` iterations in total have been done (resumed runs continue).
 
         With ``n_iter=-1``, runs to the last evaluation point. Stops early when
@@ -369,7 +371,7 @@ class BimanualExperiment(Experiment):
     def _checkpoints(self):
         return sorted(glob.glob(os.path.join(self.checkpoint_dir, "ckpt-*.npz")))
 
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every component's state plus the experiment's counters, generator and log."""
         arrays, meta = {}, {"components": {}}
         for name, comp in self._components().items():
@@ -385,7 +387,7 @@ class BimanualExperiment(Experiment):
         meta["log"] = log_meta
         return arrays, meta
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         """Restore :meth:`get_state`'s output (what :meth:`resume` does with a checkpoint).
 
         The counters, generator state and component records are checked
@@ -418,7 +420,7 @@ class BimanualExperiment(Experiment):
     def _load_extra_state(self, extra):
         pass
 
-    def checkpoint(self, directory=None):
+    def checkpoint(self, directory: str | os.PathLike | None = None) -> str:
         """Write a checkpoint now (to ``directory`` or ``checkpoint_dir``); returns its path.
 
         ``run`` writes them only at the canonical steps (every ``canonical_every``
@@ -448,7 +450,7 @@ class BimanualExperiment(Experiment):
         return path
 
     @classmethod
-    def resume(cls, checkpoint_dir, progress=None):
+    def resume(cls, checkpoint_dir: str | os.PathLike, progress: bool | None = None) -> BimanualExperiment:
         """Rebuild an experiment from ``checkpoint_dir`` and its latest checkpoint, ready to ``run`` on.
 
         The checkpoint ``latest.json`` names is used; if it (or ``latest.json``)
@@ -539,3 +541,30 @@ def register_experiment(cls: type[BimanualExperiment]) -> type[BimanualExperimen
 def make_agent(conf: Any, sm_model: Any, im_model: Any) -> Agent:
     """An explauto Agent holding the experiment's main models (for explauto's logs and tools)."""
     return Agent(conf, sm_model, im_model)
+
+
+class NullSensorimotorModel:
+    """The sensorimotor model of the explauto Agent of an experiment that learns in its own components."""
+
+    def __init__(self, conf: Any) -> None:
+        self.conf = conf
+        self.mode = "exploit"
+
+    def infer(self, in_dims: Sequence[int], out_dims: Sequence[int], x: Any) -> Any:  # pragma: no cover
+        raise ExperimentConfigError("this experiment's agent has no sensorimotor model of its own")
+
+    def update(self, m: Any, s: Any) -> None:  # pragma: no cover
+        pass
+
+
+class NullInterestModel:
+    """The interest model of the explauto Agent of an experiment that chooses its goals itself."""
+
+    def __init__(self, expl_dims: Sequence[int]) -> None:
+        self.expl_dims = list(expl_dims)
+
+    def sample(self) -> Any:  # pragma: no cover
+        raise ExperimentConfigError("this experiment's agent has no interest model of its own")
+
+    def update(self, xy: Any, ms: Any) -> None:  # pragma: no cover
+        pass

@@ -25,6 +25,10 @@ observed object motion (``'eval_angle'``).
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
@@ -33,9 +37,16 @@ from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
 
 from ._build import build_interest_model, object_configuration
-from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .base import (
+    BimanualExperiment,
+    ExperimentConfigError,
+    NullSensorimotorModel,
+    check_seed,
+    make_agent,
+    register_experiment,
+    spawn_seeds,
+)
 from .behaviors import GraspReflex, arm_reacher
-from .event_based import _NullModel
 from .goal_babbling import ContextGoalBabbling
 
 __all__ = ["BehaviorBasedBabbling", "GRASP_DISTANCE"]
@@ -86,11 +97,15 @@ class BehaviorBasedBabbling(BimanualExperiment):
 
     kind = "behavior_based_babbling"
 
-    def __init__(self, obj="box", *, arm_mode="individual", hand_control="delta", context="pre", delta_maps=None,
-                 pretrain_iterations=600, trials_per_episode=11, goal_limit=0.3, alpha_limit=np.pi / 8,
-                 eval_magnitude=0.1, update_threshold=None, interest_model=("context_discretized_progress", "default"),
-                 reacher_samples=6000, normalize=True, n_neighbors=1, eval_every=20, random_state=0, progress=None,
-                 checkpoint_dir=None, checkpoint_every=0, th_error=None):
+    def __init__(self, obj: str = "box", *, arm_mode: str = "individual", hand_control: str = "delta",
+                 context: str = "pre", delta_maps: dict[str, str] | None = None, pretrain_iterations: int = 600,
+                 trials_per_episode: int = 11, goal_limit: float = 0.3, alpha_limit: float = np.pi / 8,
+                 eval_magnitude: float = 0.1, update_threshold: float | None = None,
+                 interest_model: Sequence[str] = ("context_discretized_progress", "default"),
+                 reacher_samples: int = 6000, normalize: bool = True, n_neighbors: int = 1, eval_every: int = 20,
+                 random_state: int | None = 0, progress: bool | None = None,
+                 checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
+                 th_error: float | None = None) -> None:
         owner = "BehaviorBasedBabbling"
         check_seed(random_state, owner)
         self.obj = check_choice(obj, "obj", tuple(GRASP_DISTANCE), owner=owner)
@@ -120,7 +135,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         im_name, im_conf = tuple(interest_model)
         self.delta_maps, self.interest_model = delta_maps, (im_name, im_conf)
         self.reacher_samples, self.normalize, self.n_neighbors = reacher_samples, bool(normalize), n_neighbors
-        seeds = _spawn(check_random_state(random_state, owner=owner), 10)
+        seeds = spawn_seeds(check_random_state(random_state, owner=owner), 10)
         robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
         self._robot = robot
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[0] % 2**31),
@@ -134,7 +149,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         expl = self.bimanual.layout.of("target_pos", "target_vel", "alpha")
         self.im = build_interest_model(conf, expl, im_name, im_conf, seeds[3])
         self.delta_models = self._delta_models(delta_maps, seeds[4])
-        agent = make_agent(conf, _NullModel(conf), self.im)
+        agent = make_agent(conf, NullSensorimotorModel(conf), self.im)
         env = _BimanualLogEnvironment(conf, robot)
         self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[5])
@@ -144,7 +159,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
             self.evaluate_at([])
 
     @property
-    def robot(self):
+    def robot(self) -> BimanualTorso:
+        """The torso the reflex and the babbling act on."""
         return self._robot
 
     # ------------------------------------------------------------------ delta motor maps
@@ -288,7 +304,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.reflex.run(max_frames=6, ini_far=0.6, until_grasp=False)
 
     # ------------------------------------------------------------------ evaluation
-    def evaluation_goals(self):
+    def evaluation_goals(self) -> np.ndarray:
         """The 16 fixed goals: displacement ``eval_magnitude`` at angles k π / 8, α = 0."""
         a = np.arange(16) * np.pi / 8
         return self.eval_magnitude * np.stack([np.cos(a), np.sin(a)], axis=1)
@@ -333,7 +349,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         return comps
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> BehaviorBasedBabbling:
         """Build from explauto ``make_settings('bimanual_torso', 'goal', <interest model>, ...,
         environment_config='box' | 'circle' | 'triangle' | '*_delta')``."""
         cfg = object_configuration(settings, "BehaviorBasedBabbling")

@@ -11,15 +11,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from explauto_bimanual._validation import check_int, check_real
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
+if TYPE_CHECKING:
+    from explauto_bimanual.environments import BimanualTorso, Observation
+
 __all__ = ["GraspReflex", "arm_reacher"]
 
 
-def arm_reacher(robot, arm, n_samples=6000, seed=0):
+def arm_reacher(robot: BimanualTorso, arm: str, n_samples: int = 6000, seed: int = 0) -> AbsoluteMap:
     """An AbsoluteMap from arm ``arm``'s joint angles to its end-effector, sampled from forward kinematics.
 
     Joint configurations are uniform within the limits; those folding the
@@ -69,7 +75,8 @@ class GraspReflex:
         here: the contact point lies on the side of the link, 0.055 from its end-effector SIP).
     """
 
-    def __init__(self, robot, reachers, ini_far=0.35, control_period=2, grasp_haptic=0.85, min_frames=10):
+    def __init__(self, robot: BimanualTorso, reachers: Sequence[AbsoluteMap], ini_far: float = 0.35,
+                 control_period: int = 2, grasp_haptic: float = 0.85, min_frames: int = 10) -> None:
         self.robot = robot
         self.reachers = tuple(reachers)
         self.ini_far = check_real(ini_far, "ini_far", low=0.0, owner="GraspReflex")
@@ -79,7 +86,7 @@ class GraspReflex:
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
 
-    def targets(self, obs, ini_far):
+    def targets(self, obs: Observation, ini_far: float) -> np.ndarray:
         """Joint targets (6,) of both arms for an observation."""
         c = obs.object_pose[:2]
         q = self.robot.joint_angles().copy()
@@ -98,10 +105,11 @@ class GraspReflex:
             q[sl] = self.reachers[k].inverse(target)
         return q
 
-    def grasped(self, obs):
+    def grasped(self, obs: Observation) -> bool:
+        """Whether both end-effectors touch (haptic at least ``grasp_haptic``)."""
         return bool(obs.haptics[self.left_ee] >= self.grasp_haptic and obs.haptics[self.right_ee] >= self.grasp_haptic)
 
-    def run(self, max_frames=90, ini_far=None, until_grasp=True):
+    def run(self, max_frames: int = 90, ini_far: float | None = None, until_grasp: bool = True) -> tuple[int, bool]:
         """Run the reflex; returns ``(frames, grasped)`` (a frame = ``control_period`` steps).
 
         Stops at a grasp (both hands touching after ``min_frames``) when

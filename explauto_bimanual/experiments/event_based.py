@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,11 +32,22 @@ from explauto_bimanual._io import expect_meta, file_contents, load_npz, save_npz
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.environments.sensing import EVENT_KINDS
 from explauto_bimanual.interest_models import ReachabilityMaps
-from explauto_bimanual.sensorimotor_models import ThreeSIPMap, TwoPointMap, TwoSIPMap
+from explauto_bimanual.sensorimotor_models import SensoryMap, ThreeSIPMap, TwoPointMap, TwoSIPMap
 
 from ._build import build_environment, object_configuration
-from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .base import (
+    BimanualExperiment,
+    NullInterestModel,
+    NullSensorimotorModel,
+    check_seed,
+    make_agent,
+    register_experiment,
+    spawn_seeds,
+)
 from .behaviors import arm_reacher
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments import BimanualTorso, Event, MobilePusher, Trajectory
 
 __all__ = ["EventBasedLearning", "EventLearner", "pusher_play"]
 
@@ -71,8 +84,11 @@ class EventLearner:
     random_state : int or Generator
     """
 
-    def __init__(self, n_sips, *, targets=None, actuators=None, triples_for=(), two_point=None, th_error=0.01,
-                 event_kinds=None, map_policy="causal", reachability=None, n_neighbors=1, random_state=0):
+    def __init__(self, n_sips: int, *, targets: Sequence[int] | None = None, actuators: Sequence[int] | None = None,
+                 triples_for: Sequence[int] = (), two_point: Sequence[int] | None = None, th_error: float = 0.01,
+                 event_kinds: Sequence[str] | None = None, map_policy: str = "causal",
+                 reachability: ReachabilityMaps | None = None, n_neighbors: int = 1,
+                 random_state: int | np.random.Generator | None = 0) -> None:
         owner = "EventLearner"
         self.n_sips = check_int(n_sips, "n_sips", low=2, high=1000, owner=owner)
         rng = range(self.n_sips)
@@ -108,43 +124,47 @@ class EventLearner:
         self._robot = None
 
     # ------------------------------------------------------------------ observing
-    def attach(self, robot):
+    def attach(self, robot: Any) -> EventLearner:
         """Learn from every event ``robot`` senses from now on."""
         self.detach()
         robot.add_listener(self)
         self._robot = robot
         return self
 
-    def detach(self):
+    def detach(self) -> None:
+        """Stop learning from the attached robot (if any)."""
         if self._robot is not None:
             self._robot.remove_listener(self)
             self._robot = None
 
-    def __call__(self, trajectory):
+    def __call__(self, trajectory: Trajectory) -> None:
         for e in trajectory.events:
             self.learn_event(e)
 
     # ------------------------------------------------------------------ learning
-    def pair_map(self, i, j):
+    def pair_map(self, i: int, j: int) -> SensoryMap:
+        """f_ij, created empty on first use."""
         key = (int(i), int(j))
         if key not in self.pairs:
             self.pairs[key] = TwoSIPMap(i, j, random_state=0, n_neighbors=self.n_neighbors)
         return self.pairs[key]
 
-    def triple_map(self, i, j, k):
+    def triple_map(self, i: int, j: int, k: int) -> SensoryMap:
+        """f_ijk (j, k in either order), created empty on first use."""
         key = (int(i),) + tuple(sorted((int(j), int(k))))
         if key not in self.triples:
             self.triples[key] = ThreeSIPMap(key[0], key[1], key[2], random_state=0, n_neighbors=self.n_neighbors)
         return self.triples[key]
 
-    def two_point_map(self, j):
+    def two_point_map(self, j: int) -> SensoryMap:
+        """f_{6,7,j} (the two object SIPs of ``two_point``), created empty on first use."""
         key = int(j)
         if key not in self.two_points:
             self.two_points[key] = TwoPointMap(key, targets=self.two_point, random_state=0,
                                                n_neighbors=self.n_neighbors)
         return self.two_points[key]
 
-    def learn_event(self, event):
+    def learn_event(self, event: Event) -> int:
         """Apply Algorithm 2 to one :class:`~explauto_bimanual.environments.Event`; returns the updates made."""
         i = event.sip
         if i not in self.targets or (self.event_kinds is not None and event.kind not in self.event_kinds):
@@ -190,7 +210,7 @@ class EventLearner:
         return n
 
     # ------------------------------------------------------------------ read-outs
-    def sizes(self):
+    def sizes(self) -> dict[str, int]:
         """Tuples per map: {'f_i_j': n, 'f_i_j_k': n}."""
         out = {"f_%d_%d" % k: m.size() for k, m in sorted(self.pairs.items())}
         out.update({"f_%d_%d_%d" % k: m.size() for k, m in sorted(self.triples.items())})
@@ -198,7 +218,7 @@ class EventLearner:
             out.update({"f_%d_%d__%d" % (self.two_point + (j,)): m.size() for j, m in sorted(self.two_points.items())})
         return out
 
-    def prediction_errors(self, tests):
+    def prediction_errors(self, tests: Sequence[tuple]) -> list[float]:
         """Squared velocity-prediction error of f_ij for test tuples ``(i, j, p_j, v_j, p_i, v_i)``."""
         errors = []
         for i, j, pj, vj, pi, vi in tests:
@@ -211,7 +231,8 @@ class EventLearner:
         return errors
 
     # ------------------------------------------------------------------ state
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Every map's, the reachability maps' and the counters' state as ``(arrays, JSON meta)``."""
         arrays, meta = {}, {"pairs": [], "triples": [], "two_points": [], "n_events": self.n_events,
                             "n_updates": self.n_updates}
         arrays["errors"] = np.array(self.errors, dtype=float)
@@ -228,7 +249,7 @@ class EventLearner:
         meta["reach"] = mm
         return arrays, meta
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         """Restore :meth:`get_state`'s output; everything is checked first (on error the learner is unchanged)."""
         owner = "EventLearner.set_state"
         counts = [meta.get(k) for k in ("n_events", "n_updates")]
@@ -287,8 +308,9 @@ class EventLearner:
         return learner
 
 
-def pusher_play(robot, learner, n_pushes, rng, *, centre=(0.0, 1.3), spread=0.3, n_steps=60, speeds=(1.0, 4.0),
-                deviation=np.pi / 6):
+def pusher_play(robot: MobilePusher, learner: EventLearner, n_pushes: int, rng: np.random.Generator, *,
+                centre: Sequence[float] = (0.0, 1.3), spread: float = 0.3, n_steps: int = 60,
+                speeds: Sequence[float] = (1.0, 4.0), deviation: float = np.pi / 6) -> None:
     """Systematic pushes of a :class:`~explauto_bimanual.environments.MobilePusher` (the e-puck of Fig. 2).
 
     Each push: the object at a random pose around ``centre``, the pusher just
@@ -367,11 +389,15 @@ class EventBasedLearning(BimanualExperiment):
     kind = "event_based_learning"
     stop_parameter = "th_error_stop"  # `th_error` is the event learner's update threshold
 
-    def __init__(self, obj="box", body="human", *, reaches_per_pose=4, reach_offset=0.3, targets=(6, 7),
-                 actuators=None, triples_for=(6,), two_point=(6, 7), th_error=0.01, map_policy="causal",
-                 event_kinds=None, n_tests=200, test_events="contact",
-                 eval_every=20, reacher_samples=6000, n_neighbors=1, random_state=0, progress=None, checkpoint_dir=None,
-                 checkpoint_every=0, th_error_stop=None):
+    def __init__(self, obj: str = "box", body: str | Sequence[float] = "human", *, reaches_per_pose: int = 4,
+                 reach_offset: float = 0.3, targets: Sequence[int] | None = (6, 7),
+                 actuators: Sequence[int] | None = None, triples_for: Sequence[int] = (6,),
+                 two_point: Sequence[int] | None = (6, 7), th_error: float = 0.01, map_policy: str = "causal",
+                 event_kinds: Sequence[str] | None = None, n_tests: int = 200, test_events: str = "contact",
+                 eval_every: int = 20, reacher_samples: int = 6000, n_neighbors: int = 1,
+                 random_state: int | None = 0, progress: bool | None = None,
+                 checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
+                 th_error_stop: float | None = None) -> None:
         owner = "EventBasedLearning"
         check_seed(random_state, owner)
         check_choice(obj, "obj", ("box", "circle", "triangle"), owner=owner)
@@ -391,7 +417,7 @@ class EventBasedLearning(BimanualExperiment):
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**6, owner=owner)
         self.test_events = check_choice(test_events, "test_events", ("contact", "all"), owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
-        seeds = _spawn(check_random_state(random_state, owner=owner), 6)
+        seeds = spawn_seeds(check_random_state(random_state, owner=owner), 6)
         env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
         robot = env.robot
         self.learner = EventLearner(robot.sensor.n_sips, targets=targets, actuators=actuators, triples_for=triples_for,
@@ -400,7 +426,7 @@ class EventBasedLearning(BimanualExperiment):
                                     n_neighbors=n_neighbors, random_state=seeds[1])
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[2] % 2**31),
                          arm_reacher(robot, "right", reacher_samples, seeds[3] % 2**31))
-        agent = make_agent(env.conf, _NullModel(env.conf), _NullInterest(env.conf.s_dims))
+        agent = make_agent(env.conf, NullSensorimotorModel(env.conf), NullInterestModel(env.conf.s_dims))
         self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every,
                            th_error_stop)
         self.rng = np.random.default_rng(seeds[4])
@@ -411,7 +437,8 @@ class EventBasedLearning(BimanualExperiment):
             self.evaluate_at([])
 
     @property
-    def robot(self):
+    def robot(self) -> BimanualTorso:
+        """The robot of the experiment's environment."""
         return self.env.robot
 
     def _play_reach(self, robot, rng, arm):
@@ -484,38 +511,14 @@ class EventBasedLearning(BimanualExperiment):
     def _load_extra_state(self, extra):
         self._arm = int(extra["arm"])
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        """Restore a checkpoint's state (the learner keeps listening to the robot)."""
         self.learner.detach()
         super().set_state(arrays, meta)
         self.learner.attach(self.robot)
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> EventBasedLearning:
         """Build from explauto ``make_settings('bimanual_torso', ..., environment_config='box' | 'circle' | ...)``."""
         cfg = object_configuration(settings, "EventBasedLearning")
         return cls(cfg["obj"], cfg.get("body", "human"), **kwargs)
-
-
-class _NullModel:
-    """A stand-in sensorimotor model for the explauto Agent of experiments that learn elsewhere."""
-
-    def __init__(self, conf):
-        self.conf = conf
-        self.mode = "exploit"
-
-    def infer(self, in_dims, out_dims, x):  # pragma: no cover - never queried
-        raise ExperimentConfigError("this experiment's agent has no sensorimotor model of its own")
-
-    def update(self, m, s):  # pragma: no cover
-        pass
-
-
-class _NullInterest:
-    def __init__(self, expl_dims):
-        self.expl_dims = list(expl_dims)
-
-    def sample(self):  # pragma: no cover
-        raise ExperimentConfigError("this experiment's agent has no interest model of its own")
-
-    def update(self, xy, ms):  # pragma: no cover
-        pass

@@ -22,6 +22,10 @@ position the arms reach (or passed in, e.g. from event-based learning).
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
@@ -29,7 +33,10 @@ from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
 from ._build import build_environment, build_interest_model, build_sensorimotor_model
-from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .base import BimanualExperiment, ExperimentConfigError, check_seed, make_agent, register_experiment, spawn_seeds
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments import BimanualTorso
 
 __all__ = ["AbsoluteGoalBabbling", "ContextGoalBabbling"]
 
@@ -92,11 +99,16 @@ class ContextGoalBabbling(BimanualExperiment):
     canonical_every = 20  # an iteration is one delta command (~1.5 ms), a rebuild ~1 ms
     param_attributes = {"evaluation": "evaluation_kind"}  # explauto's Experiment holds its Evaluation as `evaluation`
 
-    def __init__(self, environment_config="delta", sensorimotor_model=("context_nn", "default"),
-                 interest_model=("context_discretized_progress", "default"), *, p_abs=1 / 6, schedule="random",
-                 absolute_goals="reachability", n_bootstrap=5, n_tests=5, eval_every=5, evaluation="absolute",
-                 error="squared", update_threshold=None, random_state=0, progress=None, checkpoint_dir=None,
-                 checkpoint_every=0, th_error=None, initial_absolute_map=None, initial_reachability=None):
+    def __init__(self, environment_config: str = "delta",
+                 sensorimotor_model: Sequence[str] = ("context_nn", "default"),
+                 interest_model: Sequence[str] = ("context_discretized_progress", "default"), *,
+                 p_abs: float = 1 / 6, schedule: str = "random", absolute_goals: str = "reachability",
+                 n_bootstrap: int = 5, n_tests: int = 5, eval_every: int = 5, evaluation: str = "absolute",
+                 error: str = "squared", update_threshold: float | None = None, random_state: int | None = 0,
+                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
+                 checkpoint_every: int = 0, th_error: float | None = None,
+                 initial_absolute_map: AbsoluteMap | None = None,
+                 initial_reachability: ReachabilityMaps | None = None) -> None:
         owner = "ContextGoalBabbling"
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
@@ -116,7 +128,7 @@ class ContextGoalBabbling(BimanualExperiment):
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
         rng0 = check_random_state(random_state, owner=owner)
-        seeds = _spawn(rng0, 8)
+        seeds = spawn_seeds(rng0, 8)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         _check_delta_env(env, owner)
         sm = build_sensorimotor_model(env.conf, sm_name, sm_conf, seeds[1])
@@ -149,7 +161,8 @@ class ContextGoalBabbling(BimanualExperiment):
 
     # ------------------------------------------------------------------ dims
     @property
-    def robot(self):
+    def robot(self) -> BimanualTorso:
+        """The robot of the experiment's environment."""
         return self.env.robot
 
     def _m_dims(self):
@@ -278,7 +291,7 @@ class ContextGoalBabbling(BimanualExperiment):
             self.log.add("eval_" + kind, np.array(errors[kind]))
         return errors[self.evaluation_kind]
 
-    def evaluate_all(self):
+    def evaluate_all(self) -> dict[str, list[float]]:
         """Errors of the current map on the fixed reachable test set, without logging or changing the run.
 
         Returns ``{'forward': [...], 'context': [...], 'absolute': [...]}``, one
@@ -350,7 +363,7 @@ class ContextGoalBabbling(BimanualExperiment):
         self._bootstrapped = bool(extra["bootstrapped"])
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> ContextGoalBabbling:
         """Build from explauto ``make_settings(...)`` (environment ``'bimanual_torso'``, goal babbling)."""
         if settings.environment != "bimanual_torso" or settings.babbling_mode != "goal":
             raise ExperimentConfigError("ContextGoalBabbling needs settings for 'bimanual_torso' in 'goal' babbling; "
@@ -379,10 +392,12 @@ class AbsoluteGoalBabbling(BimanualExperiment):
 
     kind = "absolute_goal_babbling"
 
-    def __init__(self, environment_config="default", sensorimotor_model=("context_nn", "default"),
-                 interest_model=("context_discretized_progress", "default"), *, n_tests=5, eval_every=5,
-                 error="squared", random_state=0, progress=None, checkpoint_dir=None, checkpoint_every=0,
-                 th_error=None):
+    def __init__(self, environment_config: str = "default",
+                 sensorimotor_model: Sequence[str] = ("context_nn", "default"),
+                 interest_model: Sequence[str] = ("context_discretized_progress", "default"), *, n_tests: int = 5,
+                 eval_every: int = 5, error: str = "squared", random_state: int | None = 0,
+                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
+                 checkpoint_every: int = 0, th_error: float | None = None) -> None:
         owner = "AbsoluteGoalBabbling"
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
@@ -393,7 +408,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
         rng0 = check_random_state(random_state, owner=owner)
-        seeds = _spawn(rng0, 6)
+        seeds = spawn_seeds(rng0, 6)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         if getattr(env, "mode", None) != "absolute":
             raise ExperimentConfigError("%s needs an absolute bimanual_torso configuration; %r is %r"
@@ -460,7 +475,8 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         return {"env": self.env, "sm": self.sm, "im": self.im}
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> AbsoluteGoalBabbling:
+        """Build from explauto ``make_settings(...)`` (environment ``'bimanual_torso'``, an absolute configuration)."""
         if settings.environment != "bimanual_torso":
             raise ExperimentConfigError("AbsoluteGoalBabbling needs settings for 'bimanual_torso'")
         return cls(settings.environment_config, (settings.sensorimotor_model, settings.sensorimotor_model_config),
