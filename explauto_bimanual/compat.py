@@ -31,7 +31,7 @@ editing or copying its files:
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
   ``from_file`` (npz + JSON instead of pickle, from :mod:`explauto_bimanual.logs`), ``ExperimentPool.settings``
-  (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug, now
+  (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug; written
   vectorised), and explauto's ``pool._f`` worker (default testcases, see E2).
 * **Integer halving**: seven methods of explauto's ``mdmsds`` context mode use
   Python-2 ``len(x)/2`` as slice indices. :func:`_floor_halving` recompiles each
@@ -399,7 +399,7 @@ def _pool_worker(args):
 
     * It is a function of this package, so a spawn/forkserver child imports
       ``explauto_bimanual`` (and so this compatibility layer) before explauto.
-    * With ``testcases=None`` (``same_testcases=False``) each experiment now
+    * With ``testcases=None`` (``same_testcases=False``) each experiment
       generates its own default testcases, as explauto's docstring promises,
       instead of failing with ``TypeError`` (explauto bug E2).
     """
