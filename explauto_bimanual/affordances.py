@@ -444,10 +444,11 @@ def plot_object_outline(ax: Axes, spec: ObjectSpec | None, pose: ArrayLike, **kw
 
     if spec is None:
         return
+    pose = np.asarray(pose, dtype=float)
     kwargs.setdefault("fill", False)
     kwargs.setdefault("edgecolor", "k")
     if spec.kind == "circle":
-        ax.add_patch(Circle(pose[:2], spec.size, **kwargs))
+        ax.add_patch(Circle((pose[0], pose[1]), spec.size, **kwargs))
         return
     v = np.asarray(spec.vertices())
     c, s = np.cos(pose[2]), np.sin(pose[2])

@@ -108,7 +108,7 @@ def check_python(version_info: Sequence[int] | None = None) -> None:
     version_info : tuple, optional
         A ``sys.version_info``-like tuple; defaults to the running interpreter.
     """
-    vi = tuple(sys.version_info if version_info is None else version_info)[:2]
+    vi = tuple(int(v) for v in tuple(sys.version_info if version_info is None else version_info)[:2])
     if vi not in SUPPORTED_PYTHON:
         raise ExplautoCompatError(
             "explauto-bimanual supports CPython %s to %s (the versions its compatibility layer "

@@ -38,7 +38,7 @@ PAPER = {
 class _Folder:
     """A study folder as the figures read it: its path, ``metrics.json`` and objects."""
 
-    def __init__(self, out: str) -> None:
+    def __init__(self, out: str | os.PathLike) -> None:
         self.out = os.fspath(out)
         self.metrics = load_json(self.path("metrics.json"), what="a study's metrics (metrics.json)")
         self.objects = list(self.metrics.get("objects", []))

@@ -165,7 +165,7 @@ def affordances(study: Study) -> dict[str, Any]:
     c = study.cfg
     learners = {o: EventLearner.load(study.path("stages", "events", "learner_%s.npz" % o)) for o in study.objects}
     pushers = {o: EventLearner.load(study.path("stages", "pusher", "learner_%s.npz" % o)) for o in study.objects}
-    metrics = {"validation": {}, "motor_equivalence": []}
+    metrics: dict[str, Any] = {"validation": {}, "motor_equivalence": []}
     box = learners.get("box", next(iter(learners.values())))
     torso = BimanualTorso(obj="box")
     reachers = (arm_reacher(torso, "left", c["reacher_samples"], 0), arm_reacher(torso, "right",

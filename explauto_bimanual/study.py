@@ -95,8 +95,8 @@ class Study:
             raise ValueError("Study: objects=%r must be distinct names among %s" % (objects, OBJECTS))
         self.bbb_delta = check_choice(bbb_delta, "bbb_delta", ("grasp_region", "workspace"), owner="Study")
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=100, owner="Study")
-        self.metrics = {}
-        self.timings = {}
+        self.metrics: dict[str, Any] = {}
+        self.timings: dict[str, float] = {}
         lock = FolderLock(self.out, name="out", owner="Study").acquire()
         try:
             self._prepare(resume, force, restart_stale)
@@ -247,4 +247,4 @@ def code_fingerprint() -> str:
     return _FINGERPRINT
 
 
-_FINGERPRINT = None
+_FINGERPRINT: str | None = None

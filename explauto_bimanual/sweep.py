@@ -58,7 +58,7 @@ def parse_seeds(text: str | int) -> list[int]:
     """
     if isinstance(text, (int, np.integer)):
         return list(range(check_int(text, "seeds", low=1, high=MAX_SEEDS, owner="parse_seeds")))
-    seeds = []
+    seeds: list[int] = []
     for part in str(text).split(","):
         part = part.strip()
         try:
@@ -144,7 +144,7 @@ def _ci95(values):
 
 def aggregate(results: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Per configuration: seeds, mean final error with its 95 % CI half-width, mean curve and band."""
-    by_config = {}
+    by_config: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         by_config.setdefault(r["config"], []).append(r)
     out = {}

@@ -12,20 +12,17 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from explauto_bimanual._validation import check_int, check_real
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
-if TYPE_CHECKING:
-    from explauto_bimanual.environments import BimanualTorso, Observation
-
 __all__ = ["GraspReflex", "arm_reacher"]
 
 
-def arm_reacher(robot: BimanualTorso, arm: str, n_samples: int = 6000, seed: int = 0) -> AbsoluteMap:
+def arm_reacher(robot: Any, arm: str, n_samples: int = 6000, seed: int = 0) -> AbsoluteMap:
     """An AbsoluteMap from arm ``arm``'s joint angles to its end-effector, sampled from forward kinematics.
 
     Joint configurations are uniform within the limits; those folding the
@@ -75,7 +72,7 @@ class GraspReflex:
         here: the contact point lies on the side of the link, 0.055 from its end-effector SIP).
     """
 
-    def __init__(self, robot: BimanualTorso, reachers: Sequence[AbsoluteMap], ini_far: float = 0.35,
+    def __init__(self, robot: Any, reachers: Sequence[AbsoluteMap], ini_far: float = 0.35,
                  control_period: int = 2, grasp_haptic: float = 0.85, min_frames: int = 10) -> None:
         self.robot = robot
         self.reachers = tuple(reachers)
@@ -86,7 +83,7 @@ class GraspReflex:
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
 
-    def targets(self, obs: Observation, ini_far: float) -> np.ndarray:
+    def targets(self, obs: Any, ini_far: float) -> np.ndarray:
         """Joint targets (6,) of both arms for an observation."""
         c = obs.object_pose[:2]
         q = self.robot.joint_angles().copy()
@@ -105,7 +102,7 @@ class GraspReflex:
             q[sl] = self.reachers[k].inverse(target)
         return q
 
-    def grasped(self, obs: Observation) -> bool:
+    def grasped(self, obs: Any) -> bool:
         """Whether both end-effectors touch (haptic at least ``grasp_haptic``)."""
         return bool(obs.haptics[self.left_ee] >= self.grasp_haptic and obs.haptics[self.right_ee] >= self.grasp_haptic)
 

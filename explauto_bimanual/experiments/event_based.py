@@ -47,7 +47,7 @@ from .base import (
 from .behaviors import arm_reacher
 
 if TYPE_CHECKING:
-    from explauto_bimanual.environments import BimanualTorso, Event, MobilePusher, Trajectory
+    from explauto_bimanual.environments import BimanualTorso, Event, Trajectory
 
 __all__ = ["EventBasedLearning", "EventLearner", "pusher_play"]
 
@@ -108,19 +108,19 @@ class EventLearner:
             if isinstance(event_kinds, str):
                 raise TypeError("The 'event_kinds' parameter of %s must be a sequence of event kinds (%s). Got %r "
                                 "instead." % (owner, list(EVENT_KINDS), event_kinds))
-            event_kinds = frozenset(check_choice(k, "event_kinds", EVENT_KINDS, owner=owner) for k in event_kinds)
-        self.event_kinds = event_kinds
+        self.event_kinds = None if event_kinds is None else frozenset(
+            check_choice(k, "event_kinds", EVENT_KINDS, owner=owner) for k in event_kinds)
         self.map_policy = check_choice(map_policy, "map_policy", ("causal", "event", "both", "none"), owner=owner)
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner)
         self.random_state = random_state
         self.reach = reachability if reachability is not None else ReachabilityMaps(
             sips=rng, random_state=random_state, outside="clip")
-        self.pairs = {}  # (i, j) -> SensoryMap
-        self.triples = {}  # (i, j, k) -> SensoryMap
-        self.two_points = {}  # j -> SensoryMap f_{6,7,j}
+        self.pairs: dict[tuple[int, int], SensoryMap] = {}
+        self.triples: dict[tuple[int, int, int], SensoryMap] = {}
+        self.two_points: dict[int, SensoryMap] = {}  # j -> f_{6,7,j}
         self.n_events = 0
         self.n_updates = 0
-        self.errors = []  # prequential squared velocity errors of f_ij, one per (event, j) with a map
+        self.errors: list[float] = []  # prequential squared velocity errors of f_ij, one per (event, j) with a map
         self._robot = None
 
     # ------------------------------------------------------------------ observing
@@ -151,7 +151,8 @@ class EventLearner:
 
     def triple_map(self, i: int, j: int, k: int) -> SensoryMap:
         """f_ijk (j, k in either order), created empty on first use."""
-        key = (int(i),) + tuple(sorted((int(j), int(k))))
+        low, high = sorted((int(j), int(k)))
+        key = (int(i), low, high)
         if key not in self.triples:
             self.triples[key] = ThreeSIPMap(key[0], key[1], key[2], random_state=0, n_neighbors=self.n_neighbors)
         return self.triples[key]
@@ -233,8 +234,9 @@ class EventLearner:
     # ------------------------------------------------------------------ state
     def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every map's, the reachability maps' and the counters' state as ``(arrays, JSON meta)``."""
-        arrays, meta = {}, {"pairs": [], "triples": [], "two_points": [], "n_events": self.n_events,
-                            "n_updates": self.n_updates}
+        arrays: dict[str, np.ndarray] = {}
+        meta: dict[str, Any] = {"pairs": [], "triples": [], "two_points": [], "n_events": self.n_events,
+                                "n_updates": self.n_updates}
         arrays["errors"] = np.array(self.errors, dtype=float)
         for kind, maps in (("pairs", self.pairs), ("triples", self.triples),
                            ("two_points", {(j,): m for j, m in self.two_points.items()})):
@@ -285,7 +287,7 @@ class EventLearner:
         except BaseException:
             self.pairs, self.triples, self.two_points = old
             raise
-        self.n_events, self.n_updates = counts
+        self.n_events, self.n_updates = meta["n_events"], meta["n_updates"]
         self.errors = [float(e) for e in errors]
 
     def save(self, path: str | os.PathLike) -> None:
@@ -308,9 +310,9 @@ class EventLearner:
         return learner
 
 
-def pusher_play(robot: MobilePusher, learner: EventLearner, n_pushes: int, rng: np.random.Generator, *,
+def pusher_play(robot: Any, learner: EventLearner, n_pushes: int, rng: np.random.Generator, *,
                 centre: Sequence[float] = (0.0, 1.3), spread: float = 0.3, n_steps: int = 60,
-                speeds: Sequence[float] = (1.0, 4.0), deviation: float = np.pi / 6) -> None:
+                speeds: tuple[float, float] = (1.0, 4.0), deviation: float = np.pi / 6) -> EventLearner:
     """Systematic pushes of a :class:`~explauto_bimanual.environments.MobilePusher` (the e-puck of Fig. 2).
 
     Each push: the object at a random pose around ``centre``, the pusher just
