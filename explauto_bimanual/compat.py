@@ -30,8 +30,8 @@ editing or copying its files:
   which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
-  ``from_file`` (a safe npz format instead of pickle), ``ExperimentPool.settings``
-  (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug, now
+  ``from_file`` (npz + JSON instead of pickle, from :mod:`explauto_bimanual.logs`), ``ExperimentPool.settings``
+  (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug; written
   vectorised), and explauto's ``pool._f`` worker (default testcases, see E2).
 * **Integer halving**: seven methods of explauto's ``mdmsds`` context mode use
   Python-2 ``len(x)/2`` as slice indices. :func:`_floor_halving` recompiles each
@@ -59,6 +59,7 @@ import textwrap
 import threading
 import time
 import types
+from collections.abc import Callable, Sequence
 
 import numpy
 
@@ -74,7 +75,6 @@ __all__ = [
     "check_explauto_version",
     "check_python",
     "is_applied",
-    "log_topic_arrays",
 ]
 
 #: The only explauto release this layer knows how to repair.
@@ -100,7 +100,7 @@ class ExplautoCompatError(ImportError):
 # --------------------------------------------------------------------------
 # Environment checks
 # --------------------------------------------------------------------------
-def check_python(version_info=None):
+def check_python(version_info: Sequence[int] | None = None) -> None:
     """Raise :class:`ExplautoCompatError` unless running on a supported CPython.
 
     Parameters
@@ -108,7 +108,7 @@ def check_python(version_info=None):
     version_info : tuple, optional
         A ``sys.version_info``-like tuple; defaults to the running interpreter.
     """
-    vi = tuple(sys.version_info if version_info is None else version_info)[:2]
+    vi = tuple(int(v) for v in tuple(sys.version_info if version_info is None else version_info)[:2])
     if vi not in SUPPORTED_PYTHON:
         raise ExplautoCompatError(
             "explauto-bimanual supports CPython %s to %s (the versions its compatibility layer "
@@ -118,7 +118,7 @@ def check_python(version_info=None):
         )
 
 
-def check_explauto_version(version=None):
+def check_explauto_version(version: str | None = None) -> None:
     """Raise :class:`ExplautoCompatError` unless explauto 1.4.0 is installed.
 
     Parameters
@@ -152,7 +152,7 @@ _ABSTRACT_CLASSES = (
 _SORT_MODULES = ("explauto.interest_model.tree", "explauto.sensorimotor_model.inverse.cma")
 
 
-def check_explauto_converted():
+def check_explauto_converted() -> None:
     """Raise :class:`ExplautoCompatError` unless the imported explauto was converted like ``use_2to3``.
 
     An unconverted explauto 1.4.0 imports on Python 3 but misbehaves (Python-2
@@ -177,7 +177,7 @@ def check_explauto_converted():
                    % module_name)
 
 
-def is_applied():
+def is_applied() -> bool:
     """Whether :func:`apply` has completed in this process."""
     return _APPLIED
 
@@ -220,7 +220,7 @@ class NumpyProxy(types.ModuleType):
         Replacement for ``numpy.array`` (used for cma's ``copy=False`` calls).
     """
 
-    def __init__(self, array=None):
+    def __init__(self, array: Callable[..., numpy.ndarray] | None = None) -> None:
         super().__init__("numpy", "explauto-bimanual proxy of numpy")
         self.float = float
         self.int = int
@@ -399,7 +399,7 @@ def _pool_worker(args):
 
     * It is a function of this package, so a spawn/forkserver child imports
       ``explauto_bimanual`` (and so this compatibility layer) before explauto.
-    * With ``testcases=None`` (``same_testcases=False``) each experiment now
+    * With ``testcases=None`` (``same_testcases=False``) each experiment
       generates its own default testcases, as explauto's docstring promises,
       instead of failing with ``TypeError`` (explauto bug E2).
     """
@@ -413,145 +413,6 @@ def _pool_worker(args):
     xp.evaluate_at(evaluate_indices, testcases)
     xp.run()
     return xp.log
-
-
-_LOG_FORMAT = "explauto-bimanual/experiment-log"
-_LOG_VERSION = 1
-
-
-def log_topic_arrays(log):
-    """An ExperimentLog's topics as ``({'topic:<name>': float array}, {name: nested lists})``.
-
-    Topics whose messages stack into one float array go to the first dict, the
-    others (ragged) to the second, JSON-able. Used by ``ExperimentLog.save`` and
-    by experiment checkpoints.
-    """
-    arrays, ragged = {}, {}
-    for topic, messages in log._logs.items():
-        try:
-            arr = numpy.asarray(messages, dtype=float)
-            if arr.dtype == object:
-                raise ValueError
-            arrays["topic:" + topic] = arr
-        except (ValueError, TypeError):
-            ragged[topic] = [numpy.asarray(m, dtype=float).tolist() for m in messages]
-    return arrays, ragged
-
-
-def _log_save(self, filename, mode="npz"):
-    """Save this ExperimentLog to ``filename`` (npz arrays + JSON metadata).
-
-    Replaces explauto's text-mode pickle (broken on Python 3, and unsafe to
-    load). The write is atomic. ``mode`` must be ``'npz'``.
-    """
-    from explauto_bimanual._io import save_npz
-
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.save must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
-    arrays, ragged = log_topic_arrays(self)
-    conf = self.conf
-    meta = {
-        "conf": None
-        if conf is None
-        else {k: numpy.asarray(getattr(conf, k)).tolist() for k in ("m_mins", "m_maxs", "s_mins", "s_maxs")},
-        "expl_dims": [int(d) for d in self.expl_dims],
-        "inf_dims": [int(d) for d in self.inf_dims],
-        "counts": {k: int(v) for k, v in self.counts.items()},
-        "eval_errors": [numpy.asarray(e, dtype=float).tolist() for e in self.eval_errors],
-        "eval_at": [int(t) for t in getattr(self, "eval_at", [])] if hasattr(self, "eval_at") else None,
-        "n_purge": int(self.n_purge),
-        "ragged_topics": ragged,
-        "topics": sorted(self._logs),
-    }
-    save_npz(filename, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
-
-
-def checked_log_contents(arrays, topics, ragged, counts, eval_errors, eval_at, n_purge, widths):
-    """A saved log's contents, checked: ``(logs, counts, eval_errors, eval_at)``; ValueError if inconsistent.
-
-    ``widths`` maps topics to their message width (``choice``, ``inference``,
-    ``motor``, ``sensori``). Values are not checked for finiteness: logs are
-    records, and NaN marks e.g. a step without a goal.
-    """
-    if not (isinstance(topics, list) and all(isinstance(t, str) for t in topics) and isinstance(ragged, dict)):
-        raise ValueError("'topics' must be a list of names and 'ragged_topics' a JSON object")
-    if not (isinstance(counts, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
-                                             for v in counts.values())):
-        raise ValueError("'counts' must map topics to non-negative ints")
-    if isinstance(n_purge, bool) or not isinstance(n_purge, int) or n_purge < 0:
-        raise ValueError("'n_purge' must be a non-negative int")
-    unlisted = sorted(k for k in arrays if not k.startswith("topic:") or k[6:] not in topics or k[6:] in ragged)
-    if unlisted or not set(ragged) <= set(topics):
-        raise ValueError("arrays %s (or ragged topics) are not among the listed topics" % unlisted[:5])
-    logs = {}
-    for topic in topics:
-        if topic in ragged:
-            if not isinstance(ragged[topic], list):
-                raise ValueError("ragged topic %.100r must be a list of messages" % topic)
-            messages = [numpy.asarray(m, dtype=float) for m in ragged[topic]]
-        else:
-            arr = arrays.get("topic:" + topic)
-            if arr is None or arr.ndim < 1:
-                raise ValueError("topic %.100r has no array of messages" % topic)
-            if topic in widths and (arr.ndim != 2 or arr.shape[1] != widths[topic]):
-                raise ValueError("topic %r must hold (n, %d) messages; got shape %s" % (topic, widths[topic],
-                                                                                        arr.shape))
-            messages = list(arr.astype(float))
-        # messages added since the last purge (explauto's add counts each): all of them if never purged
-        if len(messages) > counts.get(topic, 0) or (n_purge == 0 and len(messages) != counts.get(topic, 0)):
-            raise ValueError("topic %.100r holds %d messages but its count is %.20r"
-                             % (topic, len(messages), counts.get(topic)))
-        logs[topic] = messages
-    if not (isinstance(eval_errors, list) and all(isinstance(e, list) for e in eval_errors)):
-        raise ValueError("'eval_errors' must be a list of lists of errors")
-    eval_errors = [[float(v) for v in e] for e in eval_errors]
-    if eval_at is not None and not (isinstance(eval_at, list) and all(
-            isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in eval_at)):
-        raise ValueError("'eval_at' must be a list of non-negative ints")
-    return logs, counts, eval_errors, eval_at
-
-
-def log_widths(conf, expl_dims, inf_dims):
-    """Message widths of explauto's standard log topics."""
-    widths = {"choice": len(expl_dims), "inference": len(inf_dims)}
-    if conf is not None:
-        widths.update(motor=conf.m_ndims, sensori=conf.s_ndims)
-    return widths
-
-
-def _log_from_file(cls, filename, mode="npz"):
-    """Load an ExperimentLog written by :meth:`ExperimentLog.save` (contents checked first)."""
-    from explauto_bimanual._io import conf_from_meta, file_contents, load_npz
-
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.from_file must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
-    arrays, meta = load_npz(filename, fmt=_LOG_FORMAT, version=_LOG_VERSION)
-    with file_contents(filename, "ExperimentLog file"):
-        c = meta["conf"]
-        conf = None if c is None else conf_from_meta(c, filename)
-        dims = meta["expl_dims"], meta["inf_dims"]
-        if not all(isinstance(d, list) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in d)
-                   for d in dims):
-            raise ValueError("expl_dims and inf_dims must be lists of non-negative ints")
-        n_purge = meta["n_purge"]
-        logs, counts, eval_errors, eval_at = checked_log_contents(
-            arrays, meta["topics"], meta["ragged_topics"], meta["counts"], meta["eval_errors"], meta["eval_at"],
-            n_purge, log_widths(conf, *dims))
-        log = cls(conf, *dims)
-    log._logs.clear()
-    log._logs.update(logs)
-    log.counts.update(counts)
-    log.eval_errors = eval_errors
-    if eval_at is not None:
-        log.eval_at = eval_at
-    log.n_purge = n_purge
-    return log
 
 
 def _wrap_bfgs_init(original):
@@ -654,6 +515,8 @@ def _patch_methods():
     from explauto.interest_model.gmm_progress import GmmInterest
     from explauto.sensorimotor_model.non_parametric import NonParametric
 
+    from explauto_bimanual import logs
+
     _floor_halving(ContextEnvironment, "random_dm", 1)
     _floor_halving(ContextEnvironment, "compute_sensori_effect", 2)
     _floor_halving(Agent, "choose", 6)
@@ -665,13 +528,13 @@ def _patch_methods():
     GmmInterest.sample = _gmm_interest_sample
     DiscreteProgress.sample_given_context = _discrete_progress_sample_given_context
     log_module.density_image = _density_image
-    ExperimentLog.save = _log_save
-    ExperimentLog.from_file = classmethod(_log_from_file)
+    ExperimentLog.save = logs.save_log
+    ExperimentLog.from_file = classmethod(logs.load_log)
     ExperimentPool.settings = property(_pool_settings, doc=_pool_settings.__doc__)
     pool_module._f = _pool_worker
 
 
-def apply():
+def apply() -> types.ModuleType:
     """Repair explauto 1.4.0 in this process (idempotent, thread-safe).
 
     Returns

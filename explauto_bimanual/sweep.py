@@ -19,6 +19,8 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -49,14 +51,14 @@ class SweepDirectoryError(RuntimeError):
     """The output directory holds another sweep's results."""
 
 
-def parse_seeds(text):
+def parse_seeds(text: str | int) -> list[int]:
     """``'0-4'`` -> [0, 1, 2, 3, 4]; ``'1,5,9'``; ``'0-2,10'``; or an int n -> range(n) when given as int.
 
     At most :data:`MAX_SEEDS` seeds, each in [0, 2**31 - 1].
     """
     if isinstance(text, (int, np.integer)):
         return list(range(check_int(text, "seeds", low=1, high=MAX_SEEDS, owner="parse_seeds")))
-    seeds = []
+    seeds: list[int] = []
     for part in str(text).split(","):
         part = part.strip()
         try:
@@ -81,7 +83,8 @@ def parse_seeds(text):
     return seeds
 
 
-def run_one(algorithm, config, seed, n_iter, params=None):
+def run_one(algorithm: str, config: str, seed: int, n_iter: int, params: dict[str, Any] | None = None
+            ) -> dict[str, Any]:
     """One run (what each parallel job does); returns a JSON-able dict with the learning curve.
 
     Module-level and self-contained so that processes (loky, spawn) and Dask
@@ -139,9 +142,9 @@ def _ci95(values):
     return float(v.mean()), float(half)
 
 
-def aggregate(results):
+def aggregate(results: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Per configuration: seeds, mean final error with its 95 % CI half-width, mean curve and band."""
-    by_config = {}
+    by_config: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         by_config.setdefault(r["config"], []).append(r)
     out = {}
@@ -159,31 +162,10 @@ def aggregate(results):
     return out
 
 
-def plot_sweep(summary, path, title=None):
-    """Mean learning curve per configuration with its 95 % confidence band (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from explauto_bimanual.reporting import plot_curve_band
-
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for config, s in summary.items():
-        if s["eval_at"]:
-            plot_curve_band(ax, s["eval_at"], s["curves"], label="%s (%d seeds)" % (config, len(s["seeds"])))
-    ax.set_xlabel("iterations (evaluated before iteration t, as explauto)")
-    ax.set_ylabel("evaluation error")
-    ax.set_title(title or "sweep: mean and 95 % confidence band", fontsize=10)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=200, *, params=None, n_jobs=-1,
-              scheduler=None, connect_timeout=10.0, resume=False, force=False, progress=None):
+def run_sweep(out: str | os.PathLike, algorithm: str = "cgb", configs: Sequence[str] = ("delta",),
+              seeds: Sequence[int] = (0, 1, 2), n_iter: int = 200, *, params: dict[str, Any] | None = None,
+              n_jobs: int = -1, scheduler: str | None = None, connect_timeout: float = 10.0, resume: bool = False,
+              force: bool = False, progress: bool | None = None) -> dict[str, dict[str, Any]]:
     """Run ``algorithm`` for every configuration x seed; returns the summary dict (also in ``out/sweep.json``).
 
     Parameters
@@ -247,6 +229,8 @@ def run_sweep(out, algorithm="cgb", configs=("delta",), seeds=(0, 1, 2), n_iter=
     except BaseException:
         lock.discard()
         raise
+    from explauto_bimanual.reporting import plot_sweep
+
     try:
         if wipe:
             clear_folder(out)

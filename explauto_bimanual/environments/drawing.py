@@ -136,25 +136,21 @@ def draw_robot(ax: Axes, robot: Robot, *, labels: bool = True, velocities: bool 
 def animate(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, velocity_scale: float = 1.0,
             figsize: tuple[float, float] = (5, 5), title: str | None = None, target: Mapping[str, Any] | None = None,
             limits: str | Sequence[float] = "arena") -> FuncAnimation:
-    """A ``matplotlib.animation.FuncAnimation`` of a recorded trajectory of ``robot``."""
-    return _animation(robot, trajectory, every=every, velocity_scale=velocity_scale, figsize=figsize, title=title,
-                      target=target, limits=limits)[1]
+    """A ``matplotlib.animation.FuncAnimation`` of a recorded trajectory of ``robot``.
 
-
-def _animation(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, velocity_scale: float = 1.0,
-               figsize: tuple[float, float] = (5, 5), title: str | None = None,
-               target: Mapping[str, Any] | None = None,
-               limits: str | Sequence[float] = "arena") -> tuple[Figure, FuncAnimation]:
-    """:func:`animate`'s animation and the figure it draws on (which its caller closes)."""
-    import matplotlib.pyplot as plt
+    Its figure is a bare ``matplotlib.figure.Figure`` (not registered with pyplot), so
+    no backend is needed and nothing stays open; display it with ``to_jshtml()``.
+    """
     from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
 
     if trajectory is None or len(trajectory.steps) == 0:
         raise ValueError("The 'trajectory' parameter of animate must hold at least one step.")
     geometry = robot.world.geometry()
     groups = [s.group for s in robot.sensor.sips]
     frames = list(range(0, len(trajectory.steps), max(1, int(every))))
-    fig, ax = plt.subplots(figsize=figsize)
+    fig = Figure(figsize=figsize)
+    ax = fig.add_subplot()
 
     def draw(k: int) -> list[Artist]:
         ax.clear()
@@ -165,25 +161,23 @@ def _animation(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, v
         ax.set_title(title or "step %d" % trajectory.steps[i], fontsize=9)
         return []
 
-    return fig, FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    return FuncAnimation(fig, draw, frames=len(frames), blit=False)
 
 
 def save_animation(robot: Robot, trajectory: Trajectory | None, path: str | os.PathLike[str], *, fps: int = 20,
                    every: int = 5, **kwargs: Any) -> str | os.PathLike[str]:
     """Write a trajectory as a GIF (Pillow) or MP4 (needs ffmpeg), chosen by ``path``'s suffix."""
-    import matplotlib.pyplot as plt
     from matplotlib import animation
 
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".gif", ".mp4"):
         raise ValueError("The 'path' parameter of save_animation must end in .gif or .mp4. Got %r instead." % path)
-    fig, anim = _animation(robot, trajectory, every=every, **kwargs)
+    anim = animate(robot, trajectory, every=every, **kwargs)
     writer: AbstractMovieWriter
     if ext == ".gif":
         writer = animation.PillowWriter(fps=fps)
     else:
         if not animation.FFMpegWriter.isAvailable():
-            plt.close(fig)
             raise RuntimeError("MP4 export needs ffmpeg on the PATH; write a .gif instead.")
         writer = animation.FFMpegWriter(fps=fps)
     directory = os.path.dirname(os.path.abspath(path))
@@ -196,7 +190,6 @@ def save_animation(robot: Robot, trajectory: Trajectory | None, path: str | os.P
         anim.save(tmp, writer=writer)
         os.replace(tmp, path)
     finally:
-        plt.close(fig)
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path

@@ -22,6 +22,10 @@ position the arms reach (or passed in, e.g. from event-based learning).
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
@@ -29,7 +33,10 @@ from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
 from ._build import build_environment, build_interest_model, build_sensorimotor_model
-from .base import BimanualExperiment, ExperimentConfigError, _spawn, check_seed, make_agent, register_experiment
+from .base import BimanualExperiment, ExperimentConfigError, check_seed, make_agent, register_experiment, spawn_seeds
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments import BimanualTorso
 
 __all__ = ["AbsoluteGoalBabbling", "ContextGoalBabbling"]
 
@@ -90,21 +97,25 @@ class ContextGoalBabbling(BimanualExperiment):
 
     kind = "context_goal_babbling"
     canonical_every = 20  # an iteration is one delta command (~1.5 ms), a rebuild ~1 ms
+    param_attributes = {"evaluation": "evaluation_kind"}  # explauto's Experiment holds its Evaluation as `evaluation`
 
-    def __init__(self, environment_config="delta", sensorimotor_model=("context_nn", "default"),
-                 interest_model=("context_discretized_progress", "default"), *, p_abs=1 / 6, schedule="random",
-                 absolute_goals="reachability", n_bootstrap=5, n_tests=5, eval_every=5, evaluation="absolute",
-                 error="squared", update_threshold=None, random_state=0, progress=None, checkpoint_dir=None,
-                 checkpoint_every=0, th_error=None, initial_absolute_map=None, initial_reachability=None):
+    def __init__(self, environment_config: str = "delta",
+                 sensorimotor_model: Sequence[str] = ("context_nn", "default"),
+                 interest_model: Sequence[str] = ("context_discretized_progress", "default"), *,
+                 p_abs: float = 1 / 6, schedule: str = "random", absolute_goals: str = "reachability",
+                 n_bootstrap: int = 5, n_tests: int = 5, eval_every: int = 5, evaluation: str = "absolute",
+                 error: str = "squared", update_threshold: float | None = None, random_state: int | None = 0,
+                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
+                 checkpoint_every: int = 0, th_error: float | None = None,
+                 initial_absolute_map: AbsoluteMap | None = None,
+                 initial_reachability: ReachabilityMaps | None = None) -> None:
         owner = "ContextGoalBabbling"
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
         im_name, im_conf = tuple(interest_model)
-        config = dict(environment_config=environment_config, sensorimotor_model=[sm_name, sm_conf],
-                      interest_model=[im_name, im_conf], p_abs=p_abs, schedule=schedule,
-                      absolute_goals=absolute_goals, n_bootstrap=n_bootstrap, n_tests=n_tests, eval_every=eval_every,
-                      evaluation=evaluation, error=error, update_threshold=update_threshold, random_state=random_state,
-                      checkpoint_every=checkpoint_every, th_error=th_error)
+        self.environment_config = environment_config
+        self.sensorimotor_model, self.interest_model = (sm_name, sm_conf), (im_name, im_conf)
+        self.initial_absolute_map, self.initial_reachability = initial_absolute_map, initial_reachability
         self.p_abs = check_real(p_abs, "p_abs", low=0.0, high=1.0, owner=owner)
         self.schedule = check_choice(schedule, "schedule", ("random", "fixed"), owner=owner)
         self.absolute_goals = check_choice(absolute_goals, "absolute_goals", ("reachability", "uniform"), owner=owner)
@@ -117,7 +128,7 @@ class ContextGoalBabbling(BimanualExperiment):
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
         rng0 = check_random_state(random_state, owner=owner)
-        seeds = _spawn(rng0, 8)
+        seeds = spawn_seeds(rng0, 8)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         _check_delta_env(env, owner)
         sm = build_sensorimotor_model(env.conf, sm_name, sm_conf, seeds[1])
@@ -139,11 +150,9 @@ class ContextGoalBabbling(BimanualExperiment):
         if initial_reachability is not None:
             for k in range(self.n_sips):
                 self.reach[k].grid = np.array(initial_reachability[k].grid, dtype=float)
-        if initial_absolute_map is not None or initial_reachability is not None:
-            config["initial_maps"] = True  # not JSON-serialisable: such a run cannot be resumed by name
         self.sm, self.im = sm, im
         agent = make_agent(env.conf, sm, im)
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[5])
         self._make_tests(seeds[6])
         self._bootstrapped = False
@@ -152,7 +161,8 @@ class ContextGoalBabbling(BimanualExperiment):
 
     # ------------------------------------------------------------------ dims
     @property
-    def robot(self):
+    def robot(self) -> BimanualTorso:
+        """The robot of the experiment's environment."""
         return self.env.robot
 
     def _m_dims(self):
@@ -171,7 +181,7 @@ class ContextGoalBabbling(BimanualExperiment):
         Each test keeps the robot state at its posture, so evaluations start
         from exactly the same physical state.
         """
-        env = build_environment("bimanual_torso", self.config["environment_config"], seed)
+        env = build_environment("bimanual_torso", self.environment_config, seed)
         rng = np.random.default_rng(seed)
         lo, hi = env.conf.m_mins[: self.n_joints], env.conf.m_maxs[: self.n_joints]
         arm = None if env.arm == "both" else env.arm
@@ -281,7 +291,7 @@ class ContextGoalBabbling(BimanualExperiment):
             self.log.add("eval_" + kind, np.array(errors[kind]))
         return errors[self.evaluation_kind]
 
-    def evaluate_all(self):
+    def evaluate_all(self) -> dict[str, list[float]]:
         """Errors of the current map on the fixed reachable test set, without logging or changing the run.
 
         Returns ``{'forward': [...], 'context': [...], 'absolute': [...]}``, one
@@ -353,7 +363,7 @@ class ContextGoalBabbling(BimanualExperiment):
         self._bootstrapped = bool(extra["bootstrapped"])
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> ContextGoalBabbling:
         """Build from explauto ``make_settings(...)`` (environment ``'bimanual_torso'``, goal babbling)."""
         if settings.environment != "bimanual_torso" or settings.babbling_mode != "goal":
             raise ExperimentConfigError("ContextGoalBabbling needs settings for 'bimanual_torso' in 'goal' babbling; "
@@ -382,22 +392,23 @@ class AbsoluteGoalBabbling(BimanualExperiment):
 
     kind = "absolute_goal_babbling"
 
-    def __init__(self, environment_config="default", sensorimotor_model=("context_nn", "default"),
-                 interest_model=("context_discretized_progress", "default"), *, n_tests=5, eval_every=5,
-                 error="squared", random_state=0, progress=None, checkpoint_dir=None, checkpoint_every=0,
-                 th_error=None):
+    def __init__(self, environment_config: str = "default",
+                 sensorimotor_model: Sequence[str] = ("context_nn", "default"),
+                 interest_model: Sequence[str] = ("context_discretized_progress", "default"), *, n_tests: int = 5,
+                 eval_every: int = 5, error: str = "squared", random_state: int | None = 0,
+                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
+                 checkpoint_every: int = 0, th_error: float | None = None) -> None:
         owner = "AbsoluteGoalBabbling"
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
         im_name, im_conf = tuple(interest_model)
-        config = dict(environment_config=environment_config, sensorimotor_model=[sm_name, sm_conf],
-                      interest_model=[im_name, im_conf], n_tests=n_tests, eval_every=eval_every, error=error,
-                      random_state=random_state, checkpoint_every=checkpoint_every, th_error=th_error)
+        self.environment_config = environment_config
+        self.sensorimotor_model, self.interest_model = (sm_name, sm_conf), (im_name, im_conf)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**5, owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
         rng0 = check_random_state(random_state, owner=owner)
-        seeds = _spawn(rng0, 6)
+        seeds = spawn_seeds(rng0, 6)
         env = build_environment("bimanual_torso", environment_config, seeds[0])
         if getattr(env, "mode", None) != "absolute":
             raise ExperimentConfigError("%s needs an absolute bimanual_torso configuration; %r is %r"
@@ -405,7 +416,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.sm = build_sensorimotor_model(env.conf, sm_name, sm_conf, seeds[1])
         self.im = build_interest_model(env.conf, env.conf.s_dims, im_name, im_conf, seeds[2])
         agent = make_agent(env.conf, self.sm, self.im)
-        self._setup_common(config, env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
+        self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[3])
         from explauto_bimanual.environments import testcases
 
@@ -464,7 +475,8 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         return {"env": self.env, "sm": self.sm, "im": self.im}
 
     @classmethod
-    def from_settings(cls, settings, **kwargs):
+    def from_settings(cls, settings: Any, **kwargs: Any) -> AbsoluteGoalBabbling:
+        """Build from explauto ``make_settings(...)`` (environment ``'bimanual_torso'``, an absolute configuration)."""
         if settings.environment != "bimanual_torso":
             raise ExperimentConfigError("AbsoluteGoalBabbling needs settings for 'bimanual_torso'")
         return cls(settings.environment_config, (settings.sensorimotor_model, settings.sensorimotor_model_config),
