@@ -332,8 +332,10 @@ def _animation_peg_in_hole(study: _Folder) -> str | None:
     trajectory = Trajectory(arrays["steps"], arrays["body_poses"], arrays["positions"], arrays["velocities"],
                             arrays["haptics"], ())
     shape = [dict(g, body=-1) for g in robot.world.geometry() if g.get("role") == "object"]
-    return save_animation(robot, trajectory, study.path("figures", "peg_in_hole.gif"), every=12, fps=15,
-                          target={"geometry": shape, "pose": arrays["target"]}, limits=(-2.2, 2.2, -0.6, 2.6))
+    path = study.path("figures", "peg_in_hole.gif")
+    save_animation(robot, trajectory, path, every=12, fps=15,
+                   target={"geometry": shape, "pose": arrays["target"]}, limits=(-2.2, 2.2, -0.6, 2.6))
+    return path
 
 
 _FIGURES: tuple[tuple[str, Callable[[_Folder], str | None]], ...] = (
@@ -385,7 +387,7 @@ def make_report(out: str | os.PathLike) -> str:
     """The text of ``report.md`` of the study folder ``out``: our numbers next to the paper's, stage times, figures."""
     study = _Folder(out)
     m = study.metrics
-    lines = ["# explauto-bimanual study (scale `%s`, seed %d)" % (m.get("scale"), m.get("seed")), ""]
+    lines = ["# explauto-bimanual study (scale `%s`, seed %s)" % (m.get("scale"), m.get("seed")), ""]
     total = sum(float(v) for v in m.get("stage_seconds", {}).values())
     lines += ["Total stage time: **%.1f s** (%.1f min) on this machine (%s); the authors report %s."
               % (total, total / 60, _machine(), PAPER["ebl_time"]), ""]

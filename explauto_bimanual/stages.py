@@ -21,6 +21,7 @@ the figures are made from these artefacts by :mod:`explauto_bimanual.reporting`.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -258,9 +259,9 @@ def tasks(study: Study) -> dict[str, Any]:
         learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
         maps = {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
         pairs = T.random_targets(c["task_targets"], rng)
-        bi = T.evaluate_task(lambda s, t, bbb=bbb: T.peg_in_hole(bbb, s, t, max_actions=budget), pairs)
-        single = T.evaluate_task(lambda s, t, bbb=bbb, maps=maps: T.single_arm_push(
-            bbb, maps, s, t, max_actions=budget), pairs) if maps else {"success_rate": float("nan"), "n": 0}
+        bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
+        single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
+                                 pairs) if maps else {"success_rate": float("nan"), "n": 0}
         pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
         pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
                                          max_actions=c["task_actions"]) if maps else None

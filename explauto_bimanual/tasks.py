@@ -71,9 +71,30 @@ def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
     return out
 
 
-def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
+def _pose(robot: BimanualTorso) -> np.ndarray:
+    """The object's pose; the tasks' robots have an object (:func:`_rotation_visible` checks it first)."""
     pose = robot.object_pose()
-    assert pose is not None  # _setup placed the object (set_object_pose refuses a world without one)
+    assert pose is not None
+    return pose
+
+
+def _rotation_visible(robot: BimanualTorso, owner: str) -> bool:
+    """Whether the object's angle is seen (not a circle); a robot without an object is refused."""
+    spec = robot.world.object_spec
+    if spec is None:
+        raise ValueError("%s needs a robot with an object; this one has none" % owner)
+    return spec.kind != "circle"
+
+
+def _trajectory(robot: BimanualTorso) -> Trajectory:
+    """The trajectory of the command just run (every command records one)."""
+    trajectory = robot.last_trajectory
+    assert trajectory is not None
+    return trajectory
+
+
+def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
+    pose = _pose(robot)
     pos = float(np.linalg.norm(target[:2] - pose[:2]))
     ang = float(abs(_wrap(target[2] - pose[2]))) if rotation_visible else 0.0
     return pos, ang
@@ -118,7 +139,7 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
         raise ValueError("peg_in_hole: the bimanual map is empty; train the BehaviorBasedBabbling first")
     robot = bbb.robot
     saved = robot.snapshot()
-    rotation_visible = robot.world.object_spec.kind != "circle"
+    rotation_visible = _rotation_visible(robot, owner)
     models = [bbb.bimanual] + list(bbb.delta_models.values())
     modes = [m.mode for m in models]
     for m in models:
@@ -128,8 +149,8 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
     def act() -> bool:
         bbb.reflex.run(max_frames=60)
         if record:
-            parts.append(robot.last_trajectory)
-        pose = robot.object_pose()
+            parts.append(_trajectory(robot))
+        pose = _pose(robot)
         err = target[:2] - pose[:2]
         norm = np.linalg.norm(err)
         goal = err if norm <= step else err * (step / norm)
@@ -138,7 +159,7 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
         hands = np.asarray(hands).reshape(2, 2)
         bbb._act(hands[0], hands[1])
         if record:
-            parts.append(robot.last_trajectory)
+            parts.append(_trajectory(robot))
         return True
 
     try:
@@ -171,13 +192,13 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
     target = check_array(target, "target", shape=(3,), owner="single_arm_push")
     max_actions = check_int(max_actions, "max_actions", low=1, high=10**5, owner="single_arm_push")
     saved = robot.snapshot()
-    rotation_visible = robot.world.object_spec.kind != "circle"
+    rotation_visible = _rotation_visible(robot, "single_arm_push")
     speeds = [float(np.median(np.linalg.norm(f.tuples()["actuator_vel"], axis=1))) for f in maps.values()
               if f.size()]
     speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
 
     def act() -> bool:
-        pose = robot.object_pose()
+        pose = _pose(robot)
         err = target[:2] - pose[:2]
         wanted = speed * err / max(float(np.linalg.norm(err)), 1e-9)
         options = motor_equivalence(maps, pose, wanted)

@@ -21,7 +21,6 @@ if TYPE_CHECKING:
     from matplotlib.animation import AbstractMovieWriter, FuncAnimation
     from matplotlib.artist import Artist
     from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
 
     from .robot import Robot
     from .sensing import Trajectory
