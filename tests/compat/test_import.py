@@ -128,8 +128,9 @@ def test_supported_python_agrees_with_the_package_metadata():
     assert cfg["options"]["python_requires"].replace(" ", "") == ">=%d.%d,<%d.%d" % (lo + (hi[0], hi[1] + 1))
     makefile = (root / "Makefile").read_text()
     assert "(%d, %d) <= sys.version_info[:2] <= (%d, %d)" % (lo + hi) in makefile
-    readme = (root / "README.md").read_text()
-    assert "Supported versions: Python %d.%d–%d.%d" % (lo + hi) in readme
+    install = (root / "docs" / "install.md").read_text()
+    assert "Supported versions: Python %d.%d–%d.%d" % (lo + hi) in install
+    assert "CPython %d.%d to %d.%d" % (lo + hi) in (root / "README.md").read_text()
 
 
 @pytest.mark.parametrize("version", ["1.3.0", "1.4.1", "2.0"])
