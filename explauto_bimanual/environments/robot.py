@@ -12,7 +12,8 @@ from explauto_bimanual._validation import check_int
 
 from .contacts import ContactBlock
 from .pusher_world import PusherWorld
-from .sensing import Event, EventBlock, Observation, SIPSensor, Trajectory
+from .events import Event, EventBlock
+from .sensing import Observation, SIPSensor, Trajectory
 from .state import WorldState
 from .torso_world import TorsoWorld
 
