@@ -9,10 +9,11 @@ helpers, so errors read the same everywhere::
 from __future__ import annotations
 
 import collections.abc
+import contextlib
 import json
 import math
 import numbers
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from typing import Any, TypeAlias, TypeVar
 
 import numpy as np
@@ -61,6 +62,21 @@ def check_random_state(random_state: RandomStateLike, name: str = "random_state"
             raise ValueError(_msg(name, owner, "a non-negative int, None or a numpy.random.Generator", random_state))
         return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(random_state))))
     raise TypeError(_msg(name, owner, "None, a non-negative int or a numpy.random.Generator", random_state))
+
+
+@contextlib.contextmanager
+def numpy_global_state_restored() -> Iterator[None]:
+    """Run a block (or, as a decorator, a function) and put numpy's global generator back as it was.
+
+    For code that must seed the global generator because explauto's stock
+    models draw from it (the conformance checks): the caller's own draws from
+    ``numpy.random`` are not disturbed.
+    """
+    state = np.random.get_state()
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:

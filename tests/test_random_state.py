@@ -122,3 +122,17 @@ def test_rng_state_round_trips_through_json_and_refusals_leave_the_generator_unc
             set_rng_state(rng, bad, "rng", "owner")
         assert rng_state(rng) == before
     assert check_rng_state(state, rng) is state
+
+
+def test_conformance_checks_leave_numpy_global_generator_alone():
+    from explauto.utils.config import make_configuration
+
+    from explauto_bimanual.interest_models import ContextDiscretizedProgress
+    from explauto_bimanual.interest_models.checks import check_interest_model
+
+    conf = make_configuration([0.0, 0.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0])
+    np.random.seed(123)
+    expected = np.random.random(3)
+    np.random.seed(123)
+    check_interest_model(lambda: ContextDiscretizedProgress(conf, conf.s_dims, random_state=0), conf)
+    assert np.array_equal(np.random.random(3), expected)

@@ -11,8 +11,8 @@ import numpy as np
 from explauto_bimanual._validation import check_int
 
 from .contacts import ContactBlock
-from .pusher_world import PusherWorld
 from .events import Event, EventBlock
+from .pusher_world import PusherWorld
 from .sensing import Observation, SIPSensor, Trajectory
 from .state import WorldState
 from .torso_world import TorsoWorld

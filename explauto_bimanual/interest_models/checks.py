@@ -2,7 +2,8 @@
 
 Samples lie inside the explored bounds, ``update(xy, ms)`` accepts explauto's
 convention, and identically seeded models sample identically (explauto's
-stock models are seeded through numpy's global generator).
+stock models are seeded through numpy's global generator, which every check
+puts back as it found it).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
+
+from explauto_bimanual._validation import numpy_global_state_restored
 
 if TYPE_CHECKING:
     from explauto.utils.config import Configuration
@@ -21,6 +24,7 @@ InterestModelCheck: TypeAlias = "Callable[[Callable[[], Any], Configuration], No
 __all__ = ["CHECKS", "check_interest_model"]
 
 
+@numpy_global_state_restored()
 def check_samples_in_bounds(factory: Callable[[], Any], conf: Configuration) -> None:
     """``sample()`` returns a point of ``len(expl_dims)`` values inside the explored bounds."""
     np.random.seed(0)
@@ -33,6 +37,7 @@ def check_samples_in_bounds(factory: Callable[[], Any], conf: Configuration) -> 
         assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12), "sample %s outside the bounds" % (x,)
 
 
+@numpy_global_state_restored()
 def check_update_convention(factory: Callable[[], Any], conf: Configuration) -> None:
     """``update(xy, ms)`` with full-length vectors (goal on expl_dims) is accepted, repeatedly."""
     np.random.seed(0)
@@ -47,6 +52,7 @@ def check_update_convention(factory: Callable[[], Any], conf: Configuration) -> 
         im.update(xy, ms)
 
 
+@numpy_global_state_restored()
 def check_seeded_determinism(factory: Callable[[], Any], conf: Configuration) -> None:
     """Identically built and seeded models, fed the same data, draw the same goals."""
     runs = []
