@@ -26,7 +26,7 @@ editing or copying its files:
   onto numpy-2 ``copy=None``. numpy itself, ``time`` and ``collections`` are left
   untouched for every other library in the process.
 * **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
-  (ndarray truth value), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
+  and ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
   which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
@@ -60,6 +60,7 @@ import threading
 import time
 import types
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy
 
@@ -429,6 +430,25 @@ def _wrap_bfgs_init(original):
     return __init__
 
 
+def _cma_has_bounds(self: Any) -> bool:
+    """``BoundaryHandlerBase.has_bounds`` without comparing a list of arrays to ``[None, None]``.
+
+    cma's own test ``bounds in (None, [None, None])`` compares each bound with
+    ``None`` elementwise, which raises for numpy-array bounds (``options={'bounds':
+    [lower_array, upper_array]}``, as explauto's tutorials pass them).
+    """
+    bounds = self.bounds
+    if bounds is None:
+        return False
+    for ib, bound in enumerate(bounds):
+        if bound is not None:
+            sign_ = 2 * ib - 1
+            for bound_i in bound:
+                if bound_i is not None and sign_ * bound_i < numpy.inf:
+                    return True
+    return False
+
+
 def _wrap_set_x0(original):
     def _set_x0(self, x0):
         # cma compares `x0 == str(x0)`, ambiguous for an ndarray on numpy >= 1.25.
@@ -488,6 +508,7 @@ def _patch_modules():
     if not isinstance(cma.time, _TimeProxy):
         cma.time = _TimeProxy()
     cma.array = _array_copy_compat
+    cma.BoundaryHandlerBase.has_bounds = _cma_has_bounds
     strategy = cma.CMAEvolutionStrategy
     if not getattr(strategy.__dict__["_set_x0"], _MARK, False):
         strategy._set_x0 = _wrap_set_x0(strategy.__dict__["_set_x0"])

@@ -441,3 +441,18 @@ def test_mcs_agent_and_experiment(im):
     xp.run(80)
     assert len(xp.log.eval_errors) == 2
     assert xp.log.counts["perception"] == 80
+
+
+def test_cma_accepts_numpy_array_bounds():
+    """Explauto's bundled cma with ``options={'bounds': [array, array]}`` (the direct-optimisation tutorial)."""
+    from explauto.sensorimotor_model.inverse import cma
+
+    lo, hi = np.array([-1.0, 0.5]), np.array([1.0, 1.0])
+    best = cma.fmin(lambda x: float(np.sum((np.asarray(x) - 0.3) ** 2)), [0.0, 0.75], 0.2,
+                    options={"bounds": [lo, hi], "verb_disp": 0, "verb_log": 0, "maxfevals": 600, "seed": 1})[0]
+    assert np.all(best >= lo - 1e-9) and np.all(best <= hi + 1e-9)
+    assert np.allclose(best, [0.3, 0.5], atol=1e-3)  # the second coordinate sits on its lower bound
+    assert cma.BoundaryHandlerBase([lo, hi]).has_bounds()
+    assert not cma.BoundaryHandlerBase(None).has_bounds()
+    assert not cma.BoundaryHandlerBase([None, None]).has_bounds()
+    assert not cma.BoundaryHandlerBase([[-np.inf], [np.inf]]).has_bounds()
