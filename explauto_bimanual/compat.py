@@ -26,7 +26,8 @@ editing or copying its files:
   onto numpy-2 ``copy=None``. numpy itself, ``time`` and ``collections`` are left
   untouched for every other library in the process.
 * **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
-  and ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
+  and ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``NonParametric.infer``
+  (dims given as ``range`` or tuples, as the tutorials do, matched none of its query kinds), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
   which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
@@ -92,6 +93,7 @@ _INSTALL_HINT = (
 _LOCK = threading.RLock()
 _APPLIED = False
 _MARK = "_explauto_bimanual_compat"
+_DIMS_MARK = "_explauto_bimanual_dims"  # NonParametric.infer is both recompiled (_MARK) and wrapped
 
 
 class ExplautoCompatError(ImportError):
@@ -461,6 +463,27 @@ def _wrap_set_x0(original):
     return _set_x0
 
 
+def _dims_list(dims: Any) -> Any:
+    """``dims`` as a list of ints when it is a sequence of integers (``range``, tuple, integer array)."""
+    if isinstance(dims, (range, tuple, numpy.ndarray)):
+        values = list(dims)
+        if all(isinstance(d, (int, numpy.integer)) and not isinstance(d, bool) for d in values):
+            return [int(d) for d in values]
+    return dims
+
+
+def _wrap_infer_dims(original):
+    def infer(self, in_dims, out_dims, x):
+        # NonParametric.infer recognises its query kinds by comparing the dims with lists
+        # (`in_dims == self.m_dims`), so `range(3, 5)` (the tutorials' idiom) matched none of them.
+        return original(self, _dims_list(in_dims), _dims_list(out_dims), x)
+
+    infer.__wrapped__ = original
+    setattr(infer, _MARK, True)
+    setattr(infer, _DIMS_MARK, True)
+    return infer
+
+
 # --------------------------------------------------------------------------
 # apply()
 # --------------------------------------------------------------------------
@@ -545,6 +568,8 @@ def _patch_methods():
     _floor_halving(Agent, "perceive", 5)
     _floor_halving(Evaluation, "evaluate", 5)
     _floor_halving(NonParametric, "infer", 8)
+    if not getattr(NonParametric.__dict__["infer"], _DIMS_MARK, False):
+        NonParametric.infer = _wrap_infer_dims(NonParametric.__dict__["infer"])
 
     GmmInterest.sample = _gmm_interest_sample
     DiscreteProgress.sample_given_context = _discrete_progress_sample_given_context

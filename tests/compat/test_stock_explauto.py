@@ -456,3 +456,20 @@ def test_cma_accepts_numpy_array_bounds():
     assert not cma.BoundaryHandlerBase(None).has_bounds()
     assert not cma.BoundaryHandlerBase([None, None]).has_bounds()
     assert not cma.BoundaryHandlerBase([[-np.inf], [np.inf]]).has_bounds()
+
+
+def test_nonparametric_infer_accepts_range_dims():
+    """``infer(range(3, 5), range(3), x)``, the Python 2 idiom of explauto's context tutorials."""
+    from explauto.utils.config import make_configuration
+
+    conf = make_configuration([0, 0, 0], [1, 1, 1], [0, 0], [1, 1])
+    model = NonParametric(conf, fwd="NN", inv="NN", sigma_explo_ratio=0.0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        m = rng.random(3)
+        model.update(m, m[:2] * 0.5)
+    x = np.array([0.25, 0.25])
+    assert np.array_equal(model.infer(range(3, 5), range(3), x), model.infer([3, 4], [0, 1, 2], x))
+    m = np.full(3, 0.5)
+    assert np.array_equal(model.infer(range(3), (3, 4), m), model.infer([0, 1, 2], [3, 4], m))
+    assert np.array_equal(model.infer(np.arange(3), np.array([3, 4]), m), model.infer([0, 1, 2], [3, 4], m))
