@@ -27,7 +27,8 @@ editing or copying its files:
   untouched for every other library in the process.
 * **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
   and ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``NonParametric.infer``
-  (dims given as ``range`` or tuples, as the tutorials do, matched none of its query kinds), ``BFGSInverseModel.__init__`` (drops ``disp=False``,
+  (dims given as ``range`` or tuples, as the tutorials do, matched none of its query kinds),
+  ``BFGSInverseModel.__init__`` (drops ``disp=False``,
   which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
   ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
