@@ -8,21 +8,54 @@ fail on Python 3 and are unsafe to load). :func:`log_state` and
 
 Every loader checks a file's contents (:func:`checked_log_contents`) before it
 changes a log: a damaged file raises ``FileFormatError`` naming it.
+
+Explauto's ``'pickle'`` mode (its old default, which its tutorials use) is
+accepted: ``save(name, 'pickle')`` writes the npz format under a name that says
+so (``x.pkl`` becomes ``x.npz``) and warns once with the name it used
+(:class:`LogFormatWarning`); ``from_file(name, 'pickle')`` reads that file back.
+No pickle is ever written or loaded.
 """
 
 from __future__ import annotations
 
+import os
+import warnings
 from typing import Any
 
 import numpy as np
 
 from explauto_bimanual._io import conf_from_meta, file_contents, load_npz, save_npz
 
-__all__ = ["checked_log_contents", "load_log", "log_state", "log_topic_arrays", "log_widths", "restore_log",
-           "save_log"]
+__all__ = ["LogFormatWarning", "checked_log_contents", "load_log", "log_state", "log_topic_arrays", "log_widths",
+           "npz_log_name", "restore_log", "save_log"]
 
 _LOG_FORMAT = "explauto-bimanual/experiment-log"
 _LOG_VERSION = 1
+_MODES = ("npz", "pickle")
+#: Suffixes of pickle files: a log saved under one is written as ``.npz`` instead.
+_PICKLE_SUFFIXES = (".pkl", ".pickle", ".p")
+
+
+class LogFormatWarning(UserWarning):
+    """An ExperimentLog was saved or read in the npz format where pickle was asked for or named."""
+
+
+def npz_log_name(filename: str | os.PathLike[str], mode: str = "npz") -> str:
+    """The name :func:`save_log` writes for ``filename``: a pickle suffix (in pickle mode, any suffix) becomes .npz."""
+    name = os.fspath(filename)
+    root, ext = os.path.splitext(name)
+    if ext.lower() in _PICKLE_SUFFIXES:
+        return root + ".npz"
+    if mode == "pickle" and ext.lower() != ".npz":
+        return name + ".npz"
+    return name
+
+
+def _check_mode(mode: Any, owner: str) -> str:
+    if mode not in _MODES:
+        raise ValueError("The 'mode' parameter of %s must be 'npz' or 'pickle' (which writes and reads the npz format "
+                         "too: no pickle is ever written or loaded). Got %r instead." % (owner, mode))
+    return str(mode)
 
 
 def log_topic_arrays(log: Any) -> tuple[dict[str, np.ndarray], dict[str, list]]:
@@ -43,13 +76,19 @@ def log_topic_arrays(log: Any) -> tuple[dict[str, np.ndarray], dict[str, list]]:
     return arrays, ragged
 
 
-def save_log(log: Any, filename: str, mode: str = "npz") -> None:
-    """Save the ExperimentLog ``log`` to ``filename`` atomically (``ExperimentLog.save``); ``mode`` must be 'npz'."""
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.save must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
+def save_log(log: Any, filename: str | os.PathLike[str], mode: str = "npz") -> None:
+    """Save the ExperimentLog ``log`` atomically (``ExperimentLog.save``), to :func:`npz_log_name` ``(filename, mode)``.
+
+    ``mode`` is ``'npz'`` or ``'pickle'``; both write the npz format. When the
+    name written differs from ``filename`` or pickle was asked for, a
+    :class:`LogFormatWarning` says which name was used.
+    """
+    mode = _check_mode(mode, "ExperimentLog.save")
+    target = npz_log_name(filename, mode)
+    if mode == "pickle" or target != os.fspath(filename):
+        warnings.warn("ExperimentLog.save wrote explauto-bimanual's npz log format to %r (no pickle is ever written "
+                      "or loaded; ExperimentLog.from_file(%r) reads it)" % (target, target), LogFormatWarning,
+                      stacklevel=2)
     arrays, ragged = log_topic_arrays(log)
     conf = log.conf
     meta = {
@@ -65,7 +104,7 @@ def save_log(log: Any, filename: str, mode: str = "npz") -> None:
         "ragged_topics": ragged,
         "topics": sorted(log._logs),
     }
-    save_npz(filename, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
+    save_npz(target, arrays, meta, fmt=_LOG_FORMAT, version=_LOG_VERSION)
 
 
 def checked_log_contents(arrays: dict[str, np.ndarray], topics: Any, ragged: Any, counts: Any, eval_errors: Any,
@@ -123,13 +162,21 @@ def log_widths(conf: Any, expl_dims: list[int], inf_dims: list[int]) -> dict[str
     return widths
 
 
-def load_log(cls: type, filename: str, mode: str = "npz") -> Any:
-    """An ExperimentLog (of class ``cls``) read from a file :func:`save_log` wrote (``ExperimentLog.from_file``)."""
-    if mode != "npz":
-        raise ValueError(
-            "The 'mode' parameter of ExperimentLog.from_file must be 'npz' (pickle is not "
-            "supported: loading pickles from files is unsafe). Got %r instead." % (mode,)
-        )
+def load_log(cls: type, filename: str | os.PathLike[str], mode: str = "npz") -> Any:
+    """An ExperimentLog (of class ``cls``) read from a file :func:`save_log` wrote (``ExperimentLog.from_file``).
+
+    ``filename`` is read if it exists (it must be in the npz format: a pickle is
+    refused with ``FileFormatError``, never loaded); otherwise the name
+    :func:`save_log` wrote for it (``x.pkl`` -> ``x.npz``), with a
+    :class:`LogFormatWarning`.
+    """
+    mode = _check_mode(mode, "ExperimentLog.from_file")
+    name = os.fspath(filename)
+    written = npz_log_name(name, mode)
+    if not os.path.exists(name) and written != name and os.path.exists(written):
+        warnings.warn("ExperimentLog.from_file read %r, the npz file ExperimentLog.save writes for %r"
+                      % (written, name), LogFormatWarning, stacklevel=2)
+        filename = written
     arrays, meta = load_npz(filename, fmt=_LOG_FORMAT, version=_LOG_VERSION)
     with file_contents(filename, "ExperimentLog file"):
         c = meta["conf"]

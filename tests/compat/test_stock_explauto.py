@@ -199,8 +199,46 @@ def test_scatter_plot_3d_and_log_round_trip(tmp_path):
     log.plot_learning_curve(ax)
     log.scatter_plot(ax, (("sensori", [0, 1]),))
     plt.close(fig)
-    with pytest.raises(ValueError, match="pickle"):
-        xp.log.save(tmp_path / "x.pkl", mode="pickle")
+
+
+def test_log_pickle_mode_writes_and_reads_the_npz_format(tmp_path):
+    """Explauto's 'pickle' mode (its tutorials' idiom) works, with no pickle written or loaded."""
+    from explauto_bimanual._io import FileFormatError
+    from explauto_bimanual.logs import LogFormatWarning
+
+    settings = make_settings("simple_arm", "motor", "random", "nearest_neighbor", environment_config="low_dimensional")
+    xp = Experiment.from_settings(settings)
+    xp.run(20)
+    with pytest.warns(LogFormatWarning, match="x.npz") as record:
+        xp.log.save(str(tmp_path / "x.pkl"), "pickle")
+    assert len(record) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.npz"]
+    with pytest.warns(LogFormatWarning, match="x.npz"):
+        log = ExperimentLog.from_file(str(tmp_path / "x.pkl"), "pickle")
+    for topic, arr in xp.log.logs.items():
+        np.testing.assert_array_equal(log.logs[topic], arr)
+    with pytest.warns(LogFormatWarning, match="y.npz"):  # a pickle name without the mode: the name says npz too
+        xp.log.save(tmp_path / "y.pickle")
+    with pytest.warns(LogFormatWarning, match="z.npz"):  # pickle mode on a name without suffix
+        xp.log.save(tmp_path / "z", mode="pickle")
+    assert (tmp_path / "z.npz").exists() and not (tmp_path / "z").exists()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        xp.log.save(tmp_path / "w.npz")  # the npz mode and name: no warning
+        ExperimentLog.from_file(tmp_path / "w.npz")
+    import pickle
+
+    (tmp_path / "real.pkl").write_bytes(pickle.dumps({"a": 1}))
+    with pytest.raises(FileFormatError):
+        ExperimentLog.from_file(str(tmp_path / "real.pkl"), "pickle")
+    for bad in ("json", None):
+        with pytest.raises(ValueError, match="'mode' parameter of ExperimentLog.save"):
+            xp.log.save(tmp_path / "v.npz", mode=bad)
+        with pytest.raises(ValueError, match="'mode' parameter of ExperimentLog.from_file"):
+            ExperimentLog.from_file(tmp_path / "w.npz", mode=bad)
+    assert not (tmp_path / "v.npz").exists()
 
 
 def test_log_from_file_rejects_other_files(tmp_path):
