@@ -77,7 +77,8 @@ class ContextNearestNeighbor(SensorimotorModel):
     random_state : None, int or numpy.random.Generator
         Source of the exploration noise and of bootstrap random outputs.
     tail_size : int, default=512
-        See :class:`~.nn_store.NNStore`.
+        Recorded in :meth:`get_params` and in saved files, which carry it;
+        it has no effect (the store keeps no tail of unindexed rows).
     bootstrap_random : bool, default=True
         explauto's rule: until two distinct sensory vectors were stored, motor
         outputs are uniform random.
@@ -122,7 +123,7 @@ class ContextNearestNeighbor(SensorimotorModel):
             update_threshold, "update_threshold", low=0.0, owner=owner)
         self.random_state = random_state
         self._rng = check_random_state(random_state, owner=owner)
-        self.tail_size = tail_size
+        self.tail_size = check_int(tail_size, "tail_size", low=1, high=10**9, owner=owner)
         self.bootstrap_random = bool(bootstrap_random)
         self.mode = "explore"
         ranges = np.asarray(conf.ranges, dtype=float)
@@ -138,7 +139,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._maxs = np.asarray(conf.maxs, dtype=float)
         self._m_dims = set(conf.m_dims)
         self._m_shape, self._s_shape = (conf.m_ndims,), (conf.s_ndims,)
-        self._store = NNStore(conf.ndims, tail_size=tail_size)
+        self._store = NNStore(conf.ndims)
         self._plans = {}
         self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
         self._fwd_plan = self._inv_plan = None  # forward_prediction's and inverse_prediction's

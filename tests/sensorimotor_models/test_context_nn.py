@@ -264,7 +264,6 @@ def test_queries_interleaved_with_updates_equal_brute_force():
     # the online pattern (one row, then queries) goes through the single-row index refresh
     m, s = synthetic_data(CONF, 700, seed=5)
     model = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
-    model.store.auto_min_rows = 64  # let 'auto' time tree against scan a few times on the way
     data = np.hstack([m, s])
     for i in range(len(m) - 1):
         model.update(m[i], s[i])

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from explauto_bimanual.sensorimotor_models.nn_store import MAX_ABS, STRATEGIES, NNStore, brute_force_knn
+from explauto_bimanual.sensorimotor_models.nn_store import MAX_ABS, NNStore, brute_force_knn
 
 coords = st.floats(-10, 10, allow_nan=False, width=64)
 
@@ -26,11 +26,8 @@ def problems(draw):
     queries = draw(hnp.arrays(np.float64, (draw(st.integers(1, 4)), len(dims)), elements=coords))
     if grid:
         queries = np.round(queries / grid) * grid
-    tail = draw(st.integers(1, 40))
     split = draw(st.integers(0, n))
-    # 'auto' with a small switch-over size: timing decides tree or scan mid-way
-    options = dict(tail_size=tail, strategy=draw(st.sampled_from(STRATEGIES)),
-                   auto_min_rows=draw(st.integers(2, 60)))
+    options: dict = {}  # NNStore keyword arguments
     return data, dims, k, weights, queries, options, split
 
 
@@ -87,14 +84,13 @@ def test_online_nearest_equals_brute_force(problem):
         assert (i, d) == (bi[0], bd[0])
 
 
-@pytest.mark.parametrize("strategy", STRATEGIES)
 @pytest.mark.parametrize("scale", [1e-30, 1.0, 1e25])
-def test_exact_at_extreme_magnitudes(strategy, scale):
+def test_exact_at_extreme_magnitudes(scale):
     # float32 scans cannot hold 1e25 ** 2 (the index switches to float64) nor resolve 1e-30 ** 2
     rng = np.random.default_rng(3)
     data = rng.random((300, 4)) * scale
     data[150] = data[20]  # an exact duplicate: a tie
-    store = NNStore(4, tail_size=40, strategy=strategy, auto_min_rows=64)
+    store = NNStore(4)
     handle = store.index([0, 2, 3])
     for r in range(300):
         store.append(data[r])
@@ -108,12 +104,11 @@ def test_exact_at_extreme_magnitudes(strategy, scale):
         assert store.nearest(handle, q) == (bi[0], bd[0])
 
 
-@pytest.mark.parametrize("strategy", STRATEGIES)
-def test_ties_made_by_the_reference_formulas_rounding(strategy):
+def test_ties_made_by_the_reference_formulas_rounding():
     # 2 + 2.2e-16 rounds to 2.0: by the brute-force formula both rows are at distance 2 from -2, a tie
     # (lowest index wins) although the exact distances differ; a clean clone's hypothesis run found it
     data = np.array([[2.220446049250313e-16], [0.0]])
-    store = NNStore(1, tail_size=1, strategy=strategy, auto_min_rows=2)
+    store = NNStore(1)
     store.extend(data)
     i, d = store.knn([-2.0], [0])
     bi, bd = brute_force_knn(data, np.array([-2.0]), [0], 1)
@@ -123,40 +118,15 @@ def test_ties_made_by_the_reference_formulas_rounding(strategy):
     big = np.vstack([rng.random((200, 2)), [[1.0 + 2.2e-16, 0.5], [1.0, 0.5]]]) * 3.0
     for q in ([-5.0, 0.5 * 3.0], [3.0 + 1e-17, 1.5]):
         bi, bd = brute_force_knn(big, np.array(q), [0, 1], 2)
-        store = NNStore(2, strategy=strategy, auto_min_rows=8, tail_size=16)
+        store = NNStore(2)
         store.extend(big)
         i, d = store.knn(q, [0, 1], k=2)
         np.testing.assert_array_equal(i, bi)
         assert store.nearest(store.index([0, 1]), np.array(q))[0] == bi[0]
 
 
-@pytest.mark.parametrize("n_dims", [3, 10])
-def test_auto_strategy_answers_like_the_fixed_ones(n_dims):
-    # uniform rows: whichever way 'auto' picks, every answer equals the fixed strategies' bit for bit (in 3-D
-    # the slab is a candidate too)
-    rng = np.random.default_rng(4)
-    data = rng.random((5000, n_dims))
-    queries = rng.random((30, n_dims))
-    answers = []
-    for strategy in STRATEGIES:
-        store = NNStore(n_dims, strategy=strategy, auto_min_rows=500)
-        handle = store.index(range(n_dims))
-        for r in range(len(data)):
-            store.append(data[r])
-            if r % 250 == 0:
-                store.nearest(handle, queries[r % 30])
-        answers.append(([store.nearest(handle, q) for q in queries], store.knn(queries, range(n_dims), k=4)))
-        assert set(store.index_modes().values()) <= {"tree", "scan", "slab"}
-        if strategy != "auto":
-            assert set(store.index_modes().values()) == {strategy}
-    for other in answers[1:]:
-        assert other[0] == answers[0][0]
-        np.testing.assert_array_equal(other[1][0], answers[0][1][0])
-        np.testing.assert_array_equal(other[1][1], answers[0][1][1])
-
-
 def test_ties_broken_by_lowest_index():
-    store = NNStore(2, tail_size=3)
+    store = NNStore(2)
     for _ in range(10):
         store.append([1.0, 1.0])
     store.append([0.0, 0.0])
@@ -169,7 +139,7 @@ def test_ties_broken_by_lowest_index():
 def test_single_and_batch_shapes_and_weights():
     rng = np.random.default_rng(0)
     data = rng.random((500, 5))
-    store = NNStore(5, tail_size=64)
+    store = NNStore(5)
     store.extend(data)
     i, d = store.knn(data[10, [3, 1]], [3, 1])
     assert i.shape == (1,) and i[0] == 10 and d[0] == 0
@@ -223,35 +193,22 @@ def test_empty_store():
         NNStore(2).knn([0.0], [0])
 
 
-def test_unknown_strategy():
-    with pytest.raises(ValueError, match="'strategy' parameter.*'kdtree'"):
-        NNStore(2, strategy="kdtree")
-
-
-def test_slab_index_is_exact_when_its_radius_guess_fails():
+def test_views_beyond_max_indexes_are_dropped_and_rebuilt_exactly():
     rng = np.random.default_rng(7)
-    data = rng.random((3000, 5))
-    store = NNStore(5, strategy="slab", tail_size=40)
-    store.extend(data[:2900])
-    handle = store.index([0, 2, 4])
-    store.nearest(handle, data[0, [0, 2, 4]])
-    ix = store._indexes[handle[0]]
-    assert ix.mode == "slab" and ix.n_tree == 2900 and np.all(np.diff(ix.skey) >= 0)
-    assert sorted(ix.sorder.tolist()) == list(range(2900))
-    for r in range(2900, 3000):
+    data = rng.random((300, 4))
+    store = NNStore(4, max_indexes=2)
+    store.extend(data[:200])
+    views = ([0, 1], [2, 3], [1, 3])
+    for r in range(200, 300):
         store.append(data[r])
-        cases = ((rng.random(3), None), (rng.random(3), 1e-9), (rng.random(3) + 5.0, 0.01), (data[r, [0, 2, 4]], 0.0))
-        for q, r0 in cases:
-            if r0 is not None:
-                ix.r0 = r0  # a slab too narrow (or empty): the block must be scanned after all
-            bi, bd = brute_force_knn(data[: r + 1], q, [0, 2, 4])
-            assert store.nearest(handle, q) == (bi[0], bd[0])
-            i, d = store.knn(q, [0, 2, 4], k=3)
-            bi, bd = brute_force_knn(data[: r + 1], q, [0, 2, 4], k=3)
+        for dims in views:  # three views, two kept: each query may rebuild its view from every row
+            q = rng.random(2)
+            i, d = store.knn(q, dims, k=2)
+            bi, bd = brute_force_knn(data[: r + 1], q, dims, 2)
             np.testing.assert_array_equal(i, bi)
             np.testing.assert_array_equal(d, bd)
-    assert ix.n_tree > 2900  # the tail was merged in
-    assert store.nbytes() > store._data.nbytes + ix.scols.nbytes + ix.skey.nbytes + ix.sorder.nbytes - 1
+    assert len(store._views) == 2
+    assert store.nbytes() == store._data.nbytes + sum(v.cols.nbytes for v in store._views.values())
 
 
 # ---------------------------------------------------------------- huge magnitudes (up to the bound MAX_ABS)
@@ -292,13 +249,12 @@ def test_online_nearest_equals_brute_force_at_huge_magnitudes(problem):
     test_online_nearest_equals_brute_force.hypothesis.inner_test(problem)
 
 
-@pytest.mark.parametrize("strategy", STRATEGIES)
 @pytest.mark.parametrize("query_scale", [1e16, 1e40, 1e100, MAX_ABS])
-def test_huge_query_against_a_float32_block_is_exact(strategy, query_scale):
+def test_huge_query_against_a_float32_block_is_exact(query_scale):
     # unit-scale rows make a float32 scan block; a query that far cannot be scanned in float32
     rng = np.random.default_rng(5)
     data = rng.random((500, 3))
-    store = NNStore(3, tail_size=32, strategy=strategy, auto_min_rows=64)
+    store = NNStore(3)
     handle = store.index([0, 1, 2])
     for r, row in enumerate(data):
         store.append(row)
@@ -312,13 +268,12 @@ def test_huge_query_against_a_float32_block_is_exact(strategy, query_scale):
         assert np.all(np.isfinite(d))
 
 
-@pytest.mark.parametrize("strategy", STRATEGIES)
-def test_an_outlier_row_does_not_break_the_store(strategy):
+def test_an_outlier_row_does_not_break_the_store():
     # one row at the bound among unit rows (the issue's 1e200 is refused; 1e150 is the largest accepted)
     rng = np.random.default_rng(6)
     data = rng.random((400, 3))
     data[57] = [MAX_ABS, 0.0, -MAX_ABS]
-    store = NNStore(3, tail_size=32, strategy=strategy, auto_min_rows=64)
+    store = NNStore(3)
     handle = store.index([0, 1, 2])
     for r, row in enumerate(data):
         store.append(row)
