@@ -427,8 +427,8 @@ def motor_equivalence(maps: Mapping[int, SensoryMap], object_pose: ArrayLike, go
         pred, _ = f.predict(actuator_vel=vel, target_pos=targets, actuator_pos=pos)
         pred = np.asarray(pred).reshape(-1, 2)[0]
         err = float(np.linalg.norm(pred - g))
-        cert = f.inverse_certainty(target_pos=targets, target_vel=g, normalized=normalized)
-        cert = float(np.asarray(cert).ravel()[0])
+        cert = float(np.asarray(f.inverse_certainty(target_pos=targets, target_vel=g,
+                                                     normalized=normalized)).ravel()[0])
         out.append(dict(actuator=int(j), position=pos, velocity=vel, predicted=pred, error=err, certainty=cert,
                         achieves=err <= tolerance))
     return sorted(out, key=lambda d: d["error"])

@@ -160,6 +160,9 @@ class EventLearner:
     def two_point_map(self, j: int) -> SensoryMap:
         """f_{6,7,j} (the two object SIPs of ``two_point``), created empty on first use."""
         key = int(j)
+        if self.two_point is None:
+            raise ValueError("%s.two_point_map needs the 'two_point' parameter (two SIPs, e.g. (6, 7))."
+                             % type(self).__name__)
         if key not in self.two_points:
             self.two_points[key] = TwoPointMap(key, targets=self.two_point, random_state=0,
                                                n_neighbors=self.n_neighbors)

@@ -16,13 +16,20 @@ models draw from numpy's global generator, so every run is preceded by
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
+from explauto.utils.config import Configuration
 
 __all__ = ["CHECKS", "check_sensorimotor_model", "synthetic_data"]
 
+#: A callable returning a fresh, empty sensorimotor model (any explauto ``SensorimotorModel``).
+Factory = Callable[[], Any]
 
-def synthetic_data(conf, n, seed=0):
+
+def synthetic_data(conf: Configuration, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` distinct (m, s) tuples: m uniform in the motor bounds, s a smooth function of m inside the s bounds."""
     rng = np.random.default_rng(seed)
     m = conf.m_mins + conf.m_ranges * rng.random((n, conf.m_ndims))
@@ -32,7 +39,8 @@ def synthetic_data(conf, n, seed=0):
     return m, s
 
 
-def _fed(factory, conf, n, seed=0, global_seed=0):
+def _fed(factory: Factory, conf: Configuration, n: int, seed: int = 0,
+         global_seed: int = 0) -> tuple[Any, np.ndarray, np.ndarray]:
     np.random.seed(global_seed)
     model = factory()
     m, s = synthetic_data(conf, n, seed)
@@ -41,7 +49,7 @@ def _fed(factory, conf, n, seed=0, global_seed=0):
     return model, m, s
 
 
-def check_bootstrap(factory):
+def check_bootstrap(factory: Factory) -> None:
     """Before the first tuple, ``infer`` raises explauto's ``ExplautoBootstrapError``."""
     model = factory()
     conf = model.conf
@@ -53,7 +61,7 @@ def check_bootstrap(factory):
         raise AssertionError("infer on an empty model must raise ExplautoBootstrapError")
 
 
-def check_shapes(factory):
+def check_shapes(factory: Factory) -> None:
     """Forward predictions have ``s_ndims`` values, inverse predictions ``m_ndims``."""
     conf = factory().conf
     model, m, s = _fed(factory, conf, 30)
@@ -64,7 +72,7 @@ def check_shapes(factory):
     assert np.all(np.isfinite(f)) and np.all(np.isfinite(i)), "predictions must be finite"
 
 
-def check_exact_on_stored_points(factory):
+def check_exact_on_stored_points(factory: Factory) -> None:
     """With k = 1 and no exploration noise, querying a stored input returns its stored output."""
     conf = factory().conf
     model, m, s = _fed(factory, conf, 60)
@@ -76,7 +84,7 @@ def check_exact_on_stored_points(factory):
                                    err_msg="inverse prediction of stored point %d is not its stored input" % j)
 
 
-def check_inverse_within_bounds(factory):
+def check_inverse_within_bounds(factory: Factory) -> None:
     """Inverse predictions (with exploration noise) stay inside the motor bounds."""
     conf = factory().conf
     model, m, s = _fed(factory, conf, 40)
@@ -89,7 +97,7 @@ def check_inverse_within_bounds(factory):
             "inverse prediction %s outside the motor bounds" % (out,)
 
 
-def check_seeded_determinism(factory):
+def check_seeded_determinism(factory: Factory) -> None:
     """Two models built and fed identically (same seeds) give identical outputs, noise included."""
     conf = factory().conf
     runs = []
@@ -107,7 +115,7 @@ CHECKS = (check_bootstrap, check_shapes, check_exact_on_stored_points, check_inv
           check_seeded_determinism)
 
 
-def check_sensorimotor_model(factory, checks=CHECKS):
+def check_sensorimotor_model(factory: Factory, checks: Sequence[Callable[[Factory], None]] = CHECKS) -> bool:
     """Run the conformance checks on models built by ``factory()`` (a fresh, empty model per call)."""
     if not callable(factory):
         raise TypeError("The 'factory' parameter of check_sensorimotor_model must be a callable returning a fresh "

@@ -15,10 +15,15 @@ from __future__ import annotations
 
 import json
 import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from explauto.exceptions import ExplautoBootstrapError
 from explauto.sensorimotor_model.sensorimotor_model import SensorimotorModel
+from explauto.utils.config import Configuration
 
 from explauto_bimanual._io import (
     FileFormatError,
@@ -30,6 +35,7 @@ from explauto_bimanual._io import (
     save_npz,
 )
 from explauto_bimanual._validation import (
+    RandomStateLike,
     check_array,
     check_bound,
     check_choice,
@@ -41,7 +47,7 @@ from explauto_bimanual._validation import (
     set_rng_state,
 )
 
-from .nn_store import MAX_ABS, NNStore
+from .nn_store import MAX_ABS, Handle, NNStore
 
 __all__ = ["CONFIGURATIONS", "ContextNearestNeighbor"]
 
@@ -112,8 +118,9 @@ class ContextNearestNeighbor(SensorimotorModel):
     [0.5]
     """
 
-    def __init__(self, conf, sigma_explo_ratio=0.1, normalize=False, k=1, update_threshold=None,
-                 random_state=None, tail_size=512, bootstrap_random=True):
+    def __init__(self, conf: Configuration, sigma_explo_ratio: float = 0.1, normalize: bool = False, k: int = 1,
+                 update_threshold: float | None = None, random_state: RandomStateLike = None, tail_size: int = 512,
+                 bootstrap_random: bool = True) -> None:
         SensorimotorModel.__init__(self, conf)
         owner = "ContextNearestNeighbor"
         self._sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
@@ -140,65 +147,65 @@ class ContextNearestNeighbor(SensorimotorModel):
         self._m_dims = set(conf.m_dims)
         self._m_shape, self._s_shape = (conf.m_ndims,), (conf.s_ndims,)
         self._store = NNStore(conf.ndims)
-        self._plans = {}
-        self._plans_by_id = {}  # (id(in_dims), id(out_dims)) -> (in_dims, out_dims, their contents, plan)
-        self._fwd_plan = self._inv_plan = None  # forward_prediction's and inverse_prediction's
-        self._handles = {}  # tuple(in_dims) -> store index handle (nearest_index)
+        self._plans: dict[tuple[tuple[int, ...], tuple[int, ...]], _Plan] = {}  # (in dims, out dims) -> plan
+        self._fwd_plan: _Plan | None = None  # forward_prediction's plan
+        self._inv_plan: _Plan | None = None  # inverse_prediction's plan
+        # in dims -> (store index handle, per-dim bound) of nearest_index
+        self._handles: dict[tuple[int, ...], tuple[Handle, np.ndarray]] = {}
         self.t = 0
         self.bootstrapped_s = False
-        self._first_s = None
+        self._first_s: np.ndarray | None = None
 
     # ------------------------------------------------------------------ parameters
     @property
-    def mode(self):
+    def mode(self) -> str:
         """'explore' (inverse answers get exploration noise) or 'exploit' (exact answers); set by explauto's Agent."""
         return self._mode
 
     @mode.setter
-    def mode(self, value):
+    def mode(self, value: str) -> None:
         self._mode = check_choice(value, "mode", ("explore", "exploit"), owner="ContextNearestNeighbor")
 
     @property
-    def sigma_explo_ratio(self):
+    def sigma_explo_ratio(self) -> float:
         """Exploration noise of motor outputs in 'explore' mode, as a fraction of each motor range."""
         return self._sigma_explo_ratio
 
     @sigma_explo_ratio.setter
-    def sigma_explo_ratio(self, value):
+    def sigma_explo_ratio(self, value: float) -> None:
         self._sigma_explo_ratio = check_real(value, "sigma_explo_ratio", low=0.0, owner="ContextNearestNeighbor")
         self._forget_plans()  # plans hold the noise scale
 
     @property
-    def normalize(self):
+    def normalize(self) -> bool:
         """Distances scaled by ``1 / (max - min)`` per dimension."""
         return self._normalize
 
     @normalize.setter
-    def normalize(self, value):
+    def normalize(self, value: bool) -> None:
         self._normalize = bool(value)
         self._forget_plans()  # plans hold the distance weights
 
-    def _forget_plans(self):
+    def _forget_plans(self) -> None:
         self._plans = {}
-        self._plans_by_id = {}
         self._handles = {}
         self._fwd_plan = self._inv_plan = None
 
     # ------------------------------------------------------------------ helpers
     @property
-    def store(self):
+    def store(self) -> NNStore:
         """The underlying :class:`~.nn_store.NNStore` (rows = concatenated (m, s))."""
         return self._store
 
     @property
-    def rng(self):
+    def rng(self) -> np.random.Generator:
         return self._rng
 
-    def size(self):
+    def size(self) -> int:
         """Number of stored tuples."""
         return self.t
 
-    def _check_dim_list(self, d, name, owner):
+    def _check_dim_list(self, d: Sequence[int], name: str, owner: str) -> list[int]:
         nd = self.conf.ndims
         try:
             vals = [int(v) for v in d]
@@ -214,7 +221,7 @@ class ContextNearestNeighbor(SensorimotorModel):
                              % (name, owner, nd, list(d)))
         return vals
 
-    def _check_dims(self, in_dims, out_dims, owner):
+    def _check_dims(self, in_dims: Sequence[int], out_dims: Sequence[int], owner: str) -> tuple[list[int], list[int]]:
         a = self._check_dim_list(in_dims, "in_dims", owner)
         b = self._check_dim_list(out_dims, "out_dims", owner)
         if set(a) & set(b):
@@ -222,32 +229,20 @@ class ContextNearestNeighbor(SensorimotorModel):
                              % (owner, list(in_dims), list(out_dims)))
         return a, b
 
-    def _weights(self, dims):
+    def _weights(self, dims: Sequence[int]) -> np.ndarray | None:
         return 1.0 / self._ranges[dims] if self.normalize else None
 
     # ------------------------------------------------------------------ queries
-    def infer(self, in_dims, out_dims, x):
+    def infer(self, in_dims: Sequence[int], out_dims: Sequence[int], x: npt.ArrayLike) -> np.ndarray:
         """Values on ``out_dims`` of the stored tuple nearest to ``x`` on ``in_dims``.
 
         Raises ``ExplautoBootstrapError`` before the first tuple. Motor outputs
         are random until two distinct sensory values were seen, and get
         exploration noise in ``'explore'`` mode.
         """
-        # explauto passes the same conf.m_dims / s_dims list objects on every call: look plans up by identity
-        # (the entry holds the objects, so their ids stay theirs) and check the contents did not change
-        hit = self._plans_by_id.get((id(in_dims), id(out_dims)))
-        if hit is not None and in_dims == hit[2] and out_dims == hit[3]:
-            plan = hit[4]
-        else:
-            plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor.infer")
-            if isinstance(in_dims, list) and isinstance(out_dims, list):
-                if len(self._plans_by_id) >= 64:
-                    self._plans_by_id.clear()
-                self._plans_by_id[(id(in_dims), id(out_dims))] = (in_dims, out_dims, list(in_dims),
-                                                                   list(out_dims), plan)
-        return self._infer_plan(plan, x)
+        return self._infer_plan(self._plan(in_dims, out_dims, "ContextNearestNeighbor.infer"), x)
 
-    def forward_prediction(self, m):
+    def forward_prediction(self, m: npt.ArrayLike) -> np.ndarray:
         """Expected sensory effect of ``m``: ``infer(conf.m_dims, conf.s_dims, m)`` (explauto's shortcut)."""
         if type(self).infer is not ContextNearestNeighbor.infer:  # a subclass's infer keeps the last word
             return self.infer(self.conf.m_dims, self.conf.s_dims, m)
@@ -256,7 +251,7 @@ class ContextNearestNeighbor(SensorimotorModel):
             plan = self._fwd_plan = self._plan(self.conf.m_dims, self.conf.s_dims, "ContextNearestNeighbor.infer")
         return self._infer_plan(plan, m)
 
-    def inverse_prediction(self, s_g):
+    def inverse_prediction(self, s_g: npt.ArrayLike) -> np.ndarray:
         """A motor command for the sensory goal ``s_g``: ``infer(conf.s_dims, conf.m_dims, s_g)``."""
         if type(self).infer is not ContextNearestNeighbor.infer:
             return self.infer(self.conf.s_dims, self.conf.m_dims, s_g)
@@ -265,7 +260,7 @@ class ContextNearestNeighbor(SensorimotorModel):
             plan = self._inv_plan = self._plan(self.conf.s_dims, self.conf.m_dims, "ContextNearestNeighbor.infer")
         return self._infer_plan(plan, s_g)
 
-    def _infer_plan(self, plan, x):
+    def _infer_plan(self, plan: _Plan, x: npt.ArrayLike) -> np.ndarray:
         xv = _fast_vector(x, plan.n_in, "x", "ContextNearestNeighbor.infer", plan.max_abs, self._fast_norm)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
@@ -283,21 +278,23 @@ class ContextNearestNeighbor(SensorimotorModel):
             return self._finish(plan, out[None, :])[0]
         return self._infer(list(plan.in_dims), list(plan.out_dims), xv[None, :])[0]
 
-    def _plan(self, in_dims, out_dims, owner):
-        """Validated, cached description of a query shape."""
+    def _plan(self, in_dims: Sequence[int], out_dims: Sequence[int], owner: str) -> _Plan:
+        """The validated description of a query shape, remembered by the dims' values."""
         try:
             key = (tuple(in_dims), tuple(out_dims))
             plan = self._plans.get(key)
-        except TypeError:
+        except TypeError:  # (not sequences, or unhashable items: _check_dims names the problem)
             plan, key = None, None
         if plan is None:
             a, b = self._check_dims(in_dims, out_dims, owner)
             plan = _Plan(self, a, b)
             if key is not None:
+                if len(self._plans) >= 256:
+                    self._plans.clear()
                 self._plans[key] = plan
         return plan
 
-    def _finish(self, plan, out):
+    def _finish(self, plan: _Plan, out: np.ndarray) -> np.ndarray:
         """Bootstrap randomisation and exploration noise of motor outputs (in place)."""
         motor_out = plan.motor_out
         if not plan.any_motor:
@@ -313,14 +310,14 @@ class ContextNearestNeighbor(SensorimotorModel):
             out[:, motor_out] = np.clip(out[:, motor_out] + noise, lo[motor_out], hi[motor_out])
         return out
 
-    def infer_batch(self, in_dims, out_dims, X):
+    def infer_batch(self, in_dims: Sequence[int], out_dims: Sequence[int], X: npt.ArrayLike) -> np.ndarray:
         """:meth:`infer` for the rows of ``X`` (n_queries, len(in_dims)) -> (n_queries, len(out_dims))."""
         in_dims, out_dims = self._check_dims(in_dims, out_dims, "ContextNearestNeighbor.infer_batch")
         Xv = check_array(X, "X", shape=(None, len(in_dims)), owner="ContextNearestNeighbor.infer_batch")
         check_bound(Xv, self._max_abs[in_dims], "X", "ContextNearestNeighbor.infer_batch")
         return self._infer(in_dims, out_dims, Xv)
 
-    def _infer(self, in_dims, out_dims, X):
+    def _infer(self, in_dims: Sequence[int], out_dims: Sequence[int], X: np.ndarray) -> np.ndarray:
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         plan = self._plan(in_dims, out_dims, "ContextNearestNeighbor._infer")
@@ -329,7 +326,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         out = self._store._data[idx][:, :, out_dims].mean(axis=1)
         return self._finish(plan, out)
 
-    def certainty(self, in_dims, x, normalized=True):
+    def certainty(self, in_dims: Sequence[int], x: npt.ArrayLike, normalized: bool = True) -> np.ndarray:
         """Distance from ``x`` (on ``in_dims``) to the nearest stored input: small = certain.
 
         ``normalized=True`` scales every dim by ``1 / (max - min)`` (the paper's
@@ -349,7 +346,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         _, d = self._store.knn(xv, in_dims, k=1, weights=w)
         return d[..., 0]
 
-    def nearest(self, in_dims, x, k=1):
+    def nearest(self, in_dims: Sequence[int], x: npt.ArrayLike, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Indices and (model-metric) distances of the ``k`` stored tuples nearest to ``x`` on ``in_dims``."""
         owner = "ContextNearestNeighbor.nearest"
         in_dims = self._check_dim_list(in_dims, "in_dims", owner)
@@ -360,7 +357,7 @@ class ContextNearestNeighbor(SensorimotorModel):
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         return self._store.knn(xv, in_dims, k=k, weights=self._weights(in_dims))
 
-    def nearest_index(self, in_dims, x):
+    def nearest_index(self, in_dims: Sequence[int], x: npt.ArrayLike) -> int:
         """Index of the stored tuple nearest to the single query ``x`` on ``in_dims`` (the model's metric).
 
         The same answer as ``nearest(in_dims, x)[0][0]`` (exact, ties by the
@@ -368,31 +365,32 @@ class ContextNearestNeighbor(SensorimotorModel):
         many times, e.g. a prediction error per observation.
         """
         owner = "ContextNearestNeighbor.nearest_index"
+        key: tuple[int, ...] | None
         try:
             key = tuple(in_dims)
-            handle = self._handles.get(key)
-        except TypeError:
-            key = handle = None
-        if handle is None:
+            entry = self._handles.get(key)
+        except TypeError:  # (not a sequence, or unhashable items: _check_dim_list names the problem)
+            key, entry = None, None
+        if entry is None:
             dims = self._check_dim_list(in_dims, "in_dims", owner)
-            handle = (self._store.index(dims, self._weights(dims)), self._max_abs[dims])
+            entry = (self._store.index(dims, self._weights(dims)), self._max_abs[dims])
             if key is not None:
                 if len(self._handles) >= 64:
                     self._handles.clear()
-                self._handles[key] = handle
-        handle, max_abs = handle
+                self._handles[key] = entry
+        handle, max_abs = entry
         xv = _fast_vector(x, len(handle[1]), "x", owner, max_abs, self._fast_norm)
         if self.t == 0:
             raise ExplautoBootstrapError("ContextNearestNeighbor has no tuple yet")
         return self._store.nearest(handle, xv, return_distance=False)
 
-    def tuples(self):
+    def tuples(self) -> tuple[np.ndarray, np.ndarray]:
         """All stored tuples as ``(m, s)`` arrays (copies)."""
         data = self._store.data
         return data[:, self.conf.m_dims].copy(), data[:, self.conf.s_dims].copy()
 
     # ------------------------------------------------------------------ learning
-    def prediction_error(self, m, s):
+    def prediction_error(self, m: npt.ArrayLike, s: npt.ArrayLike) -> float:
         """|forward(m) - s| (normalised like the distances); inf while empty."""
         mv = check_array(m, "m", shape=(self.conf.m_ndims,), owner="ContextNearestNeighbor.prediction_error")
         sv = check_array(s, "s", shape=(self.conf.s_ndims,), owner="ContextNearestNeighbor.prediction_error")
@@ -410,46 +408,48 @@ class ContextNearestNeighbor(SensorimotorModel):
             err = err / self._ranges[self.conf.s_dims]
         return float(np.sqrt(err @ err))
 
-    def update(self, m, s, threshold=None):
+    def update(self, m: npt.ArrayLike, s: npt.ArrayLike, threshold: float | None = None) -> bool:
         """Store ``(m, s)``; with a threshold only if the prediction error exceeds it.
 
         Returns True when the tuple was stored.
+
+        One fast path (every learning step goes through here): float64 vectors
+        of the right lengths, no threshold, are written straight into the store
+        when the row's norm vouches for every value's bound; anything else takes
+        the plain path, which validates each vector and names the problem.
+        Both store the same row.
         """
         owner = "ContextNearestNeighbor.update"
-        row = None
-        if threshold is None and self.update_threshold is None:
-            if (type(m) is np.ndarray and type(s) is np.ndarray and m.dtype == _F8 and s.dtype == _F8
-                    and m.shape == self._m_shape and s.shape == self._s_shape):
-                # float64 vectors of the right lengths: written straight into the store if finite
-                row = self._store.append_pair_unchecked(m, s, self._fast_norm)
-                if row is not None:
-                    self.t += 1
-                    if not self.bootstrapped_s:
-                        self._note_s(row[self._m_shape[0]:])
-                    return True
-            row = _fast_row(m, s, self.conf.m_ndims, self.conf.s_ndims, self._fast_norm)
-        if row is None:  # a threshold, or input the fast path cannot vouch for: validate everything
-            mv = _fast_vector(m, self.conf.m_ndims, "m", owner, self._max_abs[self.conf.m_dims], self._fast_norm)
-            sv = _fast_vector(s, self.conf.s_ndims, "s", owner, self._max_abs[self.conf.s_dims], self._fast_norm)
-            th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0,
-                                                                             owner=owner)
-            if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
-                return False
-            row = np.concatenate([mv, sv])
-        self._store.append_unchecked(row)
+        if (threshold is None and self.update_threshold is None and type(m) is np.ndarray
+                and type(s) is np.ndarray and m.dtype == _F8 and s.dtype == _F8
+                and m.shape == self._m_shape and s.shape == self._s_shape):
+            row = self._store.append_pair_unchecked(m, s, self._fast_norm)
+            if row is not None:
+                self.t += 1
+                if not self.bootstrapped_s:
+                    self._note_s(row[self._m_shape[0]:])
+                return True
+        mv = check_bound(check_array(m, "m", shape=self._m_shape, owner=owner), self._max_abs[self.conf.m_dims],
+                         "m", owner)
+        sv = check_bound(check_array(s, "s", shape=self._s_shape, owner=owner), self._max_abs[self.conf.s_dims],
+                         "s", owner)
+        th = self.update_threshold if threshold is None else check_real(threshold, "threshold", low=0.0, owner=owner)
+        if th is not None and self.t > 0 and self.prediction_error(mv, sv) <= th:
+            return False
+        self._store.append_unchecked(np.concatenate([mv, sv]))
         self.t += 1
         if not self.bootstrapped_s:
-            self._note_s(row[self.conf.m_ndims:])
+            self._note_s(sv)
         return True
 
-    def _note_s(self, sv):
+    def _note_s(self, sv: np.ndarray) -> None:
         """explauto's bootstrap rule: remember the first sensory vector, note the first different one."""
         if self._first_s is None:
             self._first_s = sv.copy()
         elif not np.array_equal(sv, self._first_s):
             self.bootstrapped_s = True
 
-    def update_batch(self, m_list, s_list):
+    def update_batch(self, m_list: npt.ArrayLike, s_list: npt.ArrayLike) -> None:
         """Store many tuples at once (no threshold)."""
         owner = "ContextNearestNeighbor.update_batch"
         M = check_array(m_list, "m_list", shape=(None, self.conf.m_ndims), owner=owner)
@@ -467,12 +467,12 @@ class ContextNearestNeighbor(SensorimotorModel):
                 self.bootstrapped_s = True
 
     # ------------------------------------------------------------------ persistence
-    def get_params(self):
+    def get_params(self) -> dict[str, Any]:
         return dict(sigma_explo_ratio=self.sigma_explo_ratio, normalize=self.normalize, k=self.k,
                     update_threshold=self.update_threshold, tail_size=self.tail_size,
                     bootstrap_random=self.bootstrap_random)
 
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Arrays and JSON-able metadata describing the whole model."""
         arrays = {"rows": self._store._data[: self.t].copy(),
                   "first_s": np.zeros(0) if self._first_s is None else self._first_s}
@@ -482,7 +482,7 @@ class ContextNearestNeighbor(SensorimotorModel):
                 "rng": rng_state(self._rng)}
         return arrays, meta
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: Mapping[str, np.ndarray], meta: dict[str, Any]) -> None:
         """Restore :meth:`get_state`'s output; everything is checked first (on error the model is unchanged)."""
         owner = "ContextNearestNeighbor.set_state"
         rows = check_array(arrays["rows"], "rows", owner=owner)
@@ -511,13 +511,13 @@ class ContextNearestNeighbor(SensorimotorModel):
         self.mode = mode
         set_rng_state(self._rng, meta["rng"], "rng", owner)
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike) -> None:
         """Write the model to ``path`` (npz + JSON metadata, atomic; see :mod:`explauto_bimanual._io`)."""
         arrays, meta = self.get_state()
         save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
 
     @classmethod
-    def load(cls, path, random_state=None):
+    def load(cls, path: str | os.PathLike, random_state: RandomStateLike = None) -> ContextNearestNeighbor:
         """Read a model written by :meth:`save` (never unpickles anything)."""
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
         conf = conf_from_meta(meta.get("conf"), path)
@@ -537,40 +537,19 @@ _F8 = np.dtype(np.float64)
 _PARAMS = ("sigma_explo_ratio", "normalize", "k", "update_threshold", "tail_size", "bootstrap_random")
 
 
-def _fast_row(m, s, n_m, n_s, max_norm):
-    """``concatenate(m, s)`` as floats if both are numeric vectors of the right lengths and the row's norm is
-    at most ``max_norm`` (so finite, and within the bound), else None."""
-    if isinstance(m, (str, bytes)) or isinstance(s, (str, bytes)):
-        return None
-    try:
-        mv = np.asarray(m, dtype=float)
-        sv = np.asarray(s, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    if mv.shape != (n_m,) or sv.shape != (n_s,):
-        return None
-    row = np.concatenate((mv, sv))
-    return row if math.hypot(*row.tolist()) <= max_norm else None
+def _fast_vector(value: Any, n: int, name: str, owner: str, max_abs: np.ndarray, max_norm: float) -> np.ndarray:
+    """A float vector of length ``n``, finite, every ``|value| <= max_abs``: the query vector of the per-query
+    paths (``infer``, ``nearest_index``).
 
-
-def _fast_vector(value, n, name, owner, max_abs, max_norm):
-    """A float vector of length ``n``, finite, every ``|value| <= max_abs``, validated (fast path first, full
-    messages on failure).
-
-    A float64 vector of the right length and of norm at most ``max_norm`` (``<= min(max_abs)``: within the
-    bound everywhere) is returned as is (callers only read it). ``math.hypot`` cannot overflow (no warning
-    for huge values) and is False for NaN.
+    The one fast path: a float64 vector of the right length and of norm at most ``max_norm``
+    (``<= min(max_abs)``: within the bound everywhere) is returned as is (callers only read it);
+    ``math.hypot`` cannot overflow (no warning for huge values) and is False for NaN. Anything else takes
+    the plain validation, ``check_bound(check_array(...))``, which accepts the same values and names a
+    problem.
     """
     if (type(value) is np.ndarray and value.dtype == _F8 and value.shape == (n,)
             and math.hypot(*value.tolist()) <= max_norm):
         return value
-    if not isinstance(value, (str, bytes)):
-        try:
-            v = np.array(value, dtype=float)
-        except (TypeError, ValueError):
-            v = None
-        if v is not None and v.shape == (n,) and math.hypot(*v.tolist()) <= max_norm:
-            return v
     return check_bound(check_array(value, name, shape=(n,), owner=owner), max_abs, name, owner)
 
 
@@ -580,7 +559,7 @@ class _Plan:
     __slots__ = ("in_dims", "out_dims", "out_index", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi",
                  "sigma", "handle", "out_is_slice", "max_abs")
 
-    def __init__(self, model, in_dims, out_dims):
+    def __init__(self, model: ContextNearestNeighbor, in_dims: list[int], out_dims: list[int]) -> None:
         self.in_dims = np.array(in_dims)
         self.out_dims = np.array(out_dims)
         # how a row's outputs are read: a slice for contiguous dims (the usual m_dims, s_dims), else fancy

@@ -37,9 +37,13 @@ True
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Sequence
+from typing import Any, TypeVar, cast
 
 import numpy as np
-from explauto.utils.config import make_configuration
+import numpy.typing as npt
+from explauto.utils.config import Configuration
 
 from explauto_bimanual._io import (
     FileFormatError,
@@ -49,9 +53,10 @@ from explauto_bimanual._io import (
     load_npz,
     save_npz,
 )
-from explauto_bimanual._validation import all_finite, check_array, check_int, check_real
+from explauto_bimanual._validation import RandomStateLike, check_array, check_int, check_real
 
 from .context_nn import ContextNearestNeighbor
+from .layout import Block, Layout, stack_blocks
 
 __all__ = [
     "AbsoluteMap",
@@ -72,43 +77,13 @@ V_LIM = 0.3
 #: Bound of the object rotation during one action (the original's ±pi/4).
 ALPHA_LIM = np.pi / 4
 
+#: ((x_lo, y_lo), (x_hi, y_hi)) bounds of SIP positions.
+Bounds = tuple[tuple[float, float], tuple[float, float]]
+
 _FORMAT = "explauto-bimanual/sensorimotor-map"
 _VERSION = 1
 
-
-_F8 = np.dtype(np.float64)
-
-
-class Layout:
-    """Named blocks of a sensorimotor vector: ``[(name, width, lo, hi), ...]`` for each side."""
-
-    def __init__(self, motor, sensory):
-        self.motor = [(n, int(w), np.broadcast_to(np.asarray(lo, float), (int(w),)).copy(),
-                       np.broadcast_to(np.asarray(hi, float), (int(w),)).copy()) for n, w, lo, hi in motor]
-        self.sensory = [(n, int(w), np.broadcast_to(np.asarray(lo, float), (int(w),)).copy(),
-                         np.broadcast_to(np.asarray(hi, float), (int(w),)).copy()) for n, w, lo, hi in sensory]
-        self.dims = {}
-        start = 0
-        for name, w, _, _ in self.motor + self.sensory:
-            if name in self.dims:
-                raise ValueError("duplicate block name %r" % name)
-            self.dims[name] = list(range(start, start + w))
-            start += w
-        self.n_motor = sum(w for _, w, _, _ in self.motor)
-        self.n_sensory = sum(w for _, w, _, _ in self.sensory)
-
-    def conf(self):
-        m_lo = np.concatenate([lo for _, _, lo, _ in self.motor])
-        m_hi = np.concatenate([hi for _, _, _, hi in self.motor])
-        s_lo = np.concatenate([lo for _, _, lo, _ in self.sensory])
-        s_hi = np.concatenate([hi for _, _, _, hi in self.sensory])
-        return make_configuration(m_lo, m_hi, s_lo, s_hi)
-
-    def of(self, *names):
-        return [d for n in names for d in self.dims[n]]
-
-    def width(self, name):
-        return len(self.dims[name])
+_M = TypeVar("_M", bound="_Map")
 
 
 class _Map:
@@ -116,7 +91,12 @@ class _Map:
 
     layout: Layout
 
-    def _init_model(self, sigma_explo_ratio, normalize, update_threshold, random_state, k):
+    def _init_args(self) -> dict[str, Any]:
+        """The constructor arguments that rebuild this mapping (saved with it)."""
+        raise NotImplementedError
+
+    def _init_model(self, sigma_explo_ratio: float, normalize: bool, update_threshold: float | None,
+                    random_state: RandomStateLike, k: int) -> None:
         self.sigma_explo_ratio = sigma_explo_ratio
         self.normalize = normalize
         self.update_threshold = update_threshold
@@ -125,60 +105,64 @@ class _Map:
         self.model = ContextNearestNeighbor(self.layout.conf(), sigma_explo_ratio=sigma_explo_ratio,
                                             normalize=normalize, k=k, update_threshold=update_threshold,
                                             random_state=random_state, bootstrap_random=False)
-        # (in names, out names) -> (in dims, out dims, in widths): the same list objects on every query, so
-        # that the model finds its query plans by identity
-        self._query_dims = {}
+        # (in names, out names) -> (in dims, out dims, in widths), computed once per query shape
+        self._query_dims: dict[tuple[tuple[str, ...], tuple[str, ...]], tuple[list[int], list[int], list[int]]] = {}
 
     # the explauto model's conf describes the layout
     @property
-    def conf(self):
+    def conf(self) -> Configuration:
+        """The model's configuration (the layout's bounds)."""
         return self.model.conf
 
-    def size(self):
+    def size(self) -> int:
+        """Number of stored tuples."""
         return self.model.size()
 
-    def __len__(self):
+    def __len__(self) -> int:
         return self.model.size()
 
     @property
-    def mode(self):
+    def mode(self) -> str:
+        """The model's mode, 'explore' or 'exploit'."""
         return self.model.mode
 
     @mode.setter
-    def mode(self, value):
+    def mode(self, value: str) -> None:
         self.model.mode = value
 
-    def _query(self, in_names, in_values, out_names):
+    def _query(self, in_names: list[str], in_values: list, out_names: list[str]) -> np.ndarray:
         key = (tuple(in_names), tuple(out_names))
         dims = self._query_dims.get(key)
         if dims is None:
             dims = self._query_dims[key] = (self.layout.of(*in_names), self.layout.of(*out_names),
                                             [self.layout.width(n) for n in in_names])
-        X = _stack_batch(in_values, dims[2], type(self).__name__)
+        in_dims, out_dims, widths = dims
+        X = stack_blocks(in_values, widths, type(self).__name__)
         if X.ndim == 1:
-            return self.model.infer(dims[0], dims[1], X)
-        return self.model.infer_batch(dims[0], dims[1], X)
+            return self.model.infer(in_dims, out_dims, X)
+        return self.model.infer_batch(in_dims, out_dims, X)
 
-    def _certainty(self, in_names, in_values, normalized=True):
-        X = _stack_batch(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)
+    def _certainty(self, in_names: list[str], in_values: list[Any], normalized: bool = True) -> np.ndarray:
+        X = stack_blocks(in_values, [self.layout.width(n) for n in in_names], type(self).__name__)
         return self.model.certainty(self.layout.of(*in_names), X, normalized=normalized)
 
-    def _update(self, values, threshold):
-        vals = _stack_batch(values, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
+    def _update(self, values: list[Any], threshold: float | None) -> bool:
+        vals = stack_blocks(values, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
                             type(self).__name__)
         if vals.ndim != 1:
             raise ValueError("%s.update stores one tuple at a time" % type(self).__name__)
         return self.model.update(vals[: self.layout.n_motor], vals[self.layout.n_motor:], threshold=threshold)
 
-    def tuples(self):
+    def tuples(self) -> dict[str, np.ndarray]:
         """The stored tuples as a dict of named arrays (n, width)."""
         data = self.model.store.data
         return {name: data[:, dims].copy() for name, dims in self.layout.dims.items()}
 
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The model's state (see :meth:`ContextNearestNeighbor.get_state`)."""
         return self.model.get_state()
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         """Restore :meth:`get_state`'s output, whose model record must be this mapping's model's."""
         if not isinstance(meta, dict) or meta.get("params") != json.loads(json.dumps(self.model.get_params())):
             raise ValueError("%s.set_state: the model parameters %.200r are not this mapping's %r"
@@ -192,13 +176,15 @@ class _Map:
                                                                                               conf))
         self.model.set_state(arrays, meta)
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the mapping to ``path`` (npz + JSON metadata; see :mod:`explauto_bimanual._io`)."""
         arrays, meta = self.model.get_state()
         meta["map"] = {"class": type(self).__name__, "init": self._init_args()}
         save_npz(path, arrays, meta, fmt=_FORMAT, version=_VERSION)
 
     @classmethod
-    def load(cls, path):
+    def load(cls: type[_M], path: str | os.PathLike) -> _M:
+        """Read a mapping written by :meth:`save` (of this class or a subclass; never unpickles anything)."""
         arrays, meta = load_npz(path, fmt=_FORMAT, version=_VERSION)
         info = expect_meta(meta, "map", path, dict)
         classes = {c.__name__: c for c in (AbsoluteMap, DeltaMotorMap, SensoryMap)}
@@ -213,14 +199,14 @@ class _Map:
             obj = classes[name](**_json_to_init(init))
             expect_array(arrays, "rows", path, shape=(None, obj.model.conf.ndims))
             obj.set_state(arrays, meta)
-        return obj
+        return cast(_M, obj)
 
-    def _common_init(self):
+    def _common_init(self) -> dict[str, Any]:
         return dict(sigma_explo_ratio=self.sigma_explo_ratio, normalize=self.normalize,
                     update_threshold=self.update_threshold, n_neighbors=self.model.k)
 
 
-def _json_to_init(init):
+def _json_to_init(init: dict[str, Any]) -> dict[str, Any]:
     out = {}
     for k, v in init.items():
         if isinstance(v, list):
@@ -228,50 +214,6 @@ def _json_to_init(init):
         else:
             out[k] = v
     return out
-
-
-def _stack_batch(values, widths, owner):
-    """Concatenate named blocks into one input vector (D,) or a batch (Q, D).
-
-    A block of ``w`` values is single when it holds exactly ``w`` numbers (any
-    shape, e.g. (n_sips, 2)), batched when its trailing axes hold ``w``
-    (shape (Q, ...)); single blocks are broadcast over the batch.
-    """
-    # the common case, single blocks: converted as check_array does, one concatenation, one finiteness
-    # test; anything else (a batch, a bad value) is left to the general path below, which names the problem
-    parts = []
-    for v, w in zip(values, widths):
-        if type(v) is not np.ndarray or v.dtype != _F8:
-            if isinstance(v, (str, bytes)):
-                break
-            try:
-                v = np.asarray(v, dtype=float)
-            except (TypeError, ValueError):
-                break
-        if v.size != w:
-            break
-        parts.append(v.reshape(w))
-    else:
-        x = np.concatenate(parts)
-        if all_finite(x):
-            return x
-    parts = []
-    batch = None
-    for v, w in zip(values, widths):
-        a = check_array(v, "inputs", owner=owner)
-        if a.size == w:
-            parts.append(a.reshape(w))
-        elif a.ndim >= 2 and int(np.prod(a.shape[1:])) == w:
-            if batch is not None and batch != a.shape[0]:
-                raise ValueError("%s: inputs have different batch sizes (%d and %d)" % (owner, batch, a.shape[0]))
-            batch = a.shape[0]
-            parts.append(a.reshape(batch, w))
-        else:
-            raise ValueError("%s: an input block has shape %s; expected %d values (or a batch of them)"
-                             % (owner, a.shape, w))
-    if batch is None:
-        return np.concatenate(parts)
-    return np.hstack([p if p.ndim == 2 else np.broadcast_to(p, (batch, p.shape[0])) for p in parts])
 
 
 class AbsoluteMap(_Map):
@@ -290,8 +232,10 @@ class AbsoluteMap(_Map):
         Neighbours averaged per query (the model's ``k``).
     """
 
-    def __init__(self, m_mins, m_maxs, n_sips=2, *, position_bounds=POSITION_BOUNDS, sigma_explo_ratio=0.0,
-                 normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
+    def __init__(self, m_mins: npt.ArrayLike, m_maxs: npt.ArrayLike, n_sips: int = 2, *,
+                 position_bounds: Bounds = POSITION_BOUNDS, sigma_explo_ratio: float = 0.0, normalize: bool = False,
+                 update_threshold: float | None = None, random_state: RandomStateLike = None,
+                 n_neighbors: int = 1) -> None:
         lo = check_array(m_mins, "m_mins", shape=(None,), owner="AbsoluteMap")
         hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="AbsoluteMap")
         self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="AbsoluteMap")
@@ -302,25 +246,27 @@ class AbsoluteMap(_Map):
         self._m = (lo.tolist(), hi.tolist())
         self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
-    def _init_args(self):
+    def _init_args(self) -> dict[str, Any]:
         return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips,
                     position_bounds=[list(b) for b in self.position_bounds], **self._common_init())
 
-    def predict(self, m):
+    def predict(self, m: npt.ArrayLike) -> np.ndarray:
         """SIP positions (flattened) predicted for joint angles ``m`` (one or a batch)."""
         return self._query(["m"], [m], ["s"])
 
-    def inverse(self, s_goal):
+    def inverse(self, s_goal: npt.ArrayLike) -> np.ndarray:
         """Joint angles whose stored outcome is nearest to ``s_goal``."""
         return self._query(["s"], [s_goal], ["m"])
 
-    def certainty(self, m=None, s=None, normalized=True):
+    def certainty(self, m: npt.ArrayLike | None = None, s: npt.ArrayLike | None = None,
+                  normalized: bool = True) -> np.ndarray:
         """Distance of ``m`` (forward) or ``s`` (inverse query) to the nearest stored one."""
         if (m is None) == (s is None):
             raise ValueError("AbsoluteMap.certainty needs exactly one of 'm' and 's'")
         return self._certainty(["m"], [m], normalized) if m is not None else self._certainty(["s"], [s], normalized)
 
-    def update(self, m, s, threshold=None):
+    def update(self, m: npt.ArrayLike, s: npt.ArrayLike, threshold: float | None = None) -> bool:
+        """Store ``(m, s)`` (with a threshold, only if the forward prediction error exceeds it)."""
         return self._update([m, s], threshold)
 
 
@@ -340,8 +286,10 @@ class DeltaMotorMap(_Map):
         Bounds of ``dm`` (1) and ``ds`` (1).
     """
 
-    def __init__(self, m_mins, m_maxs, n_sips=2, *, dm_limit=1.0, ds_limit=1.0, position_bounds=POSITION_BOUNDS,
-                 sigma_explo_ratio=0.0, normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
+    def __init__(self, m_mins: npt.ArrayLike, m_maxs: npt.ArrayLike, n_sips: int = 2, *, dm_limit: float = 1.0,
+                 ds_limit: float = 1.0, position_bounds: Bounds = POSITION_BOUNDS, sigma_explo_ratio: float = 0.0,
+                 normalize: bool = False, update_threshold: float | None = None, random_state: RandomStateLike = None,
+                 n_neighbors: int = 1) -> None:
         lo = check_array(m_mins, "m_mins", shape=(None,), owner="DeltaMotorMap")
         hi = check_array(m_maxs, "m_maxs", shape=(len(lo),), owner="DeltaMotorMap")
         self.n_sips = check_int(n_sips, "n_sips", low=1, high=1000, owner="DeltaMotorMap")
@@ -357,32 +305,34 @@ class DeltaMotorMap(_Map):
         self._m = (lo.tolist(), hi.tolist())
         self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
-    def _init_args(self):
+    def _init_args(self) -> dict[str, Any]:
         return dict(m_mins=self._m[0], m_maxs=self._m[1], n_sips=self.n_sips, dm_limit=self.dm_limit,
                     ds_limit=self.ds_limit, position_bounds=[list(b) for b in self.position_bounds],
                     **self._common_init())
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
+        """Number of joints (the width of ``m``)."""
         return self.layout.width("m")
 
-    def predict(self, m, dm):
+    def predict(self, m: npt.ArrayLike, dm: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(s, ds) predicted for applying ``dm`` at joint angles ``m`` (forward f^Δm)."""
         out = self._query(["m", "dm"], [m, dm], ["s", "ds"])
         ns = 2 * self.n_sips
         return out[..., :ns], out[..., ns:]
 
-    def inverse(self, m, s, ds_goal):
+    def inverse(self, m: npt.ArrayLike, s: npt.ArrayLike, ds_goal: npt.ArrayLike) -> np.ndarray:
         """Δm to apply at ``m`` (SIPs at ``s``) to move them by ``ds_goal`` (g^Δm)."""
         return self._query(["m", "s", "ds"], [m, s, ds_goal], ["dm"])
 
-    def inverse_from_sensory(self, s, ds_goal):
+    def inverse_from_sensory(self, s: npt.ArrayLike, ds_goal: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(m, Δm) of the stored tuple nearest to ``(s, ds_goal)``: where to be and what to do."""
         out = self._query(["s", "ds"], [s, ds_goal], ["m", "dm"])
         n = self.n_joints
         return out[..., :n], out[..., n:]
 
-    def certainty(self, m, s=None, ds=None, dm=None, normalized=True):
+    def certainty(self, m: npt.ArrayLike, s: npt.ArrayLike | None = None, ds: npt.ArrayLike | None = None,
+                  dm: npt.ArrayLike | None = None, normalized: bool = True) -> np.ndarray:
         """Distance to the nearest stored input of the forward (``m, dm``) or inverse (``m, s, ds``) query."""
         if dm is not None:
             return self._certainty(["m", "dm"], [m, dm], normalized)
@@ -390,7 +340,9 @@ class DeltaMotorMap(_Map):
             raise ValueError("DeltaMotorMap.certainty needs 'dm' (forward) or 's' and 'ds' (inverse)")
         return self._certainty(["m", "s", "ds"], [m, s, ds], normalized)
 
-    def update(self, m, dm, s, ds, threshold=None):
+    def update(self, m: npt.ArrayLike, dm: npt.ArrayLike, s: npt.ArrayLike, ds: npt.ArrayLike,
+               threshold: float | None = None) -> bool:
+        """Store ``(m, dm | s, ds)`` (with a threshold, only if the forward prediction error exceeds it)."""
         return self._update([m, dm, s, ds], threshold)
 
 
@@ -418,9 +370,11 @@ class SensoryMap(_Map):
         Model bounds of velocities (0.3, the original's v_lim) and of α (π/4).
     """
 
-    def __init__(self, actuators, targets, *, actuator_positions=True, rotation=False,
-                 position_bounds=POSITION_BOUNDS, v_limit=V_LIM, alpha_limit=ALPHA_LIM, sigma_explo_ratio=0.0,
-                 normalize=False, update_threshold=None, random_state=None, n_neighbors=1):
+    def __init__(self, actuators: Sequence[int], targets: Sequence[int], *, actuator_positions: bool = True,
+                 rotation: bool = False, position_bounds: Bounds = POSITION_BOUNDS, v_limit: float = V_LIM,
+                 alpha_limit: float = ALPHA_LIM, sigma_explo_ratio: float = 0.0, normalize: bool = False,
+                 update_threshold: float | None = None, random_state: RandomStateLike = None,
+                 n_neighbors: int = 1) -> None:
         owner = "SensoryMap"
         self.actuators = tuple(check_int(a, "actuators", low=0, high=10**6, owner=owner) for a in actuators)
         self.targets = tuple(check_int(t, "targets", low=0, high=10**6, owner=owner) for t in targets)
@@ -437,25 +391,26 @@ class SensoryMap(_Map):
         self.alpha_limit = check_real(alpha_limit, "alpha_limit", low=0, low_inclusive=False, owner=owner)
         (xl, yl), (xh, yh) = self.position_bounds
         na, nt = len(self.actuators), len(self.targets)
-        motor = []
+        motor: list[Block] = []
         if self.actuator_positions:
             motor.append(("actuator_pos", 2 * na, np.tile([xl, yl], na), np.tile([xh, yh], na)))
         motor.append(("actuator_vel", 2 * na, -self.v_limit, self.v_limit))
-        sensory = [("target_pos", 2 * nt, np.tile([xl, yl], nt), np.tile([xh, yh], nt)),
+        sensory: list[Block] = [("target_pos", 2 * nt, np.tile([xl, yl], nt), np.tile([xh, yh], nt)),
                    ("target_vel", 2 * nt, -self.v_limit, self.v_limit)]
         if self.rotation:
             sensory.append(("alpha", 1, -self.alpha_limit, self.alpha_limit))
         self.layout = Layout(motor, sensory)
         self._init_model(sigma_explo_ratio, normalize, update_threshold, random_state, n_neighbors)
 
-    def _init_args(self):
+    def _init_args(self) -> dict[str, Any]:
         return dict(actuators=list(self.actuators), targets=list(self.targets),
                     actuator_positions=self.actuator_positions, rotation=self.rotation,
                     position_bounds=[list(b) for b in self.position_bounds], v_limit=self.v_limit,
                     alpha_limit=self.alpha_limit, **self._common_init())
 
-    def _in_forward(self, actuator_pos, actuator_vel, target_pos):
-        names, vals = [], []
+    def _in_forward(self, actuator_pos: Any, actuator_vel: Any, target_pos: Any) -> tuple[list[str], list[Any]]:
+        names: list[str] = []
+        vals: list[Any] = []
         if self.actuator_positions:
             if actuator_pos is None:
                 raise ValueError("%s needs 'actuator_pos'" % type(self).__name__)
@@ -465,7 +420,8 @@ class SensoryMap(_Map):
         vals += [actuator_vel, target_pos]
         return names, vals
 
-    def predict(self, actuator_vel, target_pos, actuator_pos=None):
+    def predict(self, actuator_vel: npt.ArrayLike, target_pos: npt.ArrayLike,
+                actuator_pos: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Target velocities (and α) predicted for actuator velocities at given positions (forward).
 
         Returns ``(target_vel, alpha)`` with ``alpha`` None without rotation;
@@ -478,7 +434,8 @@ class SensoryMap(_Map):
         vel = out[..., : 2 * nt].reshape(out.shape[:-1] + (nt, 2))
         return vel, (out[..., 2 * nt] if self.rotation else None)
 
-    def inverse(self, target_pos, target_vel, alpha=None, actuator_pos=None):
+    def inverse(self, target_pos: npt.ArrayLike, target_vel: npt.ArrayLike, alpha: npt.ArrayLike | None = None,
+                actuator_pos: npt.ArrayLike | None = None) -> tuple[np.ndarray | None, np.ndarray]:
         """Actuator movement that makes the targets move with ``target_vel`` (and rotate by ``alpha``).
 
         With ``actuator_pos`` given (and part of the inputs) only velocities
@@ -489,7 +446,7 @@ class SensoryMap(_Map):
         positions are not part of this mapping.
         """
         names = ["target_pos", "target_vel"]
-        vals = [target_pos, target_vel]
+        vals: list[Any] = [target_pos, target_vel]
         if self.rotation:
             if alpha is None:
                 raise ValueError("%s.inverse needs 'alpha' (the wanted rotation)" % type(self).__name__)
@@ -510,24 +467,26 @@ class SensoryMap(_Map):
         vel = out.reshape(shape)
         return (np.asarray(actuator_pos, dtype=float) if given_pos else None), vel
 
-    def certainty(self, actuator_vel, target_pos, actuator_pos=None, normalized=True):
+    def certainty(self, actuator_vel: npt.ArrayLike, target_pos: npt.ArrayLike,
+                  actuator_pos: npt.ArrayLike | None = None, normalized: bool = True) -> np.ndarray:
         """Distance of a forward query's input to the nearest stored input (small = certain)."""
         names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
         return self._certainty(names, vals, normalized)
 
-    def inverse_certainty(self, target_pos, target_vel, alpha=None, normalized=True):
+    def inverse_certainty(self, target_pos: npt.ArrayLike, target_vel: npt.ArrayLike,
+                          alpha: npt.ArrayLike | None = None, normalized: bool = True) -> np.ndarray:
+        """Distance of an inverse query's input (target positions, velocities[, α]) to the nearest stored one."""
         names = ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
-        vals = [target_pos, target_vel] + ([np.asarray(alpha, dtype=float)[..., None] if np.ndim(alpha) else [alpha]]
-                                           if self.rotation else [])
+        vals: list[Any] = [target_pos, target_vel]
+        if self.rotation:
+            vals.append(np.asarray(alpha, dtype=float)[..., None] if alpha is not None and np.ndim(alpha) else [alpha])
         return self._certainty(names, vals, normalized)
 
-    def update(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None, threshold=None):
+    def update(self, actuator_vel: npt.ArrayLike, target_pos: npt.ArrayLike, target_vel: npt.ArrayLike,
+               actuator_pos: npt.ArrayLike | None = None, alpha: float | None = None,
+               threshold: float | None = None) -> bool:
         """Store one observed tuple; with a ``threshold`` (or ``update_threshold``) only when
         :meth:`prediction_error` exceeds it. Returns True when stored."""
-        th = self.update_threshold if threshold is None else threshold
-        if th is not None and self.size() > 0 and \
-                self.prediction_error(actuator_vel, target_pos, target_vel, actuator_pos, alpha) <= th:
-            return False
         vals = []
         if self.actuator_positions:
             if actuator_pos is None:
@@ -538,20 +497,41 @@ class SensoryMap(_Map):
             if alpha is None:
                 raise ValueError("%s.update needs 'alpha'" % type(self).__name__)
             vals.append([alpha])
-        v = _stack_batch(vals, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
+        v = stack_blocks(vals, [self.layout.width(n) for n, *_ in self.layout.motor + self.layout.sensory],
                          type(self).__name__)
-        return self.model.update(v[: self.layout.n_motor], v[self.layout.n_motor:], threshold=None) \
-            if th is None else self._store_unchecked(v)
-
-    def _store_unchecked(self, v):
-        # the threshold was applied above with the paper's error; store unconditionally here
+        if v.ndim != 1:
+            raise ValueError("%s.update stores one tuple at a time" % type(self).__name__)
+        th = self.update_threshold if threshold is None else threshold
+        if th is None:
+            return self.model.update(v[: self.layout.n_motor], v[self.layout.n_motor:])
+        if self.size() > 0 and self._error(v) <= th:
+            return False
+        # the threshold was applied with the paper's error: the model stores the tuple without its own test
         saved, self.model.update_threshold = self.model.update_threshold, None
         try:
             return self.model.update(v[: self.layout.n_motor], v[self.layout.n_motor:])
         finally:
             self.model.update_threshold = saved
 
-    def prediction_error(self, actuator_vel, target_pos, target_vel, actuator_pos=None, alpha=None):
+    def _error(self, v: np.ndarray) -> float:
+        """:meth:`prediction_error` of one whole tuple ``v`` (layout order: its index is the layout's dim)."""
+        in_dims = self._forward_dims()
+        out_dims = self.layout.of(*self._outputs())
+        i = self.model.nearest_index(in_dims, v[in_dims])
+        diff = self.model.store.data[i, out_dims] - v[out_dims]
+        if self.normalize:
+            diff = diff / self.model._ranges[out_dims]
+        return float(np.sqrt(diff @ diff))
+
+    def _forward_dims(self) -> list[int]:
+        names = (["actuator_pos"] if self.actuator_positions else []) + ["actuator_vel", "target_pos"]
+        return self.layout.of(*names)
+
+    def _outputs(self) -> list[str]:
+        return ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
+
+    def prediction_error(self, actuator_vel: npt.ArrayLike, target_pos: npt.ArrayLike, target_vel: npt.ArrayLike,
+                         actuator_pos: npt.ArrayLike | None = None, alpha: float | None = None) -> float:
         """The paper's error |<s_i, Δs_i> - f(s_j, Δs_j, s_i)| of one observation (inf while empty).
 
         The forward query uses the actuators and the target positions; the
@@ -561,38 +541,38 @@ class SensoryMap(_Map):
         if self.size() == 0:
             return np.inf
         names, vals = self._in_forward(actuator_pos, actuator_vel, target_pos)
-        outs = ["target_pos", "target_vel"] + (["alpha"] if self.rotation else [])
-        x = _stack_batch(vals, [self.layout.width(n) for n in names], type(self).__name__)
+        outs = self._outputs()
+        x = stack_blocks(vals, [self.layout.width(n) for n in names], type(self).__name__)
         in_dims = self.layout.of(*names)
         if x.ndim == 1:
             i = self.model.nearest_index(in_dims, x)
-        else:  # a batch: the first observation's error (as before)
+        else:  # a batch: the first observation's error
             i = int(np.ravel(self.model.nearest(in_dims, x)[0])[0])
         pred = self.model.store.data[i, self.layout.of(*outs)]
         obs = [target_pos, target_vel] + ([[alpha]] if self.rotation else [])
-        o = _stack_batch(obs, [self.layout.width(n) for n in outs], type(self).__name__)
+        o = stack_blocks(obs, [self.layout.width(n) for n in outs], type(self).__name__)
         diff = pred - o
         if self.normalize:
             diff = diff / self.model._ranges[self.layout.of(*outs)]
         return float(np.sqrt(diff @ diff))
 
 
-def TwoSIPMap(i, j, **kwargs):
+def TwoSIPMap(i: int, j: int, **kwargs: Any) -> SensoryMap:
     """f_ij(s_j, Δs_j, s_i) = <s_i, Δs_i>: how SIP ``i`` moves when SIP ``j`` moves (paper eq. 3)."""
     return SensoryMap([j], [i], **kwargs)
 
 
-def ThreeSIPMap(i, j, k, **kwargs):
+def ThreeSIPMap(i: int, j: int, k: int, **kwargs: Any) -> SensoryMap:
     """f_ijk(s_j, s_k, Δs_j, Δs_k, s_i) = <s_i, Δs_i>: two actuators ``j``, ``k`` act on ``i`` (eq. 4)."""
     return SensoryMap([j, k], [i], **kwargs)
 
 
-def TwoPointMap(j, targets=(6, 7), **kwargs):
+def TwoPointMap(j: int, targets: Sequence[int] = (6, 7), **kwargs: Any) -> SensoryMap:
     """f_{6,7,j}(s_j, Δs_j, s6, s7) = <s6, s7, Δs6, Δs7>: two object points, so rotations show (Fig. 6)."""
     return SensoryMap([j], list(targets), **kwargs)
 
 
-def BimanualMap(left=0, right=3, target=6, **kwargs):
+def BimanualMap(left: int = 0, right: int = 3, target: int = 6, **kwargs: Any) -> SensoryMap:
     """The simplified bimanual mapping f(Δs_0, Δs_3, s_6) = <s_6, Δs_6, α> (§3.3)."""
     kwargs.setdefault("rotation", True)
     kwargs.setdefault("actuator_positions", False)

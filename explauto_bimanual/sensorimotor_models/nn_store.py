@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from collections.abc import Sequence
+from typing import Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -73,9 +74,9 @@ def brute_force_knn(data: npt.ArrayLike, query: npt.ArrayLike, dims: Sequence[in
                     weights: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Reference k-NN: indices and distances sorted by (distance, index)."""
     x = np.asarray(data)[:, dims]
-    diff = x - query
+    diff = x - np.asarray(query, dtype=float)
     if weights is not None:
-        diff = diff * weights
+        diff = diff * np.asarray(weights, dtype=float)
     d = _row_norms(diff)
     order = np.lexsort((np.arange(len(d)), d))[:k]
     return order, d[order]
@@ -108,7 +109,7 @@ class _View:
         v = self.view(first_rows)
         self.offset = v.mean(axis=0) if len(v) else np.zeros(self.d)
         self.dtype: type = np.float32
-        self.cols = np.empty((self.d + 1, 64), dtype=self.dtype)
+        self.cols: np.ndarray = np.empty((self.d + 1, 64), dtype=self.dtype)
         self.n_cols = 0
         self.r2max = 0.0  # the largest |x - c|^2 of the block, and its square root
         self.r = 0.0
@@ -123,7 +124,7 @@ class _View:
 
     def _set_precision(self) -> None:
         """(Re)build what depends on the scan precision and on the largest squared norm: query vector, bound."""
-        full = np.ones(self.d + 1, dtype=self.dtype)
+        full: np.ndarray = np.ones(self.d + 1, dtype=self.dtype)
         self.qa, self.qa_head = full, full[: self.d]
         # gemv rounding: gamma_{d+1} * sum |a_i b_i| <= (d + 1) u (2 |x| |q| + |x|^2), plus the conversions
         # of x, |x|^2 and q to the scan precision; a factor 4 of slack on top: bound = b1 |q - c| + b0
@@ -149,7 +150,7 @@ class _View:
         self.r = float(np.sqrt(m))
         if self.dtype is np.float32 and m > _F32_SAFE:
             self.dtype = np.float64
-            cols = np.empty(self.cols.shape)
+            cols: np.ndarray = np.empty(self.cols.shape)
             cols[:, : self.n_cols] = self.cols[:, : self.n_cols]  # (the rest is unwritten memory)
             self.cols = cols
             # eps stays float32's: the converted columns keep their float32 rounding errors
@@ -164,7 +165,7 @@ class _View:
             self._raise_r2max(m)
         need = self.n_cols + len(vc)
         if need > self.cols.shape[1]:
-            new = np.empty((self.d + 1, max(need, 2 * self.cols.shape[1])), dtype=self.dtype)
+            new: np.ndarray = np.empty((self.d + 1, max(need, 2 * self.cols.shape[1])), dtype=self.dtype)
             new[:, : self.n_cols] = self.cols[:, : self.n_cols]
             self.cols = new
         self.cols[: self.d, self.n_cols:need] = -2.0 * vc.T
@@ -379,6 +380,14 @@ class NNStore:
         return w
 
     # ------------------------------------------------------------------ queries
+    @overload
+    def nearest(self, handle: Handle, q_raw: np.ndarray, return_distance: Literal[True] = ...) -> tuple[int, float]:
+        ...
+
+    @overload
+    def nearest(self, handle: Handle, q_raw: np.ndarray, return_distance: Literal[False]) -> int:
+        ...
+
     def nearest(self, handle: Handle, q_raw: np.ndarray, return_distance: bool = True) -> tuple[int, float] | int:
         """Exact 1-NN of one (already validated) query: ``(index, distance)``.
 
@@ -416,7 +425,7 @@ class NNStore:
                 return (best, dist) if return_distance else best
         return (j, float(self._distances(view, [j], q_raw)[0])) if return_distance else j
 
-    def _distances(self, view: _View, idx: npt.ArrayLike, q_raw: np.ndarray) -> np.ndarray:
+    def _distances(self, view: _View, idx: np.ndarray | list[int], q_raw: np.ndarray) -> np.ndarray:
         """The brute-force formula's distances ``|(x - q) w|`` of rows ``idx`` over the view's dims."""
         diff = self._data[idx][:, view.dims] - q_raw
         if view.weights is not None:

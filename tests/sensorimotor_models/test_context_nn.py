@@ -261,7 +261,7 @@ def test_answers_never_alias_the_store(config):
 
 
 def test_queries_interleaved_with_updates_equal_brute_force():
-    # the online pattern (one row, then queries) goes through the single-row index refresh
+    # the online pattern (one row, then queries): each query writes the one new row into the scan block
     m, s = synthetic_data(CONF, 700, seed=5)
     model = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
     data = np.hstack([m, s])
@@ -275,7 +275,7 @@ def test_queries_interleaved_with_updates_equal_brute_force():
 
 
 def test_query_plans_follow_the_dims_not_the_list_objects():
-    # plans are looked up by the identity of the dims lists; a list changed in place must not reuse one
+    # query plans are remembered by the dims' values: a list changed in place is a new query shape
     ours, _, m, s = fed("exact", n=100)
     in_dims, out_dims = [0, 1, 2, 3, 4, 5], [6, 7, 8, 9]
     a = ours.infer(in_dims, out_dims, m[5])
@@ -286,7 +286,7 @@ def test_query_plans_follow_the_dims_not_the_list_objects():
 
 
 def test_changing_noise_or_normalisation_after_queries_takes_effect():
-    """Query plans cache the noise scale and distance weights; setting either forgets them."""
+    """Query plans hold the noise scale and distance weights; setting either forgets them."""
     sm = ContextNearestNeighbor(CONF, sigma_explo_ratio=0.0, random_state=0)
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -421,3 +421,24 @@ def test_a_saved_file_with_huge_rows_is_refused_and_the_model_unchanged(tmp_path
         sm.set_state(arrays, meta)
     np.testing.assert_array_equal(sm.store.data, before)
     np.testing.assert_array_equal(sm.forward_prediction(m[2]), s[2])
+
+
+def test_update_fast_path_stores_what_the_plain_path_stores():
+    # float64 vectors take the fast path (written straight into the store), lists the plain one: the same rows,
+    # the same bootstrap state; a row whose norm exceeds the fast test (a value at the bound) falls back to it
+    m, s = synthetic_data(CONF, 60, seed=2)
+    m[7, 0] = 1e150  # within the bound (a motor range of 2), beyond the fast path's norm test
+    m[9, 1] = np.nan  # refused by both
+    fast = ContextNearestNeighbor(CONF, random_state=0)
+    plain = ContextNearestNeighbor(CONF, random_state=0)
+    for mi, si in zip(m, s):
+        outcomes = []
+        for model, args in ((fast, (mi, si)), (plain, (mi.tolist(), si.tolist()))):
+            try:
+                outcomes.append(model.update(*args))
+            except ValueError as e:
+                outcomes.append(type(e))
+        assert outcomes[0] == outcomes[1]
+    assert fast.t == len(m) - 1
+    np.testing.assert_array_equal(fast.store.data, plain.store.data)
+    assert fast.t == plain.t and fast.bootstrapped_s == plain.bootstrapped_s

@@ -158,22 +158,26 @@ def test_bad_inputs():
 
 
 def test_input_blocks_stack_alike_on_both_paths():
-    # single blocks take a fast path; a batch, or anything it cannot vouch for, takes the validating one
-    from explauto_bimanual.sensorimotor_models.mappings import _stack_batch
+    # single blocks take the fast path; a batch, or anything it cannot vouch for, takes the validating one
+    from explauto_bimanual.sensorimotor_models.layout import _stack_checked, _stack_single, stack_blocks
 
-    single = _stack_batch([np.array([1.0, 2.0]), [3, 4], np.float32([5, 6]), np.array([[7.0], [8.0]]), 9.0],
-                          [2, 2, 2, 2, 1], "X")
+    blocks = [np.array([1.0, 2.0]), [3, 4], np.float32([5, 6]), np.array([[7.0], [8.0]]), 9.0]
+    single = stack_blocks(blocks, [2, 2, 2, 2, 1], "X")
     np.testing.assert_array_equal(single, np.arange(1.0, 10.0))
     assert single.dtype == np.float64
-    batch = _stack_batch([np.array([1.0, 2.0]), np.array([[3.0, 4.0], [5.0, 6.0]])], [2, 2], "X")
+    fast = _stack_single(blocks, [2, 2, 2, 2, 1])
+    plain = _stack_checked(blocks, [2, 2, 2, 2, 1], "X")
+    assert fast is not None and fast.dtype == plain.dtype and fast.tobytes() == plain.tobytes()
+    batch = stack_blocks([np.array([1.0, 2.0]), np.array([[3.0, 4.0], [5.0, 6.0]])], [2, 2], "X")
     np.testing.assert_array_equal(batch, [[1, 2, 3, 4], [1, 2, 5, 6]])
     for bad, exc in (([np.array([1.0, np.nan]), [3, 4]], ValueError), ([[1.0, 2.0], [3, np.inf]], ValueError),
                      ([np.zeros(2), "ab"], TypeError), ([np.zeros(2), [[1.0], [2.0, 3.0]]], TypeError),
                      ([np.zeros(3), [3, 4]], ValueError)):
+        assert _stack_single(bad, [2, 2]) is None
         with pytest.raises(exc, match="X|'inputs' parameter"):
-            _stack_batch(bad, [2, 2], "X")
+            stack_blocks(bad, [2, 2], "X")
     a = np.array([1.0, 2.0])
-    out = _stack_batch([a, [3.0, 4.0]], [2, 2], "X")
+    out = stack_blocks([a, [3.0, 4.0]], [2, 2], "X")
     out[0] = 99.0  # a fresh array: the caller's input is not a view of it
     assert a[0] == 1.0
 
