@@ -8,10 +8,14 @@ kind of low-dimensional manifold the learning produces).
   (a kd-tree built from Python lists at every call) vs ``infer`` of context_nn;
   and dm given (m, s, ds) (explauto's ``infer`` dM route, same rebuild);
 * **online loop**: update + forward + inverse per step, growing to 20k tuples;
-* **scaling**: context_nn query time at 50k vs 1k tuples, and memory vs raw data;
-  for reference, the same growth for the low-dimensional absolute map, and for
+* **scaling**: context_nn query time at 50k vs 1k tuples (every view is one
+  float32 scan, so the time grows with the rows), and memory vs raw data; for
+  reference, the same growth for the low-dimensional absolute map, and for
   scipy's compiled kd-tree on the context queries' data (see
   :func:`scaling_references`).
+
+The numbers are reported, not targets: what a user feels is measured end to
+end (``benchmarks.bench_experiments``, the study).
 """
 
 from __future__ import annotations
@@ -20,14 +24,14 @@ import time
 
 import numpy as np
 from explauto import SensorimotorModel
-from explauto.utils.config import make_configuration
+from explauto.utils.config import Configuration, make_configuration
 from scipy.spatial import cKDTree
 
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.environments.torso_env import X_LIM, Y_LIM
 
 
-def delta_tuples(n, seed=0):
+def delta_tuples(n: int, seed: int = 0) -> tuple[Configuration, np.ndarray, np.ndarray]:
     """n (m, dm, s, ds) tuples from the torso's forward kinematics."""
     robot = BimanualTorso()
     rng = np.random.default_rng(seed)
@@ -43,7 +47,7 @@ def delta_tuples(n, seed=0):
     return conf, np.hstack([m, dm]), np.hstack([s, s2 - s])
 
 
-def absolute_tuples(n, seed=0):
+def absolute_tuples(n: int, seed: int = 0) -> tuple[Configuration, np.ndarray, np.ndarray]:
     """n (m, <s0, s3>) tuples of the absolute map f_abs (6-D motor, 4-D sensory)."""
     robot = BimanualTorso()
     rng = np.random.default_rng(seed)
@@ -72,7 +76,7 @@ def _time_per_call(fn, args_list, min_time=0.2):
             return el / n
 
 
-def run(quick=False):
+def run(quick: bool = False) -> list[dict]:
     sizes = (1000, 8000) if quick else (1000, 8000, 50000)
     conf, M_all, S_all = delta_tuples(max(sizes) + 200)
     rows = []
@@ -142,11 +146,11 @@ def run(quick=False):
     return rows
 
 
-def scaling_references(sizes, M_all, S_all):
+def scaling_references(sizes: tuple[int, ...], M_all: np.ndarray, S_all: np.ndarray) -> list[dict]:
     """Query-time growth where it can be small, and where nothing exact is: two references for the rows above.
 
-    * the absolute map f_abs (6-D m, 4-D s): low intrinsic dimension, where the
-      store's kd-trees pay off;
+    * the absolute map f_abs (6-D m, 4-D s): low intrinsic dimension, where a
+      kd-tree would prune well (the store scans all the same);
     * scipy's compiled ``cKDTree`` on the context queries' own data and dims,
       queried in one batch (no Python overhead): how an exact kd-tree grows on
       10-12-D intrinsic data.
@@ -159,9 +163,8 @@ def scaling_references(sizes, M_all, S_all):
         model = SensorimotorModel.from_configuration(conf, "context_nn", "exact")
         model.update_batch(am[:n], asv[:n])
         qm, qs = am[n:n + 100], asv[n:n + 100]
-        for i in range(8):  # the store times tree against scan on the first queries at each size
-            model.forward_prediction(qm[i])
-            model.inverse_prediction(qs[i])
+        model.forward_prediction(qm[0])  # (builds the views' scan blocks)
+        model.inverse_prediction(qs[0])
         t["m -> s", n] = _time_per_call(model.forward_prediction, [(x,) for x in qm], 0.3)
         t["s -> m", n] = _time_per_call(model.inverse_prediction, [(x,) for x in qs], 0.3)
     for label in ("m -> s", "s -> m"):
@@ -182,7 +185,8 @@ def scaling_references(sizes, M_all, S_all):
     return rows
 
 
-def online_loop(n_total, conf=None, M_all=None, S_all=None):
+def online_loop(n_total: int, conf: Configuration | None = None, M_all: np.ndarray | None = None,
+                S_all: np.ndarray | None = None) -> list[dict]:
     """update + forward + inverse per step, growing to ``n_total`` tuples: ours vs explauto's, same steps."""
     if conf is None:
         conf, M_all, S_all = delta_tuples(n_total + 2)
