@@ -268,13 +268,6 @@ class ContextNearestNeighbor(SensorimotorModel):
             out = self._store._data[self._store.nearest(plan.handle, xv, return_distance=False), plan.out_index]
             if plan.out_is_slice:  # a copy, never a view of the store (the noise is added in place, callers own it)
                 out = out.copy()
-            if plan.all_motor and self.bootstrapped_s:  # the common inverse query: one fused path
-                if self.mode == "explore" and self._sigma_explo_ratio > 0:
-                    out += self._rng.standard_normal(len(out)) * plan.sigma
-                    np.minimum(np.maximum(out, plan.lo, out=out), plan.hi, out=out)
-                return out
-            if not plan.any_motor:
-                return out
             return self._finish(plan, out[None, :])[0]
         return self._infer(list(plan.in_dims), list(plan.out_dims), xv[None, :])[0]
 
@@ -296,9 +289,9 @@ class ContextNearestNeighbor(SensorimotorModel):
 
     def _finish(self, plan: _Plan, out: np.ndarray) -> np.ndarray:
         """Bootstrap randomisation and exploration noise of motor outputs (in place)."""
-        motor_out = plan.motor_out
         if not plan.any_motor:
             return out
+        motor_out = plan.motor_out
         lo, hi = plan.lo, plan.hi
         if not self.bootstrapped_s and self.bootstrap_random:
             # explauto: while only one sensory value was seen, motor outputs are random
@@ -556,7 +549,7 @@ def _fast_vector(value: Any, n: int, name: str, owner: str, max_abs: np.ndarray,
 class _Plan:
     """A validated query shape: dims, motor-output mask, bounds, noise scale and store handle."""
 
-    __slots__ = ("in_dims", "out_dims", "out_index", "n_in", "motor_out", "any_motor", "all_motor", "lo", "hi",
+    __slots__ = ("in_dims", "out_dims", "out_index", "n_in", "motor_out", "any_motor", "lo", "hi",
                  "sigma", "handle", "out_is_slice", "max_abs")
 
     def __init__(self, model: ContextNearestNeighbor, in_dims: list[int], out_dims: list[int]) -> None:
@@ -570,7 +563,6 @@ class _Plan:
         self.n_in = len(in_dims)
         self.motor_out = np.array([d in model._m_dims for d in out_dims])
         self.any_motor = bool(self.motor_out.any())
-        self.all_motor = bool(self.motor_out.all())
         self.lo = model._mins[self.out_dims]
         self.hi = model._maxs[self.out_dims]
         self.sigma = (model.sigma_explo_ratio * (self.hi - self.lo))[self.motor_out]
