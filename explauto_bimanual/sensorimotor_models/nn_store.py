@@ -8,8 +8,8 @@ centred on their mean ``c``, times -2, column-major and in float32, with one
 extra row of squared norms. A query is then one matrix-vector product (a BLAS
 ``gemv`` streaming ``4 (d + 1)`` bytes per row) giving, for every row,
 ``|x - c|^2 - 2 (x - c).(q - c)``, i.e. its squared distance less ``|q - c|^2``.
-A row appended since the last query is written into the block on the next
-one (a single row without the batch machinery: the online learning case).
+Rows appended since a view's last query are written into its block on the
+next one.
 At the sizes a study reaches (tens of thousands of rows, 4-16 dims) a
 kd-tree does not make an experiment faster than this scan.
 
@@ -96,7 +96,7 @@ class _View:
     """
 
     __slots__ = ("dims", "dim_list", "weights", "d", "offset", "dtype", "cols", "n_cols", "r2max", "r", "eps",
-                 "qa", "qa_head", "qc", "stage", "stage_v", "b0", "b1", "tie_coef", "r2lim", "q2safe")
+                 "qa", "qa_head", "qc", "b0", "b1", "tie_coef", "r2lim", "q2safe")
 
     def __init__(self, dims: Sequence[int], weights: np.ndarray | None, first_rows: np.ndarray) -> None:
         dl = [int(v) for v in dims]
@@ -115,8 +115,6 @@ class _View:
         self.r = 0.0
         self.eps = _F32_EPS  # the coarsest precision the block's values went through
         self.qc = np.empty(self.d)  # q - c, float64 (scan_values' work buffer)
-        self.stage = np.empty(self.d + 1)  # one row's [-2 (x - c), |x - c|^2] in float64 (push_one's buffer)
-        self.stage_v = self.stage[: self.d]
         self.tie_coef = 8.0 * (self.d + 4) * _F64_EPS
         # squared norms |v - c|^2 that values within MAX_ABS (and c, their mean) cannot exceed, with slack
         self.r2lim = 4.01 * _MAX_SQ * self.d
@@ -171,24 +169,6 @@ class _View:
         self.cols[: self.d, self.n_cols:need] = -2.0 * vc.T
         self.cols[self.d, self.n_cols:need] = sq
         self.n_cols = need
-
-    def push_one(self, row: np.ndarray) -> None:
-        """:meth:`push` for a single row (the online case), without the batch machinery."""
-        v = self.stage_v
-        if self.weights is None:
-            np.subtract(row[self.dims], self.offset, out=v)
-        else:
-            np.multiply(row[self.dims], self.weights, out=v)
-            np.subtract(v, self.offset, out=v)
-        sq = float(v.dot(v))
-        n = self.n_cols
-        if sq > self.r2max or n == self.cols.shape[1]:
-            self.push(row[None, :])
-            return
-        v *= -2.0
-        self.stage[self.d] = sq
-        self.cols[:, n] = self.stage
-        self.n_cols = n + 1
 
     def scan_values(self, q: np.ndarray) -> tuple[np.ndarray, float, float]:
         """``(values, bound, |q - c|^2)``: ``values[j] = |x_j - c|^2 - 2 (x_j - c).(q - c)`` in the
@@ -354,11 +334,8 @@ class NNStore:
 
     def _catch_up(self, view: _View) -> None:
         """Write the rows appended since the last query into ``view``'s scan block."""
-        covered = view.n_cols
-        if self._n - covered == 1:  # the online case: one row added since the last query
-            view.push_one(self._data[covered])
-        elif self._n > covered:
-            view.push(self._data[covered:self._n])
+        if self._n > view.n_cols:
+            view.push(self._data[view.n_cols:self._n])
 
     def index(self, dims: Sequence[int], weights: npt.ArrayLike | None = None) -> Handle:
         """A handle for repeated queries over ``dims`` (validated once), see :meth:`nearest`."""
