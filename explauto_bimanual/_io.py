@@ -377,8 +377,8 @@ def expect_array(arrays: Mapping[str, ArrayLike], name: str, path: StrPath, *, n
         if not np.array_equal(out, np.round(out)) or (out.size and np.abs(out).max() > 2**53):
             raise FileFormatError("%r: member %r must hold integers" % (path, name))
         out = out.astype(np.int64)
-    if low is not None and out.size and out.min() < low:
-        raise FileFormatError("%r: member %r holds %r, below its minimum %r" % (path, name, out.min().item(), low))
+    if low is not None and out.size and np.min(out) < low:
+        raise FileFormatError("%r: member %r holds %r, below its minimum %r" % (path, name, np.min(out).item(), low))
     return out
 
 

@@ -13,7 +13,7 @@ import contextlib
 import json
 import math
 import numbers
-from collections.abc import Collection, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from typing import Any, TypeAlias, TypeVar
 
 import numpy as np
@@ -145,7 +145,9 @@ def check_array(value: ArrayLike, name: str, *, shape: Sequence[int | None] | No
     return arr
 
 
-_ALL = np.logical_and.reduce  # ndarray.all without its Python-level wrapper (called per query and update)
+# ndarray.all without its Python-level wrapper (called per query and update); typed opaquely because numpy's
+# stubs for ufunc.reduce change between releases
+_ALL: Callable[..., Any] = np.logical_and.reduce
 _F8 = np.dtype(np.float64)
 _SCALE = np.full(1 << 15, 2.0**-15)  # a sum of n <= 2**15 values scaled by 2**-15 cannot overflow
 _SCALES = {n: _SCALE[:n] for n in range(65)}  # the short vectors' slices, made once

@@ -25,6 +25,7 @@ import math
 import os
 import shlex
 import sys
+import time
 from collections.abc import Sequence
 
 __all__ = ["build_parser", "main"]
@@ -349,6 +350,11 @@ def _fail(message):
     return 2
 
 
+def _interrupt_main_soon():
+    time.sleep(0.05)
+    _thread.interrupt_main()
+
+
 @contextlib.contextmanager
 def _interrupts_not_swallowed():
     """Ctrl-C during a C callback (pymunk's ``each_arbiter``, through cffi) would only be printed there and lost:
@@ -357,7 +363,9 @@ def _interrupts_not_swallowed():
 
     def hook(unraisable):
         if isinstance(unraisable.exc_type, type) and issubclass(unraisable.exc_type, KeyboardInterrupt):
-            _thread.interrupt_main()
+            # from another thread, once this hook has returned: raised while the hook still runs, the interrupt
+            # would be reported as unraisable again and lost
+            _thread.start_new_thread(_interrupt_main_soon, ())
         else:
             previous(unraisable)
 

@@ -101,15 +101,15 @@ TELEPORTS = frozenset(("teleport_object", "teleport_pusher", "rest"))
 
 
 def _torso_command(robot: BimanualTorso, rng: np.random.Generator) -> str:
-    kind = rng.choice(["delta", "delta", "delta", "extreme_delta", "goto", "track", "teleport_object", "rest",
-                       "arm_delta"])
+    kind = str(rng.choice(["delta", "delta", "delta", "extreme_delta", "goto", "track", "teleport_object", "rest",
+                           "arm_delta"]))
     n = robot.n_joints
     if kind == "delta":
         robot.delta(rng.uniform(-1, 1, n))
     elif kind == "extreme_delta":
         robot.delta(rng.choice([-1.0, 1.0, -50.0, 50.0], n))  # clipped to [-1, 1]
     elif kind == "arm_delta":
-        robot.delta(rng.uniform(-1, 1, n // 2), arm=rng.choice(["left", "right"]))
+        robot.delta(rng.uniform(-1, 1, n // 2), arm=str(rng.choice(["left", "right"])))
     elif kind == "goto":
         robot.goto(_targets(robot, rng))
     elif kind == "track":
@@ -122,7 +122,7 @@ def _torso_command(robot: BimanualTorso, rng: np.random.Generator) -> str:
 
 
 def _pusher_command(robot: MobilePusher, rng: np.random.Generator) -> str:
-    kind = rng.choice(["delta", "delta", "push", "goto", "teleport_object", "teleport_pusher"])
+    kind = str(rng.choice(["delta", "delta", "push", "goto", "teleport_object", "teleport_pusher"]))
     if kind == "delta":
         robot.delta(rng.uniform(-1.5, 1.5, 2))
     elif kind == "push":

@@ -425,7 +425,7 @@ def _decay_factors(decay: float, age: np.ndarray) -> np.ndarray:
     k = age.astype(np.intp)
     if table[-1] == 0.0:
         return table[np.minimum(k, len(table) - 1)]
-    if k.max(initial=0) < len(table):
+    if np.max(k, initial=0) < len(table):
         return table[k]
     return np.power(decay, -age)
 

@@ -201,7 +201,7 @@ class ReachabilityMap:
     def plot(self, ax: Axes, cmap: str = "viridis", **kwargs: Any) -> AxesImage:
         """Draw the map like the paper's Fig. 3."""
         kwargs.setdefault("interpolation", "nearest")
-        kwargs.setdefault("vmax", float(self.grid.max()) or 1.0)
+        kwargs.setdefault("vmax", float(np.max(self.grid)) or 1.0)
         im = ax.imshow(self.image(), origin="lower", extent=self.extent, cmap=cmap, vmin=0.0, **kwargs)
         ax.set_aspect("equal")
         return im
@@ -335,7 +335,7 @@ class ReachabilityMaps:
             for k, s in enumerate(g):
                 m = self.maps[s]
                 img = np.ma.masked_less_equal(m.image(), 0.0)
-                top = float(m.grid.max()) or 1.0
+                top = float(np.max(m.grid)) or 1.0
                 ax.imshow(img, origin="lower", extent=m.extent, cmap=cmaps[k % 2], vmin=-0.15 * top, vmax=top,
                           alpha=0.75 if k else 1.0, interpolation="nearest")
             ax.set_title(titles.get(g, ", ".join("s%d" % s for s in g)) if titles else

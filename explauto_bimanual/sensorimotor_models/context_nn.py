@@ -141,7 +141,7 @@ class ContextNearestNeighbor(SensorimotorModel):
         # per-dim bound on |values|: within MAX_ABS raw and normalised (the weights 1 / range); a vector of
         # norm <= _fast_norm is within it everywhere (the fast paths' one-dot test)
         self._max_abs = MAX_ABS * np.minimum(1.0, ranges)
-        self._fast_norm = float(self._max_abs.min())
+        self._fast_norm = float(np.min(self._max_abs))
         self._mins = np.asarray(conf.mins, dtype=float)
         self._maxs = np.asarray(conf.maxs, dtype=float)
         self._m_dims = set(conf.m_dims)

@@ -391,12 +391,12 @@ class NNStore:
         except _UnsafeQuery:  # too far from a float32 scan block: the brute-force formula answers
             i, d = self._brute(view, q_raw, 1)
             return (int(i[0]), float(d[0])) if return_distance else int(i[0])
-        j = int(vals.argmin())
+        j = int(np.argmin(vals))
         if len(vals) > 1:
             vj = float(vals[j])
             vals[j] = np.inf
             thr = view.threshold(vj, bound, qn2)
-            if not vals[vals.argmin()] > thr:  # the runner-up may tie: re-score every candidate
+            if not vals[np.argmin(vals)] > thr:  # the runner-up may tie: re-score every candidate
                 vals[j] = vj
                 best, dist = self._rescore_min(view, np.flatnonzero(vals <= thr), q_raw)
                 return (best, dist) if return_distance else best
@@ -475,7 +475,7 @@ class NNStore:
         vals, bound, qn2 = view.scan_values(q)
         rows = np.arange(view.n_cols)
         if len(vals) > k:
-            kth = float(vals[vals.argmin()] if k == 1 else np.partition(vals, k - 1)[k - 1])
+            kth = float(vals[np.argmin(vals)] if k == 1 else np.partition(vals, k - 1)[k - 1])
             rows = rows[np.flatnonzero(vals <= view.threshold(kth, bound, qn2))]
         dist = self._distances(view, rows, q_raw)
         order = np.lexsort((rows, dist))[:k]

@@ -303,3 +303,26 @@ def test_ctrl_c_is_one_line_and_130_and_the_folder_resumes_also_after_kill_9(tmp
     assert third.returncode == 0, third.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["delta_maps"]["tuples"] == 40 and metrics["bimanual"]["box"]["tuples"] == 24
+
+
+def test_an_interrupt_lost_in_a_callback_from_c_is_raised_again_in_the_main_thread():
+    """A KeyboardInterrupt that C code can only report as unraisable (here a ``__del__``) still stops the run."""
+    import time
+
+    from explauto_bimanual import cli
+
+    class RaisesOnCollection:
+        def __del__(self):
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # also where SIGINT is ignored (background)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with cli._interrupts_not_swallowed():
+                obj = RaisesOnCollection()
+                del obj  # Python reports the exception to sys.unraisablehook and goes on
+                deadline = time.monotonic() + 10
+                while time.monotonic() < deadline:
+                    time.sleep(0.01)
+    finally:
+        signal.signal(signal.SIGINT, previous)
