@@ -201,17 +201,17 @@ class SIPSensor:
         """Forget the history (velocities restart from zero, haptics to 0, detectors re-armed)."""
         n = self.n_sips
         lag = self.config.velocity_lag
-        self._history = np.zeros((lag, n, 2))  # the last `lag` positions, oldest first
+        self._history: np.ndarray = np.zeros((lag, n, 2))  # the last `lag` positions, oldest first
         self._count = 0  # samples since reset
-        self.positions = np.zeros((n, 2))
-        self.velocities = np.zeros((n, 2))
-        self.haptics = np.zeros(n)
+        self.positions: np.ndarray = np.zeros((n, 2))
+        self.velocities: np.ndarray = np.zeros((n, 2))
+        self.haptics: np.ndarray = np.zeros(n)
         # h = value * decay^-age: the value at the last contact and the steps since
         # (exactly the same whatever the block boundaries).
-        self._hap_value = np.zeros(n)
-        self._hap_age = np.zeros(n)
-        self._moving = np.zeros(n, dtype=bool)
-        self._touching = np.zeros(n, dtype=bool)
+        self._hap_value: np.ndarray = np.zeros(n)
+        self._hap_age: np.ndarray = np.zeros(n)
+        self._moving: np.ndarray = np.zeros(n, dtype=bool)
+        self._touching: np.ndarray = np.zeros(n, dtype=bool)
         self.object_pose: np.ndarray | None = None
         self.events: Sequence[Event] = ()
 

@@ -103,7 +103,7 @@ class ReachabilityMap:
         self.random_state = random_state
         self._rng = check_random_state(random_state, owner=owner)
         self.shape = _grid_shape(ext, self.cell)
-        self.grid = np.zeros(self.shape)  # [i, j]: x = x_min + (i + 0.5) cell, y = y_min + (j + 0.5) cell
+        self.grid: np.ndarray = np.zeros(self.shape)  # [i, j]: x = x_min + (i + 0.5) cell, y = y_min + (j + 0.5) cell
         self._kernel = gaussian_kernel(self.kernel_size, self.fwhm)
         # per-row occupancy (x index), kept up to date by add(); None: recompute
         self._row_sums: np.ndarray | None = None

@@ -473,7 +473,7 @@ class NNStore:
     def _query_one(self, view: _View, q_raw: np.ndarray, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Exact k-NN of one query: the scan's candidates (ties included), re-scored by the formula."""
         vals, bound, qn2 = view.scan_values(q)
-        rows = np.arange(view.n_cols)
+        rows: np.ndarray = np.arange(view.n_cols)
         if len(vals) > k:
             kth = float(vals[np.argmin(vals)] if k == 1 else np.partition(vals, k - 1)[k - 1])
             rows = rows[np.flatnonzero(vals <= view.threshold(kth, bound, qn2))]
