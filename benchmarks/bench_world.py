@@ -65,7 +65,7 @@ def run(quick: bool = False) -> list[dict]:
 
     def bare_delta():
         robot.restore(start)
-        space = world._space
+        space = world.space
         motors = world._motors
         for dm in dms:
             for m, v in zip(motors, dm):
@@ -90,7 +90,7 @@ def run(quick: bool = False) -> list[dict]:
 
     def bare_goto():
         robot.restore(start)
-        space = world._space
+        space = world.space
         for m in world._motors:
             m.rate = 1.0
         for _ in range(total_goto_steps):

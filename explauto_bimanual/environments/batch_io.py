@@ -76,7 +76,7 @@ class BatchBodyIO:
 
     def __init__(self, space: pymunk.Space, bodies: Sequence[pymunk.Body], lin: np.ndarray, ang: np.ndarray,
                  object_body: pymunk.Body | None, h: float) -> None:
-        self._space = space
+        self._pymunk_space = space
         ids = batch.Buffer()
         batch.get_space_bodies(space, _BF.BODY_ID, ids)
         row_of = {body_id: row for row, body_id in enumerate(np.frombuffer(ids.int_buf(), dtype=np.uintp).tolist())}
@@ -101,13 +101,13 @@ class BatchBodyIO:
     def refresh(self) -> None:
         buf = self._read_buf
         buf.clear()
-        batch.get_space_bodies(self._space, _READ, buf)
+        batch.get_space_bodies(self._pymunk_space, _READ, buf)
         # a view of pymunk's buffer, valid until the next read (which may reallocate it): only copies leave
         self._raw = np.frombuffer(buf.float_buf(), dtype=float).reshape(self._n_rows, self._read_stride)
 
     def apply_damping(self) -> None:
         np.multiply(self._raw[:, _VELOCITY], self._coef, out=self._force_view)
-        batch.set_space_bodies(self._space, _WRITE, self._write_buf)
+        batch.set_space_bodies(self._pymunk_space, _WRITE, self._write_buf)
 
     def _state(self, cols: np.ndarray | int) -> np.ndarray:
         return self._raw[self._rows[:, None] if isinstance(cols, np.ndarray) else self._rows, cols]
@@ -132,7 +132,7 @@ class BatchBodyIO:
     def record(self) -> None:
         self._poses.append(self._raw[:, _POSE].copy())  # (angle, x, y) per row, reordered once at the end
         if self._object_id is not None:
-            batch.get_space_arbiters(self._space, _ARBITERS, self._arb_buf)  # appended to the command's arbiters
+            batch.get_space_arbiters(self._pymunk_space, _ARBITERS, self._arb_buf)  # appended to the command's arbiters
             self._marks.append(len(self._arb_buf.int_buf()))
 
     def recorded(self) -> tuple[np.ndarray, ContactBlock]:
@@ -163,13 +163,13 @@ class BatchBodyIO:
         p2 = (sel[:, 4:6] + sel[:, 6:8]) / 2
         pts = np.stack([p1, p2], axis=1).reshape(-1, 2)  # each arbiter's first point, then its second
         keep = np.stack([np.ones(len(count), dtype=bool), count >= 2], axis=1).ravel()
-        return ContactBlock._trusted(pts[keep], np.repeat(steps, 2)[keep].astype(np.int64), t)
+        return ContactBlock.from_sorted_arrays(pts[keep], np.repeat(steps, 2)[keep].astype(np.int64), t)
 
     def contacts(self) -> np.ndarray:
         if self._object_id is None:
             return np.zeros((0, 2))
         buf = batch.Buffer()
-        batch.get_space_arbiters(self._space, _ARBITERS, buf)
+        batch.get_space_arbiters(self._pymunk_space, _ARBITERS, buf)
         if not len(buf.int_buf()):
             return np.zeros((0, 2))
         ints, floats = self._arbiters(buf)

@@ -57,8 +57,8 @@ class ContactBlock(collections.abc.Sequence[np.ndarray]):
         return self
 
     @classmethod
-    def _trusted(cls, points: np.ndarray, step_index: np.ndarray, n_steps: int) -> ContactBlock:
-        """Internal constructor: arrays already (K, 2) float and sorted (K,) int64, owned by the block."""
+    def from_sorted_arrays(cls, points: np.ndarray, step_index: np.ndarray, n_steps: int) -> ContactBlock:
+        """A block over checked arrays: (K, 2) float points, their (K,) int64 steps, sorted; owned by the block."""
         return cls.__new__(cls)._set(points, step_index, n_steps)
 
     @classmethod
@@ -82,7 +82,7 @@ class ContactBlock(collections.abc.Sequence[np.ndarray]):
         if not lens.any():
             return cls.empty(len(steps))
         pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 2) for c in steps if len(c)])
-        return cls._trusted(pts, np.repeat(np.arange(len(steps), dtype=np.int64), lens), len(steps))
+        return cls.from_sorted_arrays(pts, np.repeat(np.arange(len(steps), dtype=np.int64), lens), len(steps))
 
     @classmethod
     def concatenate(cls, blocks: Iterable[ContactBlock | Iterable[StepContacts]]) -> ContactBlock:
@@ -94,7 +94,7 @@ class ContactBlock(collections.abc.Sequence[np.ndarray]):
         with_points = [(b, o) for b, o in zip(parts, offsets[:-1].tolist()) if len(b.points)]
         if not with_points:
             return cls.empty(int(offsets[-1]))
-        return cls._trusted(np.concatenate([b.points for b, _ in with_points]),
+        return cls.from_sorted_arrays(np.concatenate([b.points for b, _ in with_points]),
                             np.concatenate([b.step_index + o for b, o in with_points]), int(offsets[-1]))
 
     def counts(self) -> np.ndarray:

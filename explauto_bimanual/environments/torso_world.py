@@ -252,7 +252,7 @@ class TorsoWorld(PhysicsWorld):
     @property
     def servos_engaged(self) -> tuple[int, ...]:
         """Joints whose servo is engaged (an empty tuple when the motors drive every joint)."""
-        if self._engaged is None or self._engaged[0] is not self._space:
+        if self._engaged is None or self._engaged[0] is not self._pymunk_space:
             return ()  # (none, or engaged in a space rebuilt since)
         return tuple(sorted(self._engaged[1]))
 
@@ -269,7 +269,7 @@ class TorsoWorld(PhysicsWorld):
         changed = old ^ new
         if changed:
             first = min(changed)
-            space = self._space
+            space = self._pymunk_space
 
             def joint(j: int, engaged: frozenset[int]) -> tuple[pymunk.Constraint, ...]:
                 motor, limit, pivot = self._joint_constraints[j]
@@ -278,7 +278,7 @@ class TorsoWorld(PhysicsWorld):
             suffix = range(first, self.n_joints)
             space.remove(*reversed([c for j in suffix for c in joint(j, old)]))
             space.add(*[c for j in suffix for c in joint(j, new)])
-        self._engaged = (self._space, new) if new else None
+        self._engaged = (self._pymunk_space, new) if new else None
 
     # ------------------------------------------------------------------ teleports and geometry
     def set_joint_angles(self, angles: npt.ArrayLike) -> None:

@@ -105,6 +105,11 @@ class PhysicsWorld:
     def substep_dt(self) -> float:
         return self.dt / self.n_substeps
 
+    @property
+    def space(self) -> pymunk.Space:
+        """The pymunk ``Space`` (for benchmarks and inspection; a new one after every snapshot or restore)."""
+        return self._pymunk_space
+
     def _new_body(self, name: str, linear_damping: float, angular_damping: float,
                   body_type: int = pymunk.Body.DYNAMIC) -> pymunk.Body:
         """A body of the world, in the world's body order, with its damping."""
@@ -121,7 +126,7 @@ class PhysicsWorld:
     def _add_shape(self, shape: pymunk.Shape, role: str, *others: Any) -> None:
         """Add ``shape`` (and ``others``, e.g. its body) to the space; ``role`` is what :meth:`geometry` reports."""
         self._roles[shape] = role
-        self._space.add(*others, shape)
+        self._pymunk_space.add(*others, shape)
 
     def _build(self, state: WorldState | None) -> None:
         """(Re)build the space, from ``state`` or from the initial configuration.
@@ -138,7 +143,7 @@ class PhysicsWorld:
         # (0.9^60) corrects ~1% per 2 ms step, far softer than Box2D's 0.2 per
         # step; the arms' 1000-torque motors then push links through each other.
         space.collision_bias = (1.0 - self.contact_correction) ** (1.0 / self.substep_dt)
-        self._space = space
+        self._pymunk_space = space
         self._building_names = not self.body_names
         self._bodies: list[pymunk.Body] = []
         self._roles: dict[pymunk.Shape, str] = {}
@@ -233,9 +238,9 @@ class PhysicsWorld:
             motor.rate = -float(rate)
         self._steps = int(state.steps)
         self._load_extra_state(state.extra)
-        self._space.reindex_static()
+        self._pymunk_space.reindex_static()
         for body in self._bodies:
-            self._space.reindex_shapes_for_body(body)
+            self._pymunk_space.reindex_shapes_for_body(body)
 
     def _extra_state(self) -> dict[str, np.ndarray]:
         return {}
@@ -246,7 +251,7 @@ class PhysicsWorld:
     def _teleported(self, bodies: Sequence[pymunk.Body]) -> None:
         """After poses were set directly: reindex the bodies' shapes and read the state anew."""
         for body in bodies:
-            self._space.reindex_shapes_for_body(body)
+            self._pymunk_space.reindex_shapes_for_body(body)
         self._io.refresh()
 
     # ------------------------------------------------------------------ object
@@ -303,7 +308,7 @@ class PhysicsWorld:
             ``(k_t, 2)`` arrays, stored flat).
         """
         io = self._io
-        step = self._space.step
+        step = self._pymunk_space.step
         h = self.substep_dt
         substeps = range(self.n_substeps)
         io.refresh()  # (a body may have been set directly since the last step)
@@ -339,15 +344,15 @@ class PhysicsWorld:
     def max_penetration(self, roles: Sequence[str] = ("arm", "object", "pusher")) -> float:
         """Deepest current overlap (>= 0) between a shape of ``roles`` and any other colliding shape."""
         jointed = set()
-        for c in self._space.constraints:
+        for c in self._pymunk_space.constraints:
             if not c.collide_bodies:
                 jointed.add((id(c.a), id(c.b)))
                 jointed.add((id(c.b), id(c.a)))
         worst = 0.0
-        for shape in self._space.shapes:
+        for shape in self._pymunk_space.shapes:
             if self._roles.get(shape, "wall") not in roles:
                 continue
-            for info in self._space.shape_query(shape):
+            for info in self._pymunk_space.shape_query(shape):
                 other = info.shape
                 if (id(shape.body), id(other.body)) in jointed:
                     continue
@@ -368,7 +373,7 @@ class PhysicsWorld:
         """
         out: list[dict[str, Any]] = []
         index = {id(b): i for i, b in enumerate(self._bodies)}
-        for shape in self._space.shapes:
+        for shape in self._pymunk_space.shapes:
             i = index.get(id(shape.body), -1)
             role = self._roles.get(shape, "wall")
             if isinstance(shape, pymunk.Circle):
@@ -379,7 +384,7 @@ class PhysicsWorld:
 
     # ------------------------------------------------------------------ pickling
     #: Attributes rebuilt from scratch by ``_build`` (pymunk objects, caches).
-    _RUNTIME = frozenset(("_space", "_bodies", "_roles", "_motors", "_io", "_object_body", "_links", "_control",
+    _RUNTIME = frozenset(("_pymunk_space", "_bodies", "_roles", "_motors", "_io", "_object_body", "_links", "_control",
                           "_pusher", "_lin_factor", "_ang_factor", "_building_names", "_servos", "_joint_constraints",
                           "_engaged"))
 

@@ -343,7 +343,7 @@ def test_run_contacts_match_the_live_contact_points():
 # ---------------------------------------------------------------- position servos
 def _rebuilt_in_order(world, engaged, targets, servo_before_limit=True):
     """``world`` with every joint constraint taken out and added back, joint by joint, in the given order."""
-    space = world._space
+    space = world.space
     space.remove(*[c for cs in world._joint_constraints for c in cs])
     for j, (motor, limit, pivot) in enumerate(world._joint_constraints):
         drive = world._servos[j] if j in engaged else motor
