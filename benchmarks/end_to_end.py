@@ -2,6 +2,7 @@
 
     python -m benchmarks.end_to_end --commit HEAD~3 --commit HEAD [--scale quick] [--rounds 2]
     python -m benchmarks.end_to_end --tree /path/to/checkout --tree .
+    python -m benchmarks.end_to_end --commit HEAD~1 --tree . --workload cgb --rounds 3
 
 Each version (a git commit, checked out into a temporary worktree, or a source
 tree) runs ``explauto-bimanual study --scale SCALE`` (``quick`` is what
@@ -10,6 +11,10 @@ version's package first on ``PYTHONPATH``. The versions alternate, round after
 round, so that load from other processes falls on each alike; the table gives
 each version's median wall time and its ratio to the first version's median,
 and says whether the versions wrote the same ``metrics.json``.
+
+``--workload cgb`` / ``bbb`` / ``ebl`` time an experiment's iterations instead
+of the study (see ``WORKLOADS``; each run is a fresh process, so the times
+include imports and set-up); their versions' results are not compared.
 
 This is how an optimisation earns its place (``docs/benchmarks.md``): it must
 buy at least 10 % of a time like this one.
@@ -26,6 +31,14 @@ import sys
 import tempfile
 import time
 
+#: experiment workloads: the iterations per second a user of the experiment classes sees
+WORKLOADS = {
+    "cgb": 'ContextGoalBabbling("delta", random_state=0, eval_every=0, progress=False).run(4000)',
+    "bbb": 'BehaviorBasedBabbling("box", pretrain_iterations=600, random_state=0, eval_every=0, '
+           'progress=False).run(200)',
+    "ebl": 'EventBasedLearning("box", random_state=0, eval_every=0, progress=False).run(1500)',
+}
+
 
 def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
     env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -33,6 +46,14 @@ def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
     subprocess.run([sys.executable, "-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed),
                     "--out", out, "--no-progress"], env=env, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - start
+
+
+def _run_workload(tree: str, workload: str) -> float:
+    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = ("import time\nfrom explauto_bimanual.experiments import *\nt = time.perf_counter()\n%s\n"
+            "print(time.perf_counter() - t)" % WORKLOADS[workload])
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
+    return float(out.stdout.split()[-1])
 
 
 def _results(value):
@@ -47,20 +68,25 @@ def _metrics(out: str) -> dict:
         return _results(json.load(f))
 
 
-def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, rounds: int = 2) -> dict:
-    """Median wall time of the study per ``(label, tree)``, alternating the trees round after round."""
+def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, rounds: int = 2,
+            workload: str = "study") -> dict:
+    """Median wall time of ``workload`` per ``(label, tree)``, alternating the trees round after round."""
     times: dict[str, list[float]] = {label: [] for label, _ in trees}
     metrics: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="e2e-") as tmp:
         for r in range(rounds):
             for k, (label, tree) in enumerate(trees):
-                out = os.path.join(tmp, "r%d-v%d" % (r, k))
-                times[label].append(_run_study(tree, scale, seed, out))
-                metrics.setdefault(label, _metrics(out))
+                if workload == "study":
+                    out = os.path.join(tmp, "r%d-v%d" % (r, k))
+                    times[label].append(_run_study(tree, scale, seed, out))
+                    metrics.setdefault(label, _metrics(out))
+                else:
+                    times[label].append(_run_workload(tree, workload))
+                    metrics.setdefault(label, {})
                 print("round %d, %s: %.1f s" % (r + 1, label, times[label][-1]), flush=True)
     first = trees[0][0]
     medians = {label: statistics.median(t) for label, t in times.items()}
-    return {"scale": scale, "seed": seed, "rounds": rounds,
+    return {"workload": workload, "scale": scale, "seed": seed, "rounds": rounds,
             "versions": [{"label": label, "times_s": [round(t, 1) for t in times[label]],
                           "median_s": round(medians[label], 1),
                           "ratio_to_first": round(medians[label] / medians[first], 3),
@@ -74,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", default="quick", choices=["tiny", "quick", "paper"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--workload", default="study", choices=["study", *WORKLOADS])
     args = parser.parse_args(argv)
     if len(args.commit) + len(args.tree) < 1 or args.rounds < 1:
         parser.error("give at least one --commit or --tree, and --rounds >= 1")
@@ -87,16 +114,17 @@ def main(argv: list[str] | None = None) -> int:
             worktrees.append(path)
             trees.append((rev, path))
         trees += [(os.path.abspath(t), os.path.abspath(t)) for t in args.tree]
-        result = measure(trees, args.scale, args.seed, args.rounds)
+        result = measure(trees, args.scale, args.seed, args.rounds, args.workload)
     finally:
         for path in worktrees:
             subprocess.run(["git", "-C", repo, "worktree", "remove", "--force", path], check=False)
-    print("| version | median wall time (s) | ratio to %s | same metrics.json |" % trees[0][0])
+    print("%s: | version | median wall time (s) | ratio to %s | same metrics.json |" % (args.workload, trees[0][0]))
     print("|---|---|---|---|")
     for v in result["versions"]:
         print("| %s | %.1f | %.3f | %s |" % (v["label"], v["median_s"], v["ratio_to_first"],
                                            "yes" if v["same_metrics_as_first"] else "no"))
-    out = os.path.join(os.path.dirname(__file__), "results", "end_to_end.json")
+    name = "end_to_end.json" if args.workload == "study" else "end_to_end_%s.json" % args.workload
+    out = os.path.join(os.path.dirname(__file__), "results", name)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
         json.dump(result, f, indent=2)

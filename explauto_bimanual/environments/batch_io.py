@@ -19,7 +19,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as batch
 
-from .body_io import damping_coefficients
+from .body_io import BodyIO, damping_coefficients
 from .contacts import ContactBlock
 
 __all__ = ["BatchBodyIO"]
@@ -64,7 +64,7 @@ _ARB_POINTS = _columns(_ARB_LAYOUT, [(_AF.POINT_A_1, 0), (_AF.POINT_A_1, 1), (_A
                                      (_AF.POINT_A_2, 0), (_AF.POINT_A_2, 1), (_AF.POINT_B_2, 0), (_AF.POINT_B_2, 1)])
 
 
-class BatchBodyIO:
+class BatchBodyIO(BodyIO):
     """Body I/O through pymunk's batch functions (see :class:`~.body_io.PlainBodyIO` for the interface).
 
     pymunk lists the space's bodies in its own order (rows); ``self._rows[i]``
@@ -131,14 +131,19 @@ class BatchBodyIO:
 
     def record(self) -> None:
         self._poses.append(self._raw[:, _POSE].copy())  # (angle, x, y) per row, reordered once at the end
+        self.record_arbiters()
+
+    def record_arbiters(self) -> None:
+        """Append the current arbiters to the command's (one call per world step; nothing without object)."""
         if self._object_id is not None:
-            batch.get_space_arbiters(self._pymunk_space, _ARBITERS, self._arb_buf)  # appended to the command's arbiters
+            batch.get_space_arbiters(self._pymunk_space, _ARBITERS, self._arb_buf)
             self._marks.append(len(self._arb_buf.int_buf()))
 
     def recorded(self) -> tuple[np.ndarray, ContactBlock]:
-        t = len(self._poses)
+        flat = np.array(self._poses).reshape(-1, self._n_rows * 3)  # one (angle, x, y) triple per row and step
+        t = len(flat)
         order = _POSE_COLS - _POSE.start
-        poses = np.array(self._poses).reshape(t, self._n_rows, 3)[:, self._rows[:, None], order[None, :]]
+        poses = flat.reshape(t, self._n_rows, 3)[:, self._rows[:, None], order[None, :]]
         if self._object_id is None or not self._marks or not self._marks[-1]:
             return poses, ContactBlock.empty(t)
         ints, floats = self._arbiters(self._arb_buf)

@@ -17,14 +17,15 @@ velocities stay consistent with the constraints, as with Box2D's damping.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pymunk
 
 from .contacts import NO_CONTACTS, ContactBlock
 
-__all__ = ["PlainBodyIO", "damping_coefficients"]
+__all__ = ["BodyIO", "PlainBodyIO", "damping_coefficients"]
 
 
 def damping_coefficients(bodies: Sequence[pymunk.Body], lin: np.ndarray, ang: np.ndarray,
@@ -39,7 +40,70 @@ def damping_coefficients(bodies: Sequence[pymunk.Body], lin: np.ndarray, ang: np
     return coef
 
 
-class PlainBodyIO:
+class BodyIO:
+    """The step loop shared by the body I/O classes; they supply the reads and writes it calls."""
+
+    def refresh(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def apply_damping(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def start_recording(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def record(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def recorded(self) -> tuple[np.ndarray, ContactBlock]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def poses(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def velocities(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def angles(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def angular_velocities(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def contacts(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def loop(self, step: Callable[[float], None], h: float, n_substeps: int, n_steps: int,
+             before_step: Callable[[int], bool | None] | None = None,
+             stop: Callable[[int], bool | None] | None = None,
+             at: Mapping[int, Callable[[], Any]] | None = None) -> int:
+        """Run up to ``n_steps`` world steps of ``n_substeps`` calls of ``step(h)``, recording each world step.
+
+        The loop of :meth:`~.world.PhysicsWorld.run` (see there for
+        ``before_step``, ``stop`` and ``at``); returns the number of world
+        steps taken. :meth:`recorded` then gives their poses and contacts.
+        """
+        substeps = range(n_substeps)
+        self.refresh()  # (a body may have been set directly since the last step)
+        self.start_recording()
+        t = 0
+        while t < n_steps:
+            if at is not None and t in at:
+                at[t]()
+            if before_step is not None and before_step(t):
+                break
+            for _ in substeps:
+                self.apply_damping()  # (Chipmunk clears forces and torques after integrating them)
+                step(h)
+                self.refresh()
+            self.record()
+            t += 1
+            if stop is not None and stop(t - 1):
+                break
+        return t
+
+
+class PlainBodyIO(BodyIO):
     """Body I/O through pymunk's attribute API, one body at a time.
 
     Parameters

@@ -53,7 +53,7 @@ class TorsoWorld(PhysicsWorld):
         Initial joint angles (default: :meth:`rest_angles`).
     **kwargs
         ``dt``, ``n_substeps``, ``iterations``, ``gravity``, ``friction``,
-        ``object_damping``, ``angular_damping``, ``walls``, ``batch_io``...:
+        ``object_damping``, ``angular_damping``, ``walls``, ``body_io``...:
         see :class:`~.world.PhysicsWorld`.
 
     Every joint has a torque-limited motor (speed control,

@@ -36,15 +36,20 @@ import numpy as np
 import numpy.typing as npt
 import pymunk
 
-from explauto_bimanual._validation import check_array, check_int, check_real
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 
 from .batch_io import BatchBodyIO
-from .body_io import PlainBodyIO
+from .body_io import BodyIO, PlainBodyIO
+from .chipmunk_io import ChipmunkBodyIO
 from .contacts import ContactBlock
 from .specs import ARENA, CAT_OBJECT, CAT_STATIC, MAX_GRAVITY, OBJECTS, WALLS, ObjectSpec, make_object
 from .state import WorldState
 
-__all__ = ["PhysicsWorld", "box_shape", "check_in_arena", "set_pose"]
+__all__ = ["BODY_IO", "PhysicsWorld", "box_shape", "check_in_arena", "set_pose"]
+
+#: the body I/O classes by name (see PhysicsWorld's ``body_io``)
+BODY_IO: dict[str, Callable[[pymunk.Space, Sequence[pymunk.Body], np.ndarray, np.ndarray, pymunk.Body | None, float],
+                            BodyIO]] = {"chipmunk": ChipmunkBodyIO, "batch": BatchBodyIO, "plain": PlainBodyIO}
 
 
 class PhysicsWorld:
@@ -54,19 +59,21 @@ class PhysicsWorld:
     them through ``body_names``, ``_motors`` and the damping of their bodies
     (:meth:`_new_body`).
 
-    ``batch_io`` chooses how bodies are read and written around each pymunk
-    step: pymunk's batch functions (:class:`~.batch_io.BatchBodyIO`, the
-    default) or its per-body attributes (:class:`~.body_io.PlainBodyIO`);
-    both give the same trajectories.
+    ``body_io`` chooses how bodies are read and written around each pymunk
+    step: ``'chipmunk'`` (the default) through Chipmunk's C functions
+    (:class:`~.chipmunk_io.ChipmunkBodyIO`), ``'batch'`` through pymunk's
+    public batch functions (:class:`~.batch_io.BatchBodyIO`), ``'plain'``
+    through its per-body attributes (:class:`~.body_io.PlainBodyIO`, the
+    reference); all give the same trajectories.
     """
 
     def __init__(self, *, obj: ObjectSpec | str | None = None, object_pose: npt.ArrayLike = (0.0, 1.3, 0.0),
                  dt: float = 1 / 500, n_substeps: int = 1, iterations: int = 40,
                  gravity: npt.ArrayLike = (0.0, -0.001), friction: float = 0.3, object_damping: float = 70.0,
                  angular_damping: float = 50.0, walls: bool = True, collision_slop: float = 0.005,
-                 contact_correction: float = 0.2, batch_io: bool = True) -> None:
+                 contact_correction: float = 0.2, body_io: str = "chipmunk") -> None:
         owner = type(self).__name__
-        self.batch_io = bool(batch_io)
+        self.body_io = check_choice(body_io, "body_io", tuple(BODY_IO), owner=owner)
         self.collision_slop = check_real(collision_slop, "collision_slop", low=0.0, owner=owner)
         self.contact_correction = check_real(contact_correction, "contact_correction", low=0.0, high=1.0,
                                              low_inclusive=False, high_inclusive=False, owner=owner)
@@ -174,8 +181,7 @@ class PhysicsWorld:
             self._apply_state(state)
         # pymunk checks new bodies' masses at the first step: let it do so now, not inside a command's loop
         space.step(0.0)
-        io_class = BatchBodyIO if self.batch_io else PlainBodyIO
-        self._io: BatchBodyIO | PlainBodyIO = io_class(space, self._bodies, self._lin_factor, self._ang_factor,
+        self._io: BodyIO = BODY_IO[self.body_io](space, self._bodies, self._lin_factor, self._ang_factor,
                                                        self._object_body, self.substep_dt)
         self._n_motors = len(self._motors)
 
@@ -307,28 +313,9 @@ class PhysicsWorld:
             The object's contact points after each step (a sequence of T
             ``(k_t, 2)`` arrays, stored flat).
         """
-        io = self._io
-        step = self._pymunk_space.step
-        h = self.substep_dt
-        substeps = range(self.n_substeps)
-        io.refresh()  # (a body may have been set directly since the last step)
-        io.start_recording()
-        t = 0
-        while t < n_steps:
-            if at is not None and t in at:
-                at[t]()
-            if before_step is not None and before_step(t):
-                break
-            for _ in substeps:
-                io.apply_damping()  # (Chipmunk clears forces and torques after integrating them)
-                step(h)
-                io.refresh()
-            io.record()
-            t += 1
-            if stop is not None and stop(t - 1):
-                break
+        t = self._io.loop(self._pymunk_space.step, self.substep_dt, self.n_substeps, n_steps, before_step, stop, at)
         self._steps += t
-        poses, contacts = io.recorded()
+        poses, contacts = self._io.recorded()
         return np.arange(self._steps - t + 1, self._steps + 1, dtype=np.int64), poses, contacts
 
     # ------------------------------------------------------------------ contacts

@@ -1,4 +1,5 @@
-"""The two body I/O paths (pymunk's batch functions, per-body attributes) give the same trajectories."""
+"""The three body I/O paths (Chipmunk's C functions, pymunk's batch functions, per-body attributes) give the same
+trajectories."""
 
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 from explauto_bimanual.environments import BimanualTorso, MobilePusher
 from explauto_bimanual.environments.batch_io import BatchBodyIO
 from explauto_bimanual.environments.body_io import PlainBodyIO
+from explauto_bimanual.environments.chipmunk_io import ChipmunkBodyIO
 from explauto_bimanual.environments.torso_world import TorsoWorld
 
 
@@ -15,11 +17,14 @@ def _sorted_rows(points):
     return points[np.lexsort(points.T[::-1])]
 
 
+@pytest.mark.parametrize("fast", ["chipmunk", "batch"])
 @pytest.mark.parametrize("n_substeps", [1, 3])
-def test_plain_and_batch_io_step_the_same_world(n_substeps):
-    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps)
-    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps, batch_io=False)
-    assert isinstance(a._io, BatchBodyIO) and isinstance(b._io, PlainBodyIO)
+def test_fast_io_steps_the_world_as_the_plain_io(n_substeps, fast):
+    a = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps, body_io=fast)
+    b = TorsoWorld(obj="box", object_pose=(-1.6, 0.9, 0.3), n_substeps=n_substeps, body_io="plain")
+    assert isinstance(a._io, ChipmunkBodyIO if fast == "chipmunk" else BatchBodyIO)
+    assert type(b._io) is PlainBodyIO
+    assert type(TorsoWorld()._io) is ChipmunkBodyIO  # the default
     runs = []
     for w in (a, b):
         w.set_motor_speeds(np.array([-3.0, -2.0, 1.0, -1.0, 2.0, -1.0]))
@@ -49,10 +54,10 @@ def test_plain_and_batch_io_step_the_same_world(n_substeps):
 
 @pytest.mark.parametrize("make", [lambda **k: BimanualTorso(obj="triangle", **k),
                                   lambda **k: MobilePusher(obj="circle", **k)])
-def test_plain_and_batch_io_give_the_same_robot_trajectories(make):
+def test_every_io_gives_the_same_robot_trajectories(make):
     sensed = []
-    for batch_io in (True, False):
-        robot = make(batch_io=batch_io)
+    for body_io in ("chipmunk", "batch", "plain"):
+        robot = make(body_io=body_io)
         rng = np.random.default_rng(3)
         n = 6 if isinstance(robot, BimanualTorso) else 2
         for i in range(12):
@@ -64,7 +69,7 @@ def test_plain_and_batch_io_give_the_same_robot_trajectories(make):
                 robot.restore(robot.snapshot())
         robot.observe()
         sensed.append(robot.snapshot())
-    assert sensed[0].equals(sensed[1])
+    assert sensed[0].equals(sensed[1]) and sensed[0].equals(sensed[2])
 
 
 def _imports(module):
@@ -97,3 +102,28 @@ def test_sensing_and_contacts_do_not_import_pymunk():
     assert "explauto_bimanual.environments.contacts" in seen and "explauto_bimanual.environments.specs" not in seen
     assert not any(m == "pymunk" or m.startswith("pymunk.") for m in imported), sorted(imported)
     assert not _imports("explauto_bimanual.environments.specs") & {"pymunk"}
+
+
+@pytest.mark.parametrize("body_io", ["chipmunk", "batch", "plain"])
+def test_a_loop_that_ends_before_its_first_step_records_nothing(body_io):
+    w = TorsoWorld(obj="box", body_io=body_io)
+    before = w.body_poses()
+    steps, poses, contacts = w.run(5, before_step=lambda t: True)
+    assert steps.shape == (0,) and poses.shape == (0, w.n_bodies, 3) and len(contacts) == 0
+    np.testing.assert_array_equal(w.body_poses(), before)
+    _, poses, _ = w.run(2)  # and the next loop records as usual
+    assert poses.shape == (2, w.n_bodies, 3)
+    np.testing.assert_array_equal(w.body_poses(), poses[-1])
+
+
+def test_only_chipmunk_io_uses_pymunk_private_names():
+    """pymunk's private names (``_space``, ``ffi``/``lib``, ``Buffer``'s C arrays) appear in chipmunk_io.py only."""
+    import pathlib
+    import re
+
+    import explauto_bimanual
+
+    root = pathlib.Path(explauto_bimanual.__file__).parent
+    private = re.compile(r"\._space\b|\bbatch\.(ffi|lib)\b|_float_arr|_int_arr|\bpymunk\._chipmunk|cpSpace\w+")
+    users = sorted(str(p.relative_to(root)) for p in root.rglob("*.py") if private.search(p.read_text()))
+    assert users == ["environments/chipmunk_io.py"], users
