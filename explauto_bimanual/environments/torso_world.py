@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -12,6 +12,7 @@ import pymunk
 
 from explauto_bimanual._validation import check_array, check_real
 
+from .contacts import ContactBlock
 from .specs import CAT_ARM, CAT_STATIC, GROUP_TORSO, ArmSpec, ObjectSpec, human_arm
 from .world import PhysicsWorld, box_shape, set_pose
 
@@ -137,6 +138,7 @@ class TorsoWorld(PhysicsWorld):
         self._servos: list[pymunk.GearJoint] = []
         self._joint_constraints: list[tuple[pymunk.Constraint, ...]] = []  # per joint: motor, limit, pivot
         self._engaged: tuple[pymunk.Space, frozenset[int]] | None = None
+        self._release_pending = False
         h = self.substep_dt
         angles = self._initial_angles
         for k, arm in enumerate(self.arms):
@@ -244,17 +246,33 @@ class TorsoWorld(PhysicsWorld):
         self._set_engaged(frozenset(js))
 
     def release_servos(self) -> None:
-        """Put the motors back in place of any engaged servos (no-op when none is engaged)."""
-        if self.servos_engaged:
-            self._set_engaged(frozenset())
-        self._engaged = None
+        """Put the motors back in place of any engaged servos (no-op when none is engaged).
+
+        The constraints are swapped back just before the next step (or not at
+        all when :meth:`engage_servos` engages the same joints first): a loop
+        of short position-controlled moves, as the grasp reflex runs, then
+        swaps no constraints between its moves. Nothing can step in between,
+        so the world steps exactly as if they had been swapped at once.
+        """
+        self._release_pending = bool(self._in_space())
 
     @property
     def servos_engaged(self) -> tuple[int, ...]:
         """Joints whose servo is engaged (an empty tuple when the motors drive every joint)."""
+        return () if self._release_pending else self._in_space()
+
+    def _in_space(self) -> tuple[int, ...]:
+        """Joints whose servo is in the space now (a release may be pending)."""
         if self._engaged is None or self._engaged[0] is not self._pymunk_space:
             return ()  # (none, or engaged in a space rebuilt since)
         return tuple(sorted(self._engaged[1]))
+
+    def run(self, n_steps: int, before_step: Callable[[int], bool | None] | None = None,
+            stop: Callable[[int], bool | None] | None = None,
+            at: Mapping[int, Callable[[], Any]] | None = None) -> tuple[np.ndarray, np.ndarray, ContactBlock]:
+        if self._release_pending:
+            self._set_engaged(frozenset())
+        return super().run(n_steps, before_step, stop, at)
 
     def _set_engaged(self, new: frozenset[int]) -> None:
         """Make the servos of ``new`` (and the motors of the other joints) drive their joints.
@@ -265,7 +283,7 @@ class TorsoWorld(PhysicsWorld):
         (each removal then takes the last) and re-added in the solving order.
         Removing and adding resets no constraint's state.
         """
-        old = frozenset(self.servos_engaged)
+        old = frozenset(self._in_space())
         changed = old ^ new
         if changed:
             first = min(changed)
@@ -279,6 +297,7 @@ class TorsoWorld(PhysicsWorld):
             space.remove(*reversed([c for j in suffix for c in joint(j, old)]))
             space.add(*[c for j in suffix for c in joint(j, new)])
         self._engaged = (self._pymunk_space, new) if new else None
+        self._release_pending = False
 
     # ------------------------------------------------------------------ teleports and geometry
     def set_joint_angles(self, angles: npt.ArrayLike) -> None:

@@ -373,7 +373,7 @@ class PhysicsWorld:
     #: Attributes rebuilt from scratch by ``_build`` (pymunk objects, caches).
     _RUNTIME = frozenset(("_pymunk_space", "_bodies", "_roles", "_motors", "_io", "_object_body", "_links", "_control",
                           "_pusher", "_lin_factor", "_ang_factor", "_building_names", "_servos", "_joint_constraints",
-                          "_engaged"))
+                          "_engaged", "_release_pending"))
 
     def __getstate__(self) -> dict[str, Any]:
         # Canonicalise the live world as snapshot() does, so that the original
