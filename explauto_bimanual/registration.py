@@ -10,6 +10,13 @@ configuration and testcase function in them is module-level and picklable, so
 registrations also exist in spawn/forkserver children (which import this
 package when they unpickle anything from it).
 
+``register_all`` also has explauto's ``Experiment.from_settings`` ask an
+environment class whether the settings make sense for it, when the class
+defines ``check_explauto_settings(name, config, context_mode)`` (ours refuse a
+delta configuration that explauto would reset before every command or wrap
+in a second ``ContextEnvironment``; see
+``BimanualTorsoEnvironment.check_explauto_settings``).
+
 Third-party code can register its own entries with :func:`register_environment`,
 :func:`register_sensorimotor_model` and :func:`register_interest_model`; a name
 already registered by *another* class raises :class:`RegistryConflictError`
@@ -27,6 +34,7 @@ __all__ = [
     "INTEREST_MODELS",
     "SENSORIMOTOR_MODELS",
     "RegistryConflictError",
+    "check_settings",
     "register_all",
     "register_environment",
     "register_interest_model",
@@ -169,8 +177,36 @@ def _load(module_path: str, attr: str) -> Any:
     return getattr(importlib.import_module(module_path), attr)
 
 
+def check_settings(settings: Any) -> None:
+    """Run the environment class's ``check_explauto_settings`` on explauto settings (no-op for other classes)."""
+    import explauto.environment
+
+    entry = explauto.environment.environments.get(settings.environment)
+    check = getattr(entry[0], "check_explauto_settings", None) if entry is not None else None
+    if check is not None and settings.environment_config in entry[1]:
+        check(settings.environment_config, entry[1][settings.environment_config], settings.context_mode)
+
+
+def _guard_from_settings() -> None:
+    """Make ``explauto.Experiment.from_settings`` call :func:`check_settings` first (idempotent)."""
+    from explauto.experiment.experiment import Experiment
+
+    original = Experiment.__dict__["from_settings"].__func__
+    if getattr(original, "checks_settings", False):
+        return
+
+    def from_settings(cls: type, settings: Any) -> Any:
+        check_settings(settings)
+        return original(cls, settings)
+
+    from_settings.checks_settings = True  # type: ignore[attr-defined]
+    from_settings.__doc__ = original.__doc__
+    Experiment.from_settings = classmethod(from_settings)
+
+
 def register_all() -> None:
     """Register every entry of this package (idempotent)."""
+    _guard_from_settings()
     for name, (module, cls, confs, tests) in ENVIRONMENTS.items():
         register_environment(name, _load(module, cls), _load(module, confs), _load(module, tests))
     for name, (module, cls, confs) in SENSORIMOTOR_MODELS.items():

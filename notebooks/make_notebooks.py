@@ -214,6 +214,91 @@ same = EventBasedLearning("box", random_state=5, eval_every=0, n_tests=size(30, 
 print("object maps on human events:        %.4f" % np.mean(learned.learner.prediction_errors(same.tests)))
 print("object maps on long-forearm events: %.4f" % np.mean(learned.learner.prediction_errors(other.tests)))''',
     ],
+    "06_explauto_tutorial_motor_vs_goal.ipynb": [
+        "# 6. Explauto's own tutorial on our robot: motor vs goal babbling\n\n"
+        "Explauto's tutorial `comparing_motor_goal_stategies` shows that on its `simple_arm`, goal babbling "
+        "(goals drawn uniformly in the sensory bounds, reached by inverting the learned model) learns the "
+        "inverse model faster than motor babbling. Here is the same protocol, through explauto's API only "
+        "(`make_settings`, `Experiment.from_settings`, the `random` interest model, the `nearest_neighbor` "
+        "model), on `simple_arm` and on our torso's `'default'` configuration (both hands' positions from the "
+        "six joint angles), over several seeds. Our configurations' sensory bounds are what each hand can "
+        "reach (`sensory_bounds='measured'`, see `explauto_bimanual.environments.reach`); with the authors' "
+        "much larger model bounds (`'authors'`) most uniformly drawn goals are out of reach.",
+        SETUP,
+        '''from explauto import Agent, Experiment
+from explauto.environment import environments
+from explauto.experiment import make_settings
+from explauto.interest_model import interest_models
+from explauto.sensorimotor_model import sensorimotor_models
+
+n_iter, n_seeds, n_tests = size(30, 400, 400), size(2, 5, 10), size(5, 50, 50)
+eval_at = sorted({max(1, n_iter // 8), n_iter // 4, n_iter // 2, n_iter})
+CASES = [("simple_arm", "low_dimensional", None), ("bimanual_torso", "default", "measured"),
+         ("bimanual_torso", "default", "authors")]
+
+def experiment(env_name, config, bounds, babbling):
+    """Explauto's Experiment.from_settings; the 'authors' case swaps in that environment with the same agent."""
+    settings = make_settings(env_name, babbling, "random", "nearest_neighbor", environment_config=config)
+    if bounds != "authors":
+        return Experiment.from_settings(settings)
+    env_cls, configs, _ = environments[env_name]
+    env = env_cls(**configs[config], sensory_bounds="authors")
+    im_cls, im_confs = interest_models["random"]
+    sm_cls, sm_confs = sensorimotor_models["nearest_neighbor"]
+    expl, inf = (env.conf.m_dims, env.conf.s_dims) if babbling == "motor" else (env.conf.s_dims, env.conf.m_dims)
+    agent = Agent.from_classes(im_cls, im_confs["default"], expl, sm_cls, sm_confs["default"], inf,
+                               env.conf.m_mins, env.conf.m_maxs, env.conf.s_mins, env.conf.s_maxs)
+    return Experiment(env, agent)
+
+curves = {}
+for env_name, config, bounds in CASES:
+    testcases = environments[env_name][2](config, n_samples=n_tests)   # reachable test goals
+    for babbling in ("motor", "goal"):
+        runs = []
+        for seed in range(n_seeds):
+            np.random.seed(seed)  # explauto's stock models and interest models draw from numpy's global state
+            xp = experiment(env_name, config, bounds, babbling)
+            xp.evaluate_at(eval_at, testcases)
+            xp.run()
+            runs.append([np.mean(e) for e in xp.log.eval_errors])
+        curves[(env_name, bounds, babbling)] = np.array(runs)
+print("done:", len(curves), "curves of", n_seeds, "seeds")''',
+        '''def mean_ci(values):
+    values = np.asarray(values, dtype=float)
+    half = 1.96 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else float("nan")
+    return values.mean(), half
+
+fig, axes = plt.subplots(1, len(CASES), figsize=(4.2 * len(CASES), 3.4), sharey=False)
+print("final mean test error (mean and 95 %% CI over %d seeds), %d iterations:" % (n_seeds, n_iter))
+for ax, (env_name, _config, bounds) in zip(axes, CASES):
+    for babbling, color in (("motor", "tab:blue"), ("goal", "tab:red")):
+        runs = curves[(env_name, bounds, babbling)]
+        m = runs.mean(0)
+        h = 1.96 * runs.std(0, ddof=1) / np.sqrt(len(runs)) if len(runs) > 1 else 0 * m
+        ax.plot(eval_at, m, color=color, label=babbling)
+        ax.fill_between(eval_at, m - h, m + h, color=color, alpha=0.2)
+        mean, half = mean_ci(runs[:, -1])
+        print("  %-14s %-9s %-6s %.3f +- %.3f" % (env_name, bounds or "", babbling, mean, half))
+    ax.set_title("%s%s" % (env_name, "" if bounds is None else " (%s bounds)" % bounds))
+    ax.set_xlabel("iterations")
+    ax.legend()
+axes[0].set_ylabel("mean distance to the test goals")
+plt.tight_layout()
+plt.show()''',
+        "Why the bounds matter: the share of goals drawn uniformly in the sensory bounds that lie within 0.1 "
+        "of an outcome the robot can produce (its reachable test goals stand in for the reachable set).",
+        '''from explauto_bimanual.environments import BimanualTorsoEnvironment
+
+reachable = environments["bimanual_torso"][2]("default", n_samples=size(200, 2000, 2000))
+rng = np.random.default_rng(0)
+for bounds in ("measured", "authors"):
+    env = BimanualTorsoEnvironment(sensory_bounds=bounds)
+    goals = rng.uniform(env.conf.s_mins, env.conf.s_maxs, (size(200, 2000, 2000), env.conf.s_ndims))
+    near = [np.min(np.linalg.norm(reachable[:, :2] - g[:2], axis=1)) < 0.1 and
+            np.min(np.linalg.norm(reachable[:, 2:] - g[2:], axis=1)) < 0.1 for g in goals]
+    print("%-8s bounds: %4.1f %% of uniform goals have both hands within 0.1 of a reachable position"
+          % (bounds, 100 * np.mean(near)))''',
+    ],
 }
 
 

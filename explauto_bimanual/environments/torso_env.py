@@ -17,11 +17,13 @@ runs stock explauto goal babbling on the paper's robot.
 from __future__ import annotations
 
 import functools
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from explauto import Environment
+from explauto.environment import environments
 from explauto.utils.observer import Observable
 from numpy.typing import ArrayLike
 
@@ -36,6 +38,7 @@ from explauto_bimanual._validation import (
     set_rng_state,
 )
 
+from .reach import AUTHORS_DS, AUTHORS_X, AUTHORS_Y, SENSORY_BOUNDS, pusher_bounds, torso_bounds
 from .robots import BimanualTorso, ControlConfig, MobilePusher
 from .sensing import SensorConfig
 from .specs import BODIES, OBJECTS
@@ -56,10 +59,10 @@ __all__ = [
 ]
 
 #: Bounds of SIP positions (the original's figure limits x_lim, y_lim).
-X_LIM = (-4.0, 4.0)
-Y_LIM = (-1.5, 5.5)
+X_LIM = AUTHORS_X
+Y_LIM = AUTHORS_Y
 #: Bounds of the displacement of a SIP during one delta command.
-DS_LIM = 1.0
+DS_LIM = AUTHORS_DS
 #: Bounds of delta motor commands.
 DM_LIM = 1.0
 MODES = ("absolute", "delta")
@@ -82,6 +85,56 @@ class _RobotEnvironment(Environment):
     current_sensori_position: np.ndarray
     _rng: np.random.Generator
     _initial_state: RobotState
+
+    @property
+    def current_context(self) -> list[float]:
+        """The object's position ``[x, y]`` (explauto's environment context, ``mcs`` mode); empty without object."""
+        pose = self.robot.world.object_pose()
+        return [] if pose is None else [float(pose[0]), float(pose[1])]
+
+    @classmethod
+    def check_explauto_settings(cls, name: str, config: Mapping[str, Any],
+                                context_mode: Mapping[str, Any] | None) -> None:
+        """Refuse explauto settings under which configuration ``name``'s commands would not mean what they say.
+
+        Explauto's ``Experiment.from_settings`` calls this (see
+        :mod:`explauto_bimanual.registration`). A delta configuration already
+        is explauto's ``mdmsds`` convention, ``(m, dm) -> (s, ds)``:
+
+        - explauto's ``context_mode`` would wrap it in a second
+          ``ContextEnvironment``, which sends absolute commands of half the
+          length;
+        - without ``context_mode``, explauto's ``Experiment`` runs every
+          command with ``update(m, reset=True)``: unless the configuration
+          chooses its motor context (``choose_m=True``), every command would
+          start from the rest posture and the context part of every outcome
+          would be the same.
+        """
+        mode = config.get("mode", inspect.signature(cls.__init__).parameters["mode"].default)
+        if mode != "delta":
+            return
+        registered = next((k for k, v in environments.items() if v[0] is cls), cls.__name__)
+        absolute = [k for k, v in environments[registered][1].items() if v.get("mode", mode) == "absolute"] \
+            if registered in environments else []
+        choosing = [k for k, v in environments[registered][1].items() if v.get("mode", mode) == "delta"
+                    and v.get("choose_m")] if registered in environments else []
+        if context_mode is not None:
+            raise ValueError(
+                "The environment configuration %r of %r is a delta configuration, (m, dm) -> (s, ds) already; "
+                "explauto's context_mode would wrap it in a second ContextEnvironment. Use an absolute "
+                "configuration (%s) with context_mode (explauto adds the deltas), or, without context_mode, a "
+                "delta configuration that chooses its motor context (%s)." % (
+                    name, registered, ", ".join(map(repr, absolute)) or "mode='absolute'",
+                    ", ".join(map(repr, choosing)) or "choose_m=True"))
+        if not config.get("choose_m", False):
+            raise ValueError(
+                "The environment configuration %r of %r is a delta configuration whose commands start from the "
+                "current state, but explauto's Experiment resets the environment before every command "
+                "(update(m, reset=True)): every command would start from the rest posture and the context part "
+                "of every outcome would be the same. Use %s (each command first moves to its motor context m), "
+                "an absolute configuration (%s) with context_mode=dict(mode='mdmsds', ...), or this package's "
+                "ContextGoalBabbling." % (name, registered, " or ".join(map(repr, choosing)) or "choose_m=True",
+                                          ", ".join(map(repr, absolute)) or "mode='absolute'"))
 
     def reset(self) -> None:
         """Restore the initial state exactly (rest posture, object at its initial pose)."""
@@ -179,14 +232,20 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
         commands raise ``ValueError``/``TypeError`` and leave the world unchanged.
 
     Sensory space s
-        Positions of the selected SIPs (``sips``), x in [-4, 4], y in
-        [-1.5, 5.5] each. In delta mode ``(s, ds)``: the positions before the
-        command and their displacement during it, ds in [-1, 1].
+        Positions of the selected SIPs (``sips``). In delta mode ``(s, ds)``:
+        the positions before the command and their displacement during it.
+        The bounds (``sensory_bounds``) are by default what each SIP can
+        reach (``'measured'``: e.g. the left hand x in [-2.21, 1.44], y in
+        [-1.0, 1.87]; see :mod:`.reach` for how they are measured), or the
+        authors' model bounds (``'authors'``: x in [-4, 4], y in [-1.5, 5.5],
+        ds in [-1, 1]), which this package's experiments use.
 
     Context
         Delta mode keeps its state between updates when ``update(..,
         reset=False)`` is used (``current_motor_position``,
         ``current_sensori_position``, as explauto's ``ContextEnvironment``).
+        ``current_context`` is the environment context of explauto's ``mcs``
+        context mode: the object's position ``[x, y]`` (empty without object).
 
     Events
         Every command is sensed step by step; :meth:`observe` returns the SIP
@@ -211,6 +270,7 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
         world_kwargs, sensor_kwargs, control_kwargs : dict, optional --
         passed to :class:`~.physics.TorsoWorld`, :class:`~.sensing.SensorConfig`
         and :class:`~.robots.ControlConfig`.
+        sensory_bounds : {'measured', 'authors'} -- the default ``s_mins``/``s_maxs`` (see Sensory space).
 
     Version history
         v0: first release.
@@ -226,8 +286,10 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
                  object_pose: ArrayLike = (0.0, 1.3, 0.0), body: str | Sequence[float] = "human",
                  choose_m: bool = False, random_state: RandomStateLike = None,
                  world_kwargs: Mapping[str, Any] | None = None, sensor_kwargs: Mapping[str, Any] | None = None,
-                 control_kwargs: Mapping[str, Any] | None = None) -> None:
+                 control_kwargs: Mapping[str, Any] | None = None,
+                 sensory_bounds: Literal["measured", "authors"] = "measured") -> None:
         owner = "BimanualTorsoEnvironment"
+        self.sensory_bounds = check_choice(sensory_bounds, "sensory_bounds", SENSORY_BOUNDS, owner=owner)
         self.mode = check_choice(mode, "mode", MODES, owner=owner)
         self.arm = check_choice(arm, "arm", ARMS, owner=owner)
         self.obj = check_choice(obj, "obj", OBJECTS + ("none",), owner=owner)
@@ -254,17 +316,16 @@ class BimanualTorsoEnvironment(_RobotEnvironment):
             raise ValueError("The 'sips' parameter of %s must name at least one SIP." % owner)
         self._joints = robot._joints_for(None if self.arm == "both" else self.arm, owner)
         jlo, jhi = _rounded_joint_limits(robot, self._joints)
-        n_s = 2 * len(self.sips)
-        pos_lo = np.tile([X_LIM[0], Y_LIM[0]], len(self.sips))
-        pos_hi = np.tile([X_LIM[1], Y_LIM[1]], len(self.sips))
+        lo, hi, ds = torso_bounds(robot, self.sips, self.sensory_bounds)
+        pos_lo, pos_hi, ds = lo.ravel(), hi.ravel(), np.repeat(ds, 2)
         if self.mode == "absolute":
             d_m_lo, d_m_hi, d_s_lo, d_s_hi = jlo, jhi, pos_lo, pos_hi
         else:
             n_j = len(self._joints)
             d_m_lo = np.concatenate([jlo, -DM_LIM * np.ones(n_j)])
             d_m_hi = np.concatenate([jhi, DM_LIM * np.ones(n_j)])
-            d_s_lo = np.concatenate([pos_lo, -DS_LIM * np.ones(n_s)])
-            d_s_hi = np.concatenate([pos_hi, DS_LIM * np.ones(n_s)])
+            d_s_lo = np.concatenate([pos_lo, -ds])
+            d_s_hi = np.concatenate([pos_hi, ds])
         bounds = []
         for name, value, default in (("m_mins", m_mins, d_m_lo), ("m_maxs", m_maxs, d_m_hi),
                                      ("s_mins", s_mins, d_s_lo), ("s_maxs", s_maxs, d_s_hi)):
@@ -379,7 +440,9 @@ class MobilePusherEnvironment(_RobotEnvironment):
 
     Sensory space s
         Positions of the SIPs (pusher, object centre, object marker); in delta
-        mode followed by their displacement during the command (in [-1, 1]).
+        mode followed by their displacement during the command. Bounds as
+        :class:`BimanualTorsoEnvironment`'s ``sensory_bounds`` (measured: the
+        arena, and how far the pusher moves in one command).
 
     Arguments
         mode, obj, object_pose, choose_m, random_state, m_mins..s_maxs as for
@@ -399,8 +462,10 @@ class MobilePusherEnvironment(_RobotEnvironment):
                  obj: Literal["none", "box", "circle", "triangle"] = "box",
                  object_pose: ArrayLike = (0.0, 1.3, 0.0), choose_m: bool = False,
                  random_state: RandomStateLike = None, pusher_kwargs: Mapping[str, Any] | None = None,
-                 sensor_kwargs: Mapping[str, Any] | None = None) -> None:
+                 sensor_kwargs: Mapping[str, Any] | None = None,
+                 sensory_bounds: Literal["measured", "authors"] = "measured") -> None:
         owner = "MobilePusherEnvironment"
+        self.sensory_bounds = check_choice(sensory_bounds, "sensory_bounds", SENSORY_BOUNDS, owner=owner)
         self.mode = check_choice(mode, "mode", MODES, owner=owner)
         self.obj = check_choice(obj, "obj", OBJECTS + ("none",), owner=owner)
         self.choose_m = bool(choose_m)
@@ -414,14 +479,13 @@ class MobilePusherEnvironment(_RobotEnvironment):
         n_sips = self.robot.sensor.n_sips
         self.sips = tuple(range(n_sips))
         p_lo, p_hi = np.array([-2.8, -0.6]), np.array([2.8, 4.6])
-        pos_lo = np.tile([X_LIM[0], Y_LIM[0]], n_sips)
-        pos_hi = np.tile([X_LIM[1], Y_LIM[1]], n_sips)
+        lo, hi, ds = pusher_bounds(self.robot, n_sips, self.sensory_bounds)
+        pos_lo, pos_hi, ds = lo.ravel(), hi.ravel(), np.repeat(ds, 2)
         if self.mode == "absolute":
             d = (p_lo, p_hi, pos_lo, pos_hi)
         else:
             d = (np.concatenate([p_lo, -np.ones(2)]), np.concatenate([p_hi, np.ones(2)]),
-                 np.concatenate([pos_lo, -DS_LIM * np.ones(2 * n_sips)]),
-                 np.concatenate([pos_hi, DS_LIM * np.ones(2 * n_sips)]))
+                 np.concatenate([pos_lo, -ds]), np.concatenate([pos_hi, ds]))
         bounds = []
         for name, value, default in zip(("m_mins", "m_maxs", "s_mins", "s_maxs"), (m_mins, m_maxs, s_mins, s_maxs), d):
             bounds.append(default if value is None else check_array(value, name, shape=(len(default),), owner=owner))
@@ -459,6 +523,7 @@ PUSHER_CONFIGURATIONS = {
     "circle": _config(mode="delta", obj="circle"),
     "triangle": _config(mode="delta", obj="triangle"),
     "absolute": _config(mode="absolute", obj="box"),
+    "delta_choose_m": _config(mode="delta", obj="box", choose_m=True),
 }
 
 

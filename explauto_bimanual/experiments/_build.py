@@ -36,6 +36,8 @@ def _lookup(registry, kind, name, config):
 def build_environment(name: str, config: str, seed: int | None = None, **overrides: Any) -> Any:
     """The registered explauto environment ``name`` in configuration ``config`` (``overrides`` replace its entries)."""
     cls, kwargs = _lookup(environments, "environment", name, config)
+    if _accepts(cls, "sensory_bounds"):
+        kwargs["sensory_bounds"] = "authors"  # the paper's models learn in the authors' bounds (docs/fidelity.md)
     kwargs.update(overrides)
     if seed is not None and _accepts(cls, "random_state"):
         kwargs["random_state"] = seed

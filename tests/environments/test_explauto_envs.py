@@ -43,7 +43,9 @@ def test_default_shapes_and_bounds():
     assert (env.conf.m_ndims, env.conf.s_ndims) == (6, 4)
     np.testing.assert_allclose(env.conf.m_mins, [-1.26, -2.73, -2.73, -1.26, 0.0, -0.63])
     np.testing.assert_allclose(env.conf.m_maxs, [1.26, 0.0, 0.63, 1.26, 2.73, 2.73])
-    np.testing.assert_allclose(env.conf.s_mins, [-4, -1.5, -4, -1.5])
+    np.testing.assert_allclose(env.conf.s_mins, [-2.21, -1.0, -1.44, -1.0], atol=0.005)  # what the hands reach
+    authors = BimanualTorsoEnvironment(sensory_bounds="authors")
+    np.testing.assert_allclose(authors.conf.s_mins, [-4, -1.5, -4, -1.5])
     d = Environment.from_configuration("bimanual_torso", "delta")
     assert (d.conf.m_ndims, d.conf.s_ndims) == (12, 8)
     left = Environment.from_configuration("bimanual_torso", "left_arm")
@@ -105,7 +107,7 @@ def test_stock_mdmsds_context_mode_on_the_torso():
 
 def test_experiment_pool_with_processes(fork_with_blas_threads_only):
     pool = ExperimentPool.from_settings_product(
-        environments=[("bimanual_torso", "left_arm"), ("mobile_pusher", "default")], babblings=["motor"],
+        environments=[("bimanual_torso", "left_arm"), ("mobile_pusher", "delta_choose_m")], babblings=["motor"],
         interest_models=[("random", "default")], sensorimotor_models=[("nearest_neighbor", "default")],
         evaluate_at=[3, 9])
     logs = pool.run(processes=2)

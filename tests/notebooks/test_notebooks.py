@@ -12,7 +12,8 @@ NOTEBOOKS = sorted(glob.glob(os.path.join(ROOT, "notebooks", "*.ipynb")))
 def test_there_is_one_notebook_per_part_of_the_paper():
     names = [os.path.basename(p) for p in NOTEBOOKS]
     assert names == ["01_delta_maps.ipynb", "02_event_based_learning.ipynb", "03_affordance_gradients.ipynb",
-                     "04_bimanual_peg_in_hole.ipynb", "05_body_change.ipynb"]
+                     "04_bimanual_peg_in_hole.ipynb", "05_body_change.ipynb",
+                     "06_explauto_tutorial_motor_vs_goal.ipynb"]
 
 
 def test_notebooks_are_generated_from_make_notebooks(tmp_path):
