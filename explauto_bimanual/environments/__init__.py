@@ -3,12 +3,14 @@
 Layers, each importing only the ones before it:
 
 * physics: :mod:`.specs` (arms, objects, arena; plain data), :mod:`.state` (``WorldState``),
-  :mod:`.contacts` (``ContactBlock``; numpy only), :mod:`.body_io` and :mod:`.batch_io` (reading and
-  writing bodies around each pymunk step), :mod:`.world` (``PhysicsWorld``: space, object, damping,
+  :mod:`.contacts` (``ContactBlock``; numpy only), :mod:`.body_io`, :mod:`.batch_io` and
+  :mod:`.chipmunk_io` (reading and writing bodies around each pymunk step; the last is the one module
+  with pymunk's private names), :mod:`.world` (``PhysicsWorld``: space, object, damping,
   snapshots, the step loop), :mod:`.torso_world` (``TorsoWorld``), :mod:`.pusher_world` (``PusherWorld``);
 * :mod:`.sensing` -- SIPs, velocities, haptics, events (no pymunk);
 * robots: :mod:`.robot` (what every robot shares), :mod:`.torso_robot` (``BimanualTorso``),
   :mod:`.pusher_robot` (``MobilePusher``), gathered in :mod:`.robots`;
+* :mod:`.reach` -- the environments' sensory bounds: what each SIP can reach;
 * :mod:`.torso_env` -- the Explauto ``Environment`` subclasses registered as
   ``'bimanual_torso'`` and ``'mobile_pusher'``;
 * :mod:`.checks` -- ``check_environment``;

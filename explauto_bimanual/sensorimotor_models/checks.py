@@ -23,6 +23,8 @@ import numpy as np
 from explauto.exceptions import ExplautoBootstrapError
 from explauto.utils.config import Configuration
 
+from explauto_bimanual._validation import numpy_global_state_restored
+
 __all__ = ["CHECKS", "check_sensorimotor_model", "synthetic_data"]
 
 #: A callable returning a fresh, empty sensorimotor model (any explauto ``SensorimotorModel``).
@@ -49,6 +51,7 @@ def _fed(factory: Factory, conf: Configuration, n: int, seed: int = 0,
     return model, m, s
 
 
+@numpy_global_state_restored()
 def check_bootstrap(factory: Factory) -> None:
     """Before the first tuple, ``infer`` raises explauto's ``ExplautoBootstrapError``."""
     model = factory()
@@ -61,6 +64,7 @@ def check_bootstrap(factory: Factory) -> None:
         raise AssertionError("infer on an empty model must raise ExplautoBootstrapError")
 
 
+@numpy_global_state_restored()
 def check_shapes(factory: Factory) -> None:
     """Forward predictions have ``s_ndims`` values, inverse predictions ``m_ndims``."""
     conf = factory().conf
@@ -72,6 +76,7 @@ def check_shapes(factory: Factory) -> None:
     assert np.all(np.isfinite(f)) and np.all(np.isfinite(i)), "predictions must be finite"
 
 
+@numpy_global_state_restored()
 def check_exact_on_stored_points(factory: Factory) -> None:
     """With k = 1 and no exploration noise, querying a stored input returns its stored output."""
     conf = factory().conf
@@ -84,6 +89,7 @@ def check_exact_on_stored_points(factory: Factory) -> None:
                                    err_msg="inverse prediction of stored point %d is not its stored input" % j)
 
 
+@numpy_global_state_restored()
 def check_inverse_within_bounds(factory: Factory) -> None:
     """Inverse predictions (with exploration noise) stay inside the motor bounds."""
     conf = factory().conf
@@ -97,6 +103,7 @@ def check_inverse_within_bounds(factory: Factory) -> None:
             "inverse prediction %s outside the motor bounds" % (out,)
 
 
+@numpy_global_state_restored()
 def check_seeded_determinism(factory: Factory) -> None:
     """Two models built and fed identically (same seeds) give identical outputs, noise included."""
     conf = factory().conf

@@ -44,3 +44,15 @@ def test_checks_catch_a_broken_model():
 
     with pytest.raises(AssertionError):
         check_sensorimotor_model(lambda: Broken(c))
+
+
+def test_checks_leave_numpy_global_generator_as_it_was():
+    """The checks seed numpy's global generator (explauto's models draw from it) and put it back afterwards."""
+    import numpy as np
+
+    c = CONFS["3m2s"]
+    np.random.seed(123)
+    expected = np.random.random(3)
+    np.random.seed(123)
+    check_sensorimotor_model(lambda: SensorimotorModel.from_configuration(c, "nearest_neighbor"))
+    np.testing.assert_array_equal(np.random.random(3), expected)
