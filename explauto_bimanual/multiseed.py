@@ -1,0 +1,203 @@
+"""The study over several seeds: one study per seed, in parallel, then means with 95 % confidence intervals.
+
+``explauto-bimanual study --seeds 0-4 --out DIR`` runs
+:func:`~explauto_bimanual.study.run_study` for each seed into ``DIR/seed_N``
+through :mod:`joblib` (processes on this machine, ``n_jobs``; with
+``scheduler='tcp://host:8786'`` on a Dask cluster, as :mod:`.sweep`). Each
+seed's study resumes on its own (``resume=True`` continues the seeds that were
+interrupted and skips the finished ones). Then :func:`summarize` reads every
+seed's ``metrics.json`` and writes
+
+``DIR/summary.json``
+    ``{"scale": ..., "seeds": [...], "metrics": {name: {"mean": x, "ci95": [lo, hi],
+    "per_seed": [...], "paper": y or [lo, hi] or null, "protocol": "ours" | "authors"}}}``;
+    ``name`` is a dotted path such as ``peg_in_hole.box.bimanual.success`` (see
+    :data:`METRICS` for every name and what it reads); ``ci95`` is the mean
+    plus and minus Student's t quantile (0.975, n - 1) times the standard error
+    over seeds (null for one seed); ``per_seed`` follows ``seeds``; ``paper``
+    is the paper's number where it gives one; ``protocol`` says whether the
+    number is measured by the authors' protocol or by this package's.
+``DIR/summary.md``
+    the same as a table.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from explauto_bimanual._io import atomic_write_text, load_json
+
+__all__ = ["METRICS", "ci95", "metric_names", "run_seeds", "summarize"]
+
+Metrics = dict[str, Any]
+
+
+def _path(*keys: str) -> Callable[[Metrics], Any]:
+    def read(m: Metrics) -> Any:
+        for k in keys:
+            m = m[k]
+        return m
+    return read
+
+
+def _first(*keys: str) -> Callable[[Metrics], Any]:
+    return lambda m: _path(*keys)(m)[0]
+
+
+def _last(*keys: str) -> Callable[[Metrics], Any]:
+    return lambda m: _path(*keys)(m)[-1]
+
+
+def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
+    """name -> (reader of a seed's metrics.json, the paper's number, protocol)."""
+    out: dict[str, tuple[Callable[[Metrics], Any], Any, str]] = {
+        "delta_map.tuples": (_path("delta_maps", "tuples"), 2501, "ours"),
+        "fig4d.error.first": (_first("absolute_map", "mean"), 0.7, "ours"),
+        "fig4d.error.final": (_last("absolute_map", "mean"), 0.15, "ours"),
+        "fig4e.error.first": (_first("delta_maps", "absolute"), 1.37, "ours"),
+        "fig4e.error.final": (_last("delta_maps", "absolute"), 1.05, "ours"),
+        "transfer.motor.human_map_on_long_forearm": (
+            _path("transfer", "motor", "human_map_on_long_forearm"), None, "ours"),
+        "transfer.motor.relearned_on_long_forearm": (
+            _path("transfer", "motor", "relearned_on_long_forearm"), None, "ours"),
+        "transfer.sensory.human_maps_on_long_forearm_events": (
+            _path("transfer", "sensory", "human_maps_on_long_forearm_events"), None, "ours"),
+        "transfer.ag_agreement_long_forearm": (_path("transfer", "ag_agreement_long_forearm"), None, "ours"),
+        "seconds.total": (_path("total_seconds_this_run"), None, "ours"),
+    }
+    paper_tuples = {"f_6_0": 8553, "f_6_1": 1146, "f_6_2": 567, "f_6_3": 7404}
+    for obj in ("box", "circle", "triangle"):
+        for j in range(4):
+            f = "f_6_%d" % j
+            out["object_map.%s.tuples.%s" % (obj, f)] = (
+                _path("events", obj, "sizes", f), paper_tuples[f] if obj == "box" else None, "ours")
+        out["object_map.%s.heldout_error.final" % obj] = (_path("events", obj, "heldout_final"), None, "ours")
+        out["bimanual.%s.tuples" % obj] = (_path("bimanual", obj, "tuples"), 5720 if obj == "box" else None, "ours")
+        out["fig7.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), 1.15, "ours")
+        out["fig7.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), [0.6, 0.7], "ours")
+        for how in ("bimanual", "single_arm"):
+            out["peg_in_hole.%s.%s.success" % (obj, how)] = (
+                _path("tasks", obj, "peg_in_hole", how, "success_rate"), None, "ours")
+            out["pull_toward.%s.%s.position_error" % (obj, how)] = (
+                _path("tasks", obj, "pull_toward", how, "position_error"), None, "ours")
+        for who in ("hand_left", "hand_right", "pusher"):
+            out["affordances.%s.%s.agreement" % (obj, who)] = (
+                _path("affordances", "validation", obj, who), None, "ours")
+    return out
+
+
+#: Every metric of ``summary.json``: name -> (reader of one seed's metrics.json, paper's number, protocol).
+METRICS = _metrics()
+
+
+def metric_names() -> list[str]:
+    return sorted(METRICS)
+
+
+def ci95(values: Sequence[float]) -> tuple[float, list[float] | None]:
+    """Mean and 95 % confidence interval (Student's t over the values; None for fewer than two)."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if not len(v):
+        return float("nan"), None
+    mean = float(np.mean(v))
+    if len(v) < 2:
+        return mean, None
+    from scipy.stats import t
+
+    half = float(t.ppf(0.975, len(v) - 1) * np.std(v, ddof=1) / math.sqrt(len(v)))
+    return mean, [mean - half, mean + half]
+
+
+def _read(reader: Callable[[Metrics], Any], metrics: Metrics) -> float | None:
+    try:
+        value = reader(metrics)
+    except (KeyError, IndexError, TypeError):
+        return None  # (a stage or object this seed's study did not run)
+    if isinstance(value, bool):
+        return float(value)
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def summarize(out: str | os.PathLike, seeds: Sequence[int]) -> dict[str, Any]:
+    """Write ``summary.json`` and ``summary.md`` from the finished seeds' studies; returns the summary."""
+    out = os.fspath(out)
+    per_seed = [load_json(os.path.join(out, "seed_%d" % s, "metrics.json"), what="a seed's metrics.json")
+                for s in seeds]
+    scales = {m.get("scale") for m in per_seed}
+    metrics = {}
+    for name in metric_names():
+        reader, paper, protocol = METRICS[name]
+        values = [_read(reader, m) for m in per_seed]
+        if all(v is None for v in values):
+            continue
+        mean, interval = ci95([v for v in values if v is not None])
+        metrics[name] = {"mean": mean, "ci95": interval, "per_seed": values, "paper": paper, "protocol": protocol}
+    summary = {"scale": scales.pop() if len(scales) == 1 else sorted(map(str, scales)), "seeds": list(seeds),
+               "metrics": metrics}
+    atomic_write_text(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
+    atomic_write_text(os.path.join(out, "summary.md"), summary_table(summary))
+    return summary
+
+
+def _fmt(x: Any) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, list):
+        return "%s–%s" % (_fmt(x[0]), _fmt(x[1]))
+    return "%.0f" % x if abs(x) >= 100 else "%.3g" % x
+
+
+def summary_table(summary: dict[str, Any]) -> str:
+    """``summary.md``: every metric's mean, 95 % CI, per-seed values and the paper's number."""
+    lines = ["# Study over seeds %s (scale %s)" % (", ".join(map(str, summary["seeds"])), summary["scale"]), "",
+             "Mean over seeds with its 95 % confidence interval (Student's t); protocol: whose evaluation the "
+             "number follows.", "",
+             "| metric | mean | 95 % CI | per seed | paper | protocol |", "|---|---|---|---|---|---|"]
+    for name, m in summary["metrics"].items():
+        ci = "–" if m["ci95"] is None else "[%s, %s]" % (_fmt(m["ci95"][0]), _fmt(m["ci95"][1]))
+        seeds = ", ".join(_fmt(v) for v in m["per_seed"])
+        lines.append("| %s | %s | %s | %s | %s | %s |" % (name, _fmt(m["mean"]), ci, seeds, _fmt(m["paper"]),
+                                                         m["protocol"]))
+    return "\n".join(lines) + "\n"
+
+
+def _one_seed(out: str, scale: str, seed: int, resume: bool, force: bool, objects: Sequence[str]) -> str:
+    from explauto_bimanual.study import run_study
+
+    return run_study(os.path.join(out, "seed_%d" % seed), scale, seed, resume=resume, force=force, progress=False,
+                     objects=objects)
+
+
+def run_seeds(out: str | os.PathLike, scale: str = "quick", seeds: Sequence[int] = (0, 1, 2, 3, 4),
+              n_jobs: int | None = None, resume: bool = False, force: bool = False,
+              objects: Sequence[str] = ("box", "circle", "triangle"), scheduler: str | None = None) -> str:
+    """Run the study for every seed (in parallel) and summarize them; returns the path of ``summary.md``.
+
+    With ``resume``, every seed's study continues where it stopped (a
+    finished one only rewrites its report); ``force`` starts them again.
+    """
+    import joblib
+
+    out = os.fspath(out)
+    os.makedirs(out, exist_ok=True)
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError("The 'seeds' parameter of run_seeds must be distinct seeds. Got %r instead." % (seeds,))
+    jobs = n_jobs if n_jobs is not None else min(len(seeds), os.cpu_count() or 1)
+    calls = [joblib.delayed(_one_seed)(out, scale, s, resume, force, tuple(objects)) for s in seeds]
+    if scheduler is not None:
+        from explauto_bimanual.sweep import _connect
+
+        client = _connect(scheduler, 10.0)
+        with joblib.parallel_backend("dask", client=client):
+            joblib.Parallel(n_jobs=-1)(calls)
+    else:
+        joblib.Parallel(n_jobs=jobs, backend="loky")(calls)
+    summarize(out, seeds)
+    return os.path.join(out, "summary.md")

@@ -1,0 +1,77 @@
+"""The study over seeds: the summary's shape, its confidence intervals, and per-seed resume."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from explauto_bimanual import multiseed
+from explauto_bimanual.multiseed import ci95, run_seeds, summarize
+
+
+def test_ci95_is_students_t_over_the_seeds():
+    values = [0.2, 0.35, 0.3, 0.5, 0.4]
+    mean, (lo, hi) = ci95(values)
+    half = stats.t.ppf(0.975, 4) * np.std(values, ddof=1) / np.sqrt(5)
+    assert mean == pytest.approx(0.35) and lo == pytest.approx(0.35 - half) and hi == pytest.approx(0.35 + half)
+    assert ci95([0.3]) == (0.3, None)
+    assert ci95([0.1, float("nan"), 0.3])[0] == pytest.approx(0.2)  # a missing value does not count
+
+
+def _seed_folder(root, seed, success, f61):
+    d = os.path.join(root, "seed_%d" % seed)
+    os.makedirs(d)
+    metrics = {"scale": "tiny", "seed": seed,
+               "tasks": {"box": {"peg_in_hole": {"bimanual": {"success_rate": success}}}},
+               "events": {"box": {"sizes": {"f_6_1": f61}}},
+               "absolute_map": {"mean": [2.0, 1.0, 0.5]}}
+    with open(os.path.join(d, "metrics.json"), "w") as f:
+        json.dump(metrics, f)
+
+
+def test_summary_shape(tmp_path):
+    for seed, success, f61 in ((0, 0.2, 100), (3, 0.4, 140)):
+        _seed_folder(str(tmp_path), seed, success, f61)
+    summary = summarize(tmp_path, [0, 3])
+    assert summary == json.loads((tmp_path / "summary.json").read_text())
+    assert summary["seeds"] == [0, 3] and summary["scale"] == "tiny"
+    m = summary["metrics"]
+    assert set(m) == {"peg_in_hole.box.bimanual.success", "object_map.box.tuples.f_6_1", "fig4d.error.first",
+                      "fig4d.error.final"}  # only what the seeds' studies measured
+    peg = m["peg_in_hole.box.bimanual.success"]
+    assert set(peg) == {"mean", "ci95", "per_seed", "paper", "protocol"}
+    assert peg["per_seed"] == [0.2, 0.4] and peg["mean"] == pytest.approx(0.3)
+    half = stats.t.ppf(0.975, 1) * np.std([0.2, 0.4], ddof=1) / np.sqrt(2)
+    assert peg["ci95"] == pytest.approx([0.3 - half, 0.3 + half])
+    assert m["object_map.box.tuples.f_6_1"]["paper"] == 1146 and m["fig4d.error.final"]["per_seed"] == [0.5, 0.5]
+    assert all(v["protocol"] in ("ours", "authors") for v in m.values())
+    table = (tmp_path / "summary.md").read_text()
+    assert "| peg_in_hole.box.bimanual.success | 0.3 |" in table
+
+
+def test_every_metric_name_is_dotted_and_documented():
+    for name in multiseed.metric_names():
+        assert name.count(".") >= 1 and " " not in name and name == name.lower()
+        reader, paper, protocol = multiseed.METRICS[name]
+        assert callable(reader) and protocol in ("ours", "authors")
+
+
+def test_seeds_run_and_resume_independently(tmp_path):
+    run_seeds(tmp_path, "tiny", seeds=[0, 1], n_jobs=1, objects=("box",))
+    first = json.loads((tmp_path / "summary.json").read_text())
+    assert first["seeds"] == [0, 1] and len(first["metrics"]) > 10
+    assert all(len(v["per_seed"]) == 2 for v in first["metrics"].values())
+    # seed 1 loses a stage (as if killed during it); seed 0 is finished and must not run again
+    os.remove(tmp_path / "seed_1" / "stages" / "tasks" / "done.json")
+    done_0 = (tmp_path / "seed_0" / "stages" / "tasks" / "done.json").stat().st_mtime_ns
+    run_seeds(tmp_path, "tiny", seeds=[0, 1], n_jobs=1, objects=("box",), resume=True)
+    assert (tmp_path / "seed_1" / "stages" / "tasks" / "done.json").exists()
+    assert (tmp_path / "seed_0" / "stages" / "tasks" / "done.json").stat().st_mtime_ns == done_0
+    again = json.loads((tmp_path / "summary.json").read_text())
+    for name, value in first["metrics"].items():
+        if not name.startswith("seconds"):
+            assert again["metrics"][name]["per_seed"] == value["per_seed"], name
+    with pytest.raises(ValueError, match="'seeds'"):
+        run_seeds(tmp_path, "tiny", seeds=[1, 1])
