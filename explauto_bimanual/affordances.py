@@ -88,16 +88,16 @@ class AffordanceGradient:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in dataclasses.asdict(self).items()}
 
 
-def _directions(n):
+def _directions(n: int) -> np.ndarray:
     n = check_int(n, "n_directions", low=1, high=10**5, owner="affordance_gradient")
     return 2 * np.pi * np.arange(n) / n
 
 
-def _unit(a):
+def _unit(a: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(a), np.sin(a)], axis=1)
 
 
-def _default_speed(sensory_map):
+def _default_speed(sensory_map: SensoryMap) -> float:
     """Median actuator speed among the map's tuples (queries stay within the data)."""
     t = sensory_map.tuples()
     v = t["actuator_vel"].reshape(len(t["actuator_vel"]), -1, 2)
@@ -106,7 +106,7 @@ def _default_speed(sensory_map):
     return float(np.median(np.linalg.norm(v, axis=2)))
 
 
-def _object_pose(object_pose):
+def _object_pose(object_pose: ArrayLike) -> np.ndarray:
     pose = check_array(object_pose, "object_pose", owner="affordance_gradient")
     if pose.shape == (2,):
         pose = np.r_[pose, 0.0]
@@ -160,7 +160,8 @@ def affordance_gradient(sensory_map: SensoryMap, object_pose: ArrayLike, *, radi
                               label or "AG_%d,%d" % (sensory_map.targets[0], sensory_map.actuators[0]))
 
 
-def _target_positions(sensory_map, pose, marker=None, marker_rotates=True):
+def _target_positions(sensory_map: SensoryMap, pose: np.ndarray, marker: Any = None, marker_rotates: bool = True
+                      ) -> np.ndarray:
     """Target SIP positions for a map: the object centre, and for two-point maps the marker."""
     n = len(sensory_map.targets)
     if n == 1:
@@ -173,7 +174,7 @@ def _target_positions(sensory_map, pose, marker=None, marker_rotates=True):
     return np.concatenate([pose[:2], pose[:2] + m])
 
 
-def _rotation(targets, v_centre, v_marker):
+def _rotation(targets: np.ndarray, v_centre: np.ndarray, v_marker: np.ndarray) -> np.ndarray:
     """Angular velocity from two points of a rigid body: (r x (v_marker - v_centre)) / |r|^2."""
     r = targets[1] - targets[0]
     dv = v_marker - v_centre
@@ -370,7 +371,7 @@ def predict_probes(sensory_map: SensoryMap, probe: AffordanceGradient, normalize
                               label="predicted " + probe.label)
 
 
-def _object_extent(spec):
+def _object_extent(spec: ObjectSpec) -> float:
     if spec.kind == "circle":
         return spec.size
     if spec.kind == "box":
@@ -378,7 +379,8 @@ def _object_extent(spec):
     return spec.size / 2 * np.sqrt(2)
 
 
-def _measured(robot, target, source, pose0):
+def _measured(robot: Any, target: int, source: int, pose0: np.ndarray
+              ) -> tuple[np.ndarray, float, tuple[np.ndarray, np.ndarray] | None]:
     """(object velocity at its movement onset, rotation, (actuator position, velocity) at that onset or None)."""
     traj = robot.last_trajectory
     if traj is None:

@@ -26,7 +26,8 @@ import os
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, NoReturn
 
 __all__ = ["build_parser", "main"]
 
@@ -38,7 +39,7 @@ class _UserError(Exception):
 
 
 @contextlib.contextmanager
-def _validating():
+def _validating() -> Iterator[None]:
     """ValueError/TypeError raised inside are the library's validation of the user's input."""
     try:
         yield
@@ -46,11 +47,11 @@ def _validating():
         raise _UserError(str(exc)) from None
 
 
-def _progress(args):
+def _progress(args: argparse.Namespace) -> bool | None:
     return False if args.no_progress else None
 
 
-def _cmd_study(args):
+def _cmd_study(args: argparse.Namespace) -> int:
     from explauto_bimanual.study import Study
 
     with _validating():  # construction validates the arguments and the folder
@@ -62,7 +63,7 @@ def _cmd_study(args):
     return 0
 
 
-def _cmd_demo(args):
+def _cmd_demo(args: argparse.Namespace) -> int:
     from explauto_bimanual.study import Study
 
     with _validating():
@@ -74,8 +75,8 @@ def _cmd_demo(args):
     return 0
 
 
-def _parse_params(items):
-    params = {}
+def _parse_params(items: Sequence[str] | None) -> dict[str, Any]:
+    params: dict[str, Any] = {}
     for item in items or ():
         if "=" not in item:
             raise ValueError("--param %r: expected KEY=VALUE (VALUE as JSON, e.g. eval_every=20 or "
@@ -92,7 +93,7 @@ def _parse_params(items):
     return params
 
 
-def _cmd_sweep(args):
+def _cmd_sweep(args: argparse.Namespace) -> int:
     from explauto_bimanual.sweep import run_sweep
 
     # every ValueError/TypeError is the user's here: --param values reach the experiments' own
@@ -112,7 +113,7 @@ def _cmd_sweep(args):
     return 0
 
 
-def _cmd_view(args):
+def _cmd_view(args: argparse.Namespace) -> int:
     import numpy as np
 
     from explauto_bimanual.environments import BimanualTorso, MobilePusher
@@ -123,12 +124,13 @@ def _cmd_view(args):
                          "--headless to draw off-screen (with --save PNG to keep the last frame)")
     obj = None if args.object == "none" else args.object
     with _validating():
+        robot: MobilePusher | BimanualTorso
         if args.robot == "pusher":
             robot = MobilePusher(obj=obj or "box")
         else:
             robot = BimanualTorso(obj=obj)
         rng = np.random.default_rng(args.seed)
-        n_dm = 2 if args.robot == "pusher" else robot.n_joints
+        n_dm = 2 if isinstance(robot, MobilePusher) else robot.n_joints
         try:
             viewer = LiveViewer(robot, real_time=None if args.speed <= 0 else args.speed, headless=args.headless)
         except ViewerUnavailableError as exc:
@@ -148,7 +150,7 @@ def _cmd_view(args):
     return 0
 
 
-def _display_available():
+def _display_available() -> bool:
     """Whether SDL can open a real window here (X11 or Wayland on Linux; always on macOS and Windows)."""
     if sys.platform in ("win32", "darwin"):
         return True
@@ -162,8 +164,8 @@ def _display_available():
 MAX_SEED = 2**31 - 1
 
 
-def _int_in(low, high):
-    def parse(text):
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
@@ -174,7 +176,7 @@ def _int_in(low, high):
     return parse
 
 
-def _n_jobs(text):
+def _n_jobs(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -185,8 +187,8 @@ def _n_jobs(text):
     return value
 
 
-def _real_in(low, high, low_inclusive=True):
-    def parse(text):
+def _real_in(low: float, high: float, low_inclusive: bool = True) -> Callable[[str], float]:
+    def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
@@ -199,13 +201,13 @@ def _real_in(low, high, low_inclusive=True):
     return parse
 
 
-def _nonempty(text):
+def _nonempty(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("expected a non-empty value, got %r" % text)
     return text
 
 
-def _out_dir(text):
+def _out_dir(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("expected a folder path, got the empty string %r" % text)
     if os.path.exists(text) and not os.path.isdir(text):
@@ -213,7 +215,7 @@ def _out_dir(text):
     return text
 
 
-def _png_path(text):
+def _png_path(text: str) -> str:
     if not text.strip() or not text.lower().endswith(".png"):
         raise argparse.ArgumentTypeError("expected a path ending in .png, got %r" % text)
     if os.path.isdir(text):
@@ -226,7 +228,7 @@ def _png_path(text):
     return text
 
 
-def _seeds(text):
+def _seeds(text: str) -> list[int]:
     from explauto_bimanual.sweep import parse_seeds
 
     try:
@@ -238,7 +240,7 @@ def _seeds(text):
 class _Parser(argparse.ArgumentParser):
     """Argument errors as one line: ``explauto-bimanual: error: <command>: <message>``."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         command = self.prog[len(PROG):].strip()
         where = "%s: " % command if command else ""
         self.exit(2, "%s: error: %s%s (see %s --help)\n" % (PROG, where, " ".join(message.split()), self.prog))
@@ -317,13 +319,13 @@ _USER_OS_ERRORS = (PermissionError, IsADirectoryError, NotADirectoryError, FileE
 _USER_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.ENAMETOOLONG, errno.ELOOP}
 
 
-def _os_message(exc):
+def _os_message(exc: OSError) -> str:
     if exc.filename is not None and exc.strerror:
         return "%s: %r" % (exc.strerror, exc.filename)
     return str(exc)
 
 
-def _user_errors():
+def _user_errors() -> tuple[type[BaseException], ...]:
     """The exception classes that are the user's errors whatever the command (one line, status 2)."""
     from explauto_bimanual._io import FileFormatError
     from explauto_bimanual._lock import FolderLockedError
@@ -335,7 +337,7 @@ def _user_errors():
             StudyDirectoryError, SweepDirectoryError, SchedulerUnavailableError, ImportError)
 
 
-def _resume_command(argv, command):
+def _resume_command(argv: Sequence[str], command: str | None) -> str | None:
     """The command line that continues an interrupted ``study``/``sweep``/``demo`` (None for the others)."""
     if command not in ("study", "sweep", "demo"):
         return None
@@ -345,23 +347,23 @@ def _resume_command(argv, command):
     return shlex.join([PROG] + words)
 
 
-def _fail(message):
+def _fail(message: object) -> int:
     print("%s: error: %s" % (PROG, " ".join(str(message).split())), file=sys.stderr)
     return 2
 
 
-def _interrupt_main_soon():
+def _interrupt_main_soon() -> None:
     time.sleep(0.05)
     _thread.interrupt_main()
 
 
 @contextlib.contextmanager
-def _interrupts_not_swallowed():
+def _interrupts_not_swallowed() -> Iterator[None]:
     """Ctrl-C during a C callback (pymunk's ``each_arbiter``, through cffi) would only be printed there and lost:
     raise it again in the main thread instead."""
     previous = sys.unraisablehook
 
-    def hook(unraisable):
+    def hook(unraisable: sys.UnraisableHookArgs) -> None:
         if isinstance(unraisable.exc_type, type) and issubclass(unraisable.exc_type, KeyboardInterrupt):
             # from another thread, once this hook has returned: raised while the hook still runs, the interrupt
             # would be reported as unraisable again and lost
@@ -382,7 +384,7 @@ def main(argv: Sequence[str | os.PathLike] | None = None) -> int:
         return _main(argv)
 
 
-def _main(argv):
+def _main(argv: Sequence[str | os.PathLike[str]] | None) -> int:
     argv = sys.argv[1:] if argv is None else [os.fspath(a) for a in argv]
     command = None
     try:

@@ -62,7 +62,7 @@ import threading
 import time
 import types
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy
 
@@ -165,7 +165,7 @@ def check_explauto_converted() -> None:
     """
     import abc
 
-    def refuse(what):
+    def refuse(what: str) -> None:
         raise ExplautoCompatError(
             "explauto 1.4.0 is installed %s, so it cannot work: its sources must be converted "
             "to Python 3 at build time as its setup.py's use_2to3 did.\n%s" % (what, _INSTALL_HINT)
@@ -192,7 +192,7 @@ def is_applied() -> bool:
 _NUMPY2 = int(numpy.__version__.split(".")[0]) >= 2
 
 
-def _array_copy_compat(obj, *args, copy=True, **kwargs):
+def _array_copy_compat(obj: Any, *args: Any, copy: bool | None = True, **kwargs: Any) -> numpy.ndarray:
     """``numpy.array`` accepting numpy-1 ``copy=False`` ("copy only if needed")."""
     if copy is False and _NUMPY2:
         copy = None
@@ -202,11 +202,11 @@ def _array_copy_compat(obj, *args, copy=True, **kwargs):
 class _LinalgProxy(types.ModuleType):
     """``numpy.linalg`` plus the ``linalg.linalg`` sub-namespace numpy 2 removed."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__("numpy.linalg", "explauto-bimanual proxy of numpy.linalg")
         self.linalg = numpy.linalg
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(numpy.linalg, name)
 
 
@@ -236,18 +236,18 @@ class NumpyProxy(types.ModuleType):
         if array is not None:
             self.array = array
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(numpy, name)
 
 
 class _TimeProxy(types.ModuleType):
     """``time`` plus ``time.clock`` (removed in Python 3.8) for cma.py."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__("time", "explauto-bimanual proxy of time")
         self.clock = time.process_time
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(time, name)
 
 
@@ -270,11 +270,11 @@ _NP_PROXY_MODULES = (
 class _HalvingToFloorDiv(ast.NodeTransformer):
     """Turn ``len(...) / 2`` and ``<expr>.m_ndims / 2`` (``s_ndims``) into ``//``."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.count = 0
 
     @staticmethod
-    def _is_halved_size(node):
+    def _is_halved_size(node: ast.BinOp) -> bool:
         if not (isinstance(node.op, ast.Div) and isinstance(node.right, ast.Constant)):
             return False
         if node.right.value != 2:
@@ -284,7 +284,7 @@ class _HalvingToFloorDiv(ast.NodeTransformer):
             return True
         return isinstance(left, ast.Attribute) and left.attr in ("m_ndims", "s_ndims")
 
-    def visit_BinOp(self, node):
+    def visit_BinOp(self, node: ast.BinOp) -> ast.AST:
         self.generic_visit(node)
         if self._is_halved_size(node):
             self.count += 1
@@ -292,7 +292,7 @@ class _HalvingToFloorDiv(ast.NodeTransformer):
         return node
 
 
-def _floor_halving(cls, name, expected):
+def _floor_halving(cls: type, name: str, expected: int) -> None:
     """Recompile ``cls.name`` from explauto's source with integer halving.
 
     ``expected`` is the number of ``x/2`` size expressions explauto 1.4.0 has in
@@ -313,8 +313,8 @@ def _floor_halving(cls, name, expected):
             "halvings, found %d" % (cls.__name__, name, expected, transformer.count)
         )
     ast.increment_lineno(tree, first_line - 1)
-    namespace = {}
-    exec(compile(tree, inspect.getsourcefile(func), "exec"), func.__globals__, namespace)
+    namespace: dict[str, Any] = {}
+    exec(compile(tree, cast(str, inspect.getsourcefile(func)), "exec"), func.__globals__, namespace)
     new = namespace[name]
     new.__doc__ = func.__doc__
     new.__qualname__ = func.__qualname__
@@ -326,11 +326,12 @@ def _floor_halving(cls, name, expected):
 # --------------------------------------------------------------------------
 # Replacement methods
 # --------------------------------------------------------------------------
-def _density_image(data_x, data_y, res_x, res_y, width_x, width_y, bounds, plot):
+def _density_image(data_x: Any, data_y: Any, res_x: int, res_y: int, width_x: float, width_y: float, bounds: Any,
+                   plot: bool) -> numpy.ndarray | None:
     """Smoothed 2-D histogram density (``normed=`` became ``density=``)."""
     import scipy.ndimage
 
-    def edges(lo, hi, res):
+    def edges(lo: float, hi: float, res: int) -> numpy.ndarray:
         step = float(hi - lo) / res
         e = numpy.arange(lo, hi, step)
         if e[-1] < hi - 1e-5:
@@ -345,13 +346,13 @@ def _density_image(data_x, data_y, res_x, res_y, width_x, width_y, bounds, plot)
         return kde
     import matplotlib.pyplot as plt
 
-    extent = [x_grid[0], x_grid[-1], y_grid[0], y_grid[-1]]
+    extent = (x_grid[0], x_grid[-1], y_grid[0], y_grid[-1])
     plt.imshow(kde.T[::-1, :], extent=extent)
     plt.axis(extent)
     return None
 
 
-def _gmm_interest_sample(self):
+def _gmm_interest_sample(self: Any) -> numpy.ndarray:
     """``GmmInterest.sample`` for scikit-learn's ``(X, labels)`` return value."""
     x = self.gmm_choice.sample()
     if isinstance(x, tuple):
@@ -363,7 +364,7 @@ def _gmm_interest_sample(self):
     return x.T
 
 
-def _discrete_progress_sample_given_context(self, c, c_dims, space):
+def _discrete_progress_sample_given_context(self: Any, c: Any, c_dims: Any, space: Any) -> int:
     """Draw a cell whose context bins equal those of ``c``, by |progress|.
 
     Same distribution as explauto's loop over every cell (uniform when no
@@ -385,7 +386,7 @@ def _discrete_progress_sample_given_context(self, c, c_dims, space):
     multi = numpy.zeros((n_dims, grids.shape[1]), dtype=numpy.int64)
     multi[c_dims, :] = multi_context[:, None]
     multi[free_dims, :] = grids
-    cells = numpy.ravel_multi_index(tuple(multi), cards)
+    cells = numpy.asarray(numpy.ravel_multi_index(tuple(multi), cards))
     self.w = numpy.abs(numpy.asarray(self.current_progress)[cells])
     if numpy.sum(self.w) > 0:
         self.w = self.w / numpy.sum(self.w)
@@ -393,12 +394,12 @@ def _discrete_progress_sample_given_context(self, c, c_dims, space):
     return int(cells[choice])
 
 
-def _pool_settings(self):
+def _pool_settings(self: Any) -> list[Any]:
     """``ExperimentPool.settings`` without building a ragged array."""
     return [config[0] for config in self._config]
 
 
-def _pool_worker(args):
+def _pool_worker(args: tuple[Any, Any, Any]) -> Any:
     """explauto's ``pool._f`` run in a pool worker, with two repairs.
 
     * It is a function of this package, so a spawn/forkserver child imports
@@ -419,15 +420,15 @@ def _pool_worker(args):
     return xp.log
 
 
-def _wrap_bfgs_init(original):
-    def __init__(self, *args, **kwargs):
+def _wrap_bfgs_init(original: Callable[..., None]) -> Callable[..., None]:
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
         original(self, *args, **kwargs)
         # L-BFGS-B's `disp` is deprecated in scipy 1.15 and an unknown option
         # (OptimizeWarning) from 1.18; False is scipy's default, so drop it.
         if not self.conf.get("disp", True):
             del self.conf["disp"]
 
-    __init__.__wrapped__ = original
+    cast(Any, __init__).__wrapped__ = original
     __init__.__doc__ = original.__doc__
     setattr(__init__, _MARK, True)
     return __init__
@@ -452,14 +453,14 @@ def _cma_has_bounds(self: Any) -> bool:
     return False
 
 
-def _wrap_set_x0(original):
-    def _set_x0(self, x0):
+def _wrap_set_x0(original: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+    def _set_x0(self: Any, x0: Any) -> Any:
         # cma compares `x0 == str(x0)`, ambiguous for an ndarray on numpy >= 1.25.
         if not isinstance(x0, str):
             x0 = numpy.asarray(x0).tolist()
         return original(self, x0)
 
-    _set_x0.__wrapped__ = original
+    cast(Any, _set_x0).__wrapped__ = original
     setattr(_set_x0, _MARK, True)
     return _set_x0
 
@@ -473,13 +474,13 @@ def _dims_list(dims: Any) -> Any:
     return dims
 
 
-def _wrap_infer_dims(original):
-    def infer(self, in_dims, out_dims, x):
+def _wrap_infer_dims(original: Callable[..., Any]) -> Callable[..., Any]:
+    def infer(self: Any, in_dims: Any, out_dims: Any, x: Any) -> Any:
         # NonParametric.infer recognises its query kinds by comparing the dims with lists
         # (`in_dims == self.m_dims`), so `range(3, 5)` (the tutorials' idiom) matched none of them.
         return original(self, _dims_list(in_dims), _dims_list(out_dims), x)
 
-    infer.__wrapped__ = original
+    cast(Any, infer).__wrapped__ = original
     setattr(infer, _MARK, True)
     setattr(infer, _DIMS_MARK, True)
     return infer
@@ -488,24 +489,24 @@ def _wrap_infer_dims(original):
 # --------------------------------------------------------------------------
 # apply()
 # --------------------------------------------------------------------------
-def _purge_half_imported():
+def _purge_half_imported() -> None:
     if "explauto" in sys.modules:
         return
     for name in [m for m in sys.modules if m.startswith("explauto.")]:
         del sys.modules[name]
 
 
-def _import_explauto():
+def _import_explauto() -> types.ModuleType:
     """Import explauto with the two import-time aliases, then remove them."""
     if "explauto" in sys.modules:
         return importlib.import_module("explauto")
     _purge_half_imported()
-    added = []
+    added: list[tuple[types.ModuleType, str]] = []
     if not hasattr(collections, "MutableMapping"):
-        collections.MutableMapping = collections.abc.MutableMapping
+        cast(Any, collections).MutableMapping = collections.abc.MutableMapping
         added.append((collections, "MutableMapping"))
     if "product" not in numpy.__dict__:
-        numpy.product = numpy.prod
+        cast(Any, numpy).product = numpy.prod
         added.append((numpy, "product"))
     try:
         explauto = importlib.import_module("explauto")
@@ -521,14 +522,14 @@ def _import_explauto():
     return explauto
 
 
-def _patch_modules():
+def _patch_modules() -> None:
     for name in _NP_PROXY_MODULES:
-        module = importlib.import_module(name)
+        module: Any = importlib.import_module(name)
         if not isinstance(module.__dict__.get("np"), NumpyProxy):
             array = _array_copy_compat if name.endswith(".cma") else None
             module.np = NumpyProxy(array=array)
 
-    cma = importlib.import_module("explauto.sensorimotor_model.inverse.cma")
+    cma: Any = importlib.import_module("explauto.sensorimotor_model.inverse.cma")
     if not isinstance(cma.time, _TimeProxy):
         cma.time = _TimeProxy()
     cma.array = _array_copy_compat
@@ -544,11 +545,11 @@ def _patch_modules():
 
     # np.product is deprecated on numpy 1.25-1.26 (and gone in 2.x); config.py
     # bound the name at import.
-    config = importlib.import_module("explauto.utils.config")
+    config: Any = importlib.import_module("explauto.utils.config")
     config.product = numpy.prod
 
 
-def _patch_methods():
+def _patch_methods() -> None:
     from explauto.agent.agent import Agent
     from explauto.environment.context_environment import ContextEnvironment
     from explauto.evaluation.evaluation import Evaluation

@@ -358,7 +358,7 @@ def make_figures(out: str | os.PathLike) -> dict[str, str]:
     return drawn
 
 
-def _fmt(v, digits=3):
+def _fmt(v: Any, digits: int = 3) -> str:
     if v is None:
         return "-"
     if isinstance(v, float):
@@ -366,7 +366,7 @@ def _fmt(v, digits=3):
     return str(v)
 
 
-def _first_last(curve):
+def _first_last(curve: Sequence[float] | None) -> str:
     if not curve:
         return "-"
     return "%.3f -> %.3f" % (curve[0], curve[-1])
@@ -377,7 +377,7 @@ def _image(study: _Folder, name: str, caption: str) -> list[str]:
     return ["![%s](figures/%s)" % (caption, name), ""] if os.path.exists(path) else []
 
 
-def _machine():
+def _machine() -> str:
     import platform
 
     return "%s, %d cores, Python %s" % (platform.machine() or "?", os.cpu_count() or 1, platform.python_version())

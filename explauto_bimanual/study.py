@@ -116,14 +116,14 @@ class Study:
         self.close()
 
     # ------------------------------------------------------------------ directory
-    def _doc(self):
+    def _doc(self) -> dict[str, Any]:
         from explauto_bimanual._version import __version__
 
         return {"study": "explauto-bimanual", "scale": self.scale, "seed": self.seed, "objects": list(self.objects),
                 "bbb_delta": self.bbb_delta, "n_neighbors": self.n_neighbors, "version": __version__,
                 "code": code_fingerprint()}
 
-    def _prepare(self, resume, force, restart_stale=False):
+    def _prepare(self, resume: bool, force: bool, restart_stale: bool = False) -> None:
         path = os.path.join(self.out, "study.json")
         if folder_entries(self.out):
             if force:
@@ -159,14 +159,14 @@ class Study:
         os.makedirs(d, exist_ok=True)
         return d
 
-    def _done(self, name):
+    def _done(self, name: str) -> bool:
         return os.path.exists(os.path.join(self.stage_dir(name), "done.json"))
 
-    def _finish(self, name, metrics):
+    def _finish(self, name: str, metrics: dict[str, Any]) -> None:
         atomic_write_text(os.path.join(self.stage_dir(name), "done.json"), json.dumps(metrics, indent=2,
                                                                                         default=_json))
 
-    def _load_metrics(self, name):
+    def _load_metrics(self, name: str) -> dict[str, Any]:
         return load_json(os.path.join(self.stage_dir(name), "done.json"), what="a stage's metrics (done.json)")
 
     # ------------------------------------------------------------------ run

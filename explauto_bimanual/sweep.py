@@ -19,7 +19,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -117,11 +117,11 @@ def run_one(algorithm: str, config: str, seed: int, n_iter: int, params: dict[st
             "curve": curve, "final_error": curve[-1] if curve else None, "tuples": size, "seconds": seconds}
 
 
-def _run_key(algorithm, config, seed):
+def _run_key(algorithm: str, config: str, seed: int) -> str:
     return "%s-%s-seed%d" % (algorithm, config, seed)
 
 
-def _connect(scheduler, timeout):
+def _connect(scheduler: str, timeout: float) -> Any:
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover - depends on the install
@@ -134,7 +134,7 @@ def _connect(scheduler, timeout):
                                                                              type(exc).__name__, exc)) from None
 
 
-def _ci95(values):
+def _ci95(values: Iterable[float | None]) -> tuple[float | None, float | None]:
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     if len(v) == 0:
         return None, None
@@ -250,11 +250,13 @@ def run_sweep(out: str | os.PathLike, algorithm: str = "cgb", configs: Sequence[
     return summary
 
 
-def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, progress):
+def _run_jobs(out: str, algorithm: str, configs: Sequence[str], seeds: Sequence[int], n_iter: int,
+              params: dict[str, Any], client: Any, n_jobs: int, progress: bool | None) -> list[dict[str, Any]]:
     """Run the missing runs (results read back from ``out/runs`` for the others); returns every result."""
     from joblib import Parallel, delayed, parallel_config
 
-    jobs, results = [], []
+    jobs: list[tuple[str, int]] = []
+    results: list[dict[str, Any]] = []
     for config in configs:
         for seed in seeds:
             path = os.path.join(out, "runs", _run_key(algorithm, config, seed) + ".json")
@@ -263,7 +265,7 @@ def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, pr
             else:
                 jobs.append((config, seed))
 
-    def store(result):
+    def store(result: dict[str, Any]) -> None:
         path = os.path.join(out, "runs", _run_key(algorithm, result["config"], result["seed"]) + ".json")
         atomic_write_text(path, json.dumps(result, indent=2))
         results.append(result)
@@ -282,14 +284,14 @@ def _run_jobs(out, algorithm, configs, seeds, n_iter, params, client, n_jobs, pr
     return results
 
 
-def _load_result(path, config, seed):
+def _load_result(path: str, config: str, seed: int) -> dict[str, Any]:
     """A stored run's result, checked to be that run's: FileFormatError (naming the file) otherwise."""
     result = load_json(path, what="a sweep run's result")
     if result.get("config") != config or result.get("seed") != seed or isinstance(result.get("seed"), bool):
         raise FileFormatError("%r holds the result of run (%.50r, %.50r), not of (%r, %r)"
                               % (path, result.get("config"), result.get("seed"), config, seed))
 
-    def number(v, integral=False):
+    def number(v: Any, integral: bool = False) -> bool:
         return (isinstance(v, int) if integral else isinstance(v, (int, float))) and not isinstance(v, bool) \
             and math.isfinite(v) and v >= 0
 
@@ -304,7 +306,7 @@ def _load_result(path, config, seed):
     return result
 
 
-def _validate_configs(algorithm, configs, params):
+def _validate_configs(algorithm: str, configs: Sequence[str], params: dict[str, Any]) -> None:
     """Fail before launching anything: unknown configurations/objects or parameters."""
     import inspect
 

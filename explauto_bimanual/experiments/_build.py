@@ -15,14 +15,14 @@ from .base import ExperimentConfigError
 __all__ = ["build_environment", "build_interest_model", "build_sensorimotor_model"]
 
 
-def _accepts(cls, name):
+def _accepts(cls: Any, name: str) -> bool:
     try:
         return name in inspect.signature(cls.__init__).parameters
     except (TypeError, ValueError):  # pragma: no cover
         return False
 
 
-def _lookup(registry, kind, name, config):
+def _lookup(registry: dict[str, Any], kind: str, name: str, config: str) -> tuple[Any, dict[str, Any]]:
     if name not in registry:
         raise ExperimentConfigError("unknown %s %r; registered: %s" % (kind, name, sorted(registry)))
     entry = registry[name]

@@ -48,6 +48,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from explauto.agent.agent import Agent
 from explauto.experiment.experiment import Experiment
 
@@ -149,12 +150,12 @@ class BimanualExperiment(Experiment):
         self.checkpoint_every = check_int(checkpoint_every, "checkpoint_every", low=0, high=10**9, owner=owner)
         setattr(self, self.stop_parameter, None if stop_error is None else check_real(
             stop_error, self.stop_parameter, low=0.0, owner=owner))
-        self.checkpoint_dir = None if checkpoint_dir is None else os.fspath(checkpoint_dir)
+        self.checkpoint_dir: str | None = None if checkpoint_dir is None else os.fspath(checkpoint_dir)
         Experiment.__init__(self, env, agent)
-        self.evaluation = None
-        self._eval_plan = set()
+        self.evaluation: BimanualExperiment | None = None
+        self._eval_plan: set[int] = set()
         self.current_step = 0
-        self.stopped_reason = None
+        self.stopped_reason: str | None = None
         if self.checkpoint_dir is not None and self.checkpoint_every and random_state is None:
             raise ExperimentConfigError("%s: checkpointing needs an int 'random_state' (resume must replay the run)"
                                         % owner)
@@ -252,17 +253,17 @@ class BimanualExperiment(Experiment):
             self._run(n_iter)
         return self
 
-    def _checkpoint_lock(self):
+    def _checkpoint_lock(self) -> contextlib.AbstractContextManager[Any]:
         """The lock of ``checkpoint_dir`` (nothing to lock without one)."""
         if self.checkpoint_dir is None:
             return contextlib.nullcontext()
         return FolderLock(self.checkpoint_dir, name="checkpoint_dir", owner=type(self).__name__)
 
-    def _run(self, n_iter):
+    def _run(self, n_iter: int) -> None:
         with self._checkpoint_lock():
             self._run_locked(n_iter)
 
-    def _run_locked(self, n_iter):
+    def _run_locked(self, n_iter: int) -> None:
         from tqdm import tqdm
 
         self._prepare_checkpoint_dir()
@@ -282,11 +283,11 @@ class BimanualExperiment(Experiment):
                     break
         self._running.clear()
 
-    def _due_for_evaluation(self, step):
+    def _due_for_evaluation(self, step: int) -> bool:
         every = getattr(self, "eval_every", 0)
         return step in self._eval_plan or bool(every and (step - 1) % every == 0)
 
-    def _step(self):
+    def _step(self) -> None:
         self.current_step += 1
         if self.evaluation is not None and self._due_for_evaluation(self.current_step):
             self.log.eval_errors.append(self.evaluate())
@@ -297,37 +298,38 @@ class BimanualExperiment(Experiment):
         if self.current_step % self.canonical_every == 0:
             self._canonicalize()
 
-    def _checkpoint_due(self, step):
+    def _checkpoint_due(self, step: int) -> bool:
         """Checkpoints go at the first canonical step at or after each multiple of ``checkpoint_every``."""
         every, canonical = self.checkpoint_every, self.canonical_every
         return step % canonical == 0 and step // every > (step - canonical) // every
 
-    def _canonicalize(self):
+    def _canonicalize(self) -> None:
         """Rebuild every world the run continues from out of its own state (see the module docstring)."""
         robot = getattr(self, "robot", None)
         if robot is not None:
             robot.snapshot()
 
     # ------------------------------------------------------------------ to implement
-    def _iteration(self):  # pragma: no cover - abstract
+    def _iteration(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _evaluate(self):  # pragma: no cover - abstract
+    def _evaluate(self) -> list[float]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _components(self):
+    def _components(self) -> dict[str, Any]:
         """name -> object with ``get_state() -> (arrays, meta)`` and ``set_state(arrays, meta)``."""
         return {}
 
-    def _set_testcases(self, testcases):
+    def _set_testcases(self, testcases: Any) -> None:
         raise ExperimentConfigError("%s builds its own test set; custom testcases are not supported"
                                     % type(self).__name__)
 
-    def _testcases_for_log(self):
+    def _testcases_for_log(self) -> list[np.ndarray]:
         return []
 
     # ------------------------------------------------------------------ logging helpers
-    def _emit(self, choice, inference, perception, motor, sensori):
+    def _emit(self, choice: npt.ArrayLike, inference: npt.ArrayLike, perception: npt.ArrayLike, motor: npt.ArrayLike,
+              sensori: npt.ArrayLike) -> None:
         """Log one iteration on explauto's standard topics."""
         ag, env = self.ag, self.env
         ag.emit("choice", np.array(choice, dtype=float))
@@ -349,7 +351,7 @@ class BimanualExperiment(Experiment):
                                             % (type(self).__name__, name, value)) from None
         return {"kind": self.kind, "class": type(self).__name__, "config": config}
 
-    def _prepare_checkpoint_dir(self):
+    def _prepare_checkpoint_dir(self) -> None:
         d = self.checkpoint_dir
         if d is None:
             return
@@ -368,12 +370,14 @@ class BimanualExperiment(Experiment):
         else:
             atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=True))
 
-    def _checkpoints(self):
+    def _checkpoints(self) -> list[str]:
+        assert self.checkpoint_dir is not None  # called only with a checkpoint directory
         return sorted(glob.glob(os.path.join(self.checkpoint_dir, "ckpt-*.npz")))
 
     def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every component's state plus the experiment's counters, generator and log."""
-        arrays, meta = {}, {"components": {}}
+        arrays: dict[str, np.ndarray] = {}
+        meta: dict[str, Any] = {"components": {}}
         for name, comp in self._components().items():
             a, m = comp.get_state()
             for k, v in a.items():
@@ -414,10 +418,10 @@ class BimanualExperiment(Experiment):
         self._load_extra_state(meta["extra"])
         restore_log(self.log, {k[4:]: v for k, v in arrays.items() if k.startswith("log/")}, meta["log"])
 
-    def _extra_state(self):
+    def _extra_state(self) -> dict[str, Any]:
         return {}
 
-    def _load_extra_state(self, extra):
+    def _load_extra_state(self, extra: dict[str, Any]) -> None:
         pass
 
     def checkpoint(self, directory: str | os.PathLike | None = None) -> str:
@@ -437,7 +441,8 @@ class BimanualExperiment(Experiment):
         with self._checkpoint_lock():
             return self._write_checkpoint()
 
-    def _write_checkpoint(self):
+    def _write_checkpoint(self) -> str:
+        assert self.checkpoint_dir is not None  # checkpoint() checked it
         self._prepare_checkpoint_dir()
         arrays, meta = self.get_state()
         meta["config_document"] = self._config_document()  # resume checks config.json against it
@@ -466,7 +471,7 @@ class BimanualExperiment(Experiment):
         if not os.path.exists(cfg_path):
             raise CheckpointError("%r is not a checkpoint directory (no config.json)" % d)
         doc = load_json(cfg_path, what="a checkpoint configuration (config.json)")
-        target = _EXPERIMENTS.get(doc.get("class")) if isinstance(doc.get("class"), str) else None
+        target = _EXPERIMENTS.get(doc["class"]) if isinstance(doc.get("class"), str) else None
         if target is None or (cls is not BimanualExperiment and not issubclass(target, cls)):
             raise CheckpointError("%r holds a %.100s experiment, not a %s" % (d, doc.get("class"), cls.__name__))
         if not isinstance(doc.get("config"), dict):
@@ -476,7 +481,7 @@ class BimanualExperiment(Experiment):
         config["checkpoint_dir"] = d
         config["progress"] = progress
 
-        def build():
+        def build() -> BimanualExperiment:
             with file_contents(cfg_path, "checkpoint configuration"):
                 return target(**config)
 
@@ -512,7 +517,7 @@ class BimanualExperiment(Experiment):
 _CKPT_NAME = re.compile(r"ckpt-[0-9]{9}\.npz")
 
 
-def _latest_checkpoint(d):
+def _latest_checkpoint(d: str) -> tuple[str | None, str | None]:
     """``(name, None)`` for the checkpoint ``latest.json`` names, or ``(None, why)`` when it names none usable."""
     latest = os.path.join(d, "latest.json")
     if not os.path.exists(latest):
@@ -529,7 +534,7 @@ def _latest_checkpoint(d):
     return name, None
 
 
-_EXPERIMENTS = {}
+_EXPERIMENTS: dict[str, type[BimanualExperiment]] = {}
 
 
 def register_experiment(cls: type[BimanualExperiment]) -> type[BimanualExperiment]:

@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.environments import BimanualTorso
@@ -48,6 +49,9 @@ from .base import (
 )
 from .behaviors import GraspReflex, arm_reacher
 from .goal_babbling import ContextGoalBabbling
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments import RobotState
 
 __all__ = ["BehaviorBasedBabbling", "GRASP_DISTANCE"]
 
@@ -164,11 +168,11 @@ class BehaviorBasedBabbling(BimanualExperiment):
         return self._robot
 
     # ------------------------------------------------------------------ delta motor maps
-    def _delta_models(self, paths, seed):
+    def _delta_models(self, paths: dict[str, str] | None, seed: int) -> dict[str, Any]:
         if paths is not None:
             return {k: ContextNearestNeighbor.load(p) for k, p in paths.items()}
         maps, postures = self._grasp_region(seed)
-        models = {}
+        models: dict[str, Any] = {}
         if self.arm_mode == "individual":
             for k, (name, cfg) in enumerate((("left", "delta_left"), ("right", "delta_right"))):
                 region = ReachabilityMaps(sips=[0], random_state=0, outside="clip")
@@ -192,11 +196,12 @@ class BehaviorBasedBabbling(BimanualExperiment):
             m.mode = "explore"
         return models
 
-    def _grasp_region(self, seed, n_episodes=12):
+    def _grasp_region(self, seed: int, n_episodes: int = 12
+                      ) -> tuple[ReachabilityMaps, list[tuple[np.ndarray, np.ndarray]]]:
         """Hand positions and postures of reflex grasps at random object positions (where actions start)."""
         rng = np.random.default_rng(seed)
         maps = ReachabilityMaps(sips=[0, 1], random_state=0, outside="clip")
-        postures = []
+        postures: list[tuple[np.ndarray, np.ndarray]] = []
         state = self.robot.snapshot()
         for _ in range(n_episodes):
             self._reset_episode(rng)
@@ -212,7 +217,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         return maps, postures
 
     # ------------------------------------------------------------------ behaviour
-    def _reset_episode(self, rng):
+    def _reset_episode(self, rng: np.random.Generator) -> int:
         robot = self.robot
         robot.rest()
         offset = rng.uniform(-0.1, 0.1, 2)
@@ -220,7 +225,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         frames, _ = self.reflex.run(max_frames=240)
         return frames
 
-    def _fixed_grasp(self, seed):
+    def _fixed_grasp(self, seed: int) -> RobotState:
         """The evaluation's start: object at (0, 1.2), grasped by the reflex."""
         state = self.robot.snapshot()
         self.robot.rest()
@@ -230,11 +235,17 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.robot.restore(state)
         return grasp
 
-    def _hands(self):
+    def _object_pose(self) -> np.ndarray:
+        """The object's (x, y, angle): this experiment's torso always holds one."""
+        pose = self.robot.object_pose()
+        assert pose is not None
+        return pose
+
+    def _hands(self) -> tuple[np.ndarray, np.ndarray]:
         pos = self.robot.sip_positions()
         return pos[0].copy(), pos[3].copy()
 
-    def _delta_command(self, ds_l, ds_r):
+    def _delta_command(self, ds_l: npt.ArrayLike, ds_r: npt.ArrayLike) -> np.ndarray:
         """Δm for wanted hand displacements through the delta motor maps (lines 14-15)."""
         robot = self.robot
         q = robot.joint_angles()
@@ -252,11 +263,11 @@ class BehaviorBasedBabbling(BimanualExperiment):
         in_dims = list(range(6)) + list(range(12, 20))
         return np.clip(sm.infer(in_dims, list(range(6, 12)), np.concatenate([q, s_l, s_r, ds_l, ds_r])), -1, 1)
 
-    def _act(self, ds_l, ds_r):
+    def _act(self, ds_l: npt.ArrayLike, ds_r: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Execute wanted hand displacements; returns observed (Δs_l, Δs_r, Δs_obj, α)."""
         robot = self.robot
         s_l, s_r = self._hands()
-        pose0 = robot.object_pose()
+        pose0 = self._object_pose()
         if self.hand_control == "delta":
             robot.delta(self._delta_command(ds_l, ds_r))
         else:
@@ -267,18 +278,17 @@ class BehaviorBasedBabbling(BimanualExperiment):
             for _ in range(18):
                 robot.track(q, self.reflex.control_period)
         e_l, e_r = self._hands()
-        pose1 = robot.object_pose()
+        pose1 = self._object_pose()
         return e_l - s_l, e_r - s_r, pose1[:2] - pose0[:2], float(pose1[2] - pose0[2])
 
     # ------------------------------------------------------------------ algorithm
-    def _iteration(self):
-        robot = self.robot
+    def _iteration(self) -> None:
         if self._trial % self.trials_per_episode == 0:
             self._reset_episode(self.rng)
         else:
             self.reflex.run(max_frames=90)  # line 11: (re)grasp
         self._trial += 1
-        p_obj = robot.object_pose()[:2].copy()
+        p_obj = self._object_pose()[:2].copy()
         goal = np.asarray(self.im.sample_given_context(p_obj, [0, 1]), dtype=float)  # (Δs_obj, α)
         ds_goal, a_goal = goal[:2], float(goal[2])
         if self.bimanual.size() == 0:
@@ -287,7 +297,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
             _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=ds_goal, alpha=a_goal)
             hands = np.asarray(hands).reshape(2, 2)
         d_l, d_r, d_obj, alpha = self._act(hands[0], hands[1])
-        ctx = p_obj if self.context == "pre" else robot.object_pose()[:2].copy()
+        ctx = p_obj if self.context == "pre" else self._object_pose()[:2].copy()
         stored = self.bimanual.update(actuator_vel=[d_l, d_r], target_pos=ctx, target_vel=d_obj, alpha=alpha)
         xy = np.concatenate([hands.ravel(), p_obj, ds_goal, [a_goal]])
         ms = np.concatenate([d_l, d_r, ctx, d_obj, [alpha]])
@@ -309,7 +319,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         a = np.arange(16) * np.pi / 8
         return self.eval_magnitude * np.stack([np.cos(a), np.sin(a)], axis=1)
 
-    def _evaluate(self):
+    def _evaluate(self) -> list[float]:
         robot = self.robot
         saved = robot.snapshot()
         errors, angles = [], []
@@ -317,7 +327,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         try:
             for g in self.evaluation_goals():
                 robot.restore(self._eval_state)
-                p_obj = robot.object_pose()[:2]
+                p_obj = self._object_pose()[:2]
                 if self.bimanual.size() == 0:
                     hands = eval_rng.uniform(-self.goal_limit, self.goal_limit, (2, 2))
                 else:
@@ -343,7 +353,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         return errors
 
     # ------------------------------------------------------------------ state
-    def _components(self):
+    def _components(self) -> dict[str, Any]:
         comps = {"robot": _RobotComponent(self.robot), "bimanual": self.bimanual, "im": self.im}
         comps.update({"delta_%s" % k: m for k, m in self.delta_models.items()})
         return comps
@@ -355,21 +365,21 @@ class BehaviorBasedBabbling(BimanualExperiment):
         cfg = object_configuration(settings, "BehaviorBasedBabbling")
         return cls(cfg["obj"], interest_model=(settings.interest_model, settings.interest_model_config), **kwargs)
 
-    def _extra_state(self):
+    def _extra_state(self) -> dict[str, Any]:
         return {"trial": self._trial}
 
-    def _load_extra_state(self, extra):
+    def _load_extra_state(self, extra: dict[str, Any]) -> None:
         self._trial = int(extra["trial"])
 
 
 class _RobotComponent:
-    def __init__(self, robot):
+    def __init__(self, robot: BimanualTorso) -> None:
         self.robot = robot
 
-    def get_state(self):
+    def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         return self.robot.snapshot().to_arrays(), {}
 
-    def set_state(self, arrays, meta):
+    def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         from explauto_bimanual.environments import RobotState
 
         self.robot.restore(RobotState.from_arrays(arrays))
@@ -378,16 +388,18 @@ class _RobotComponent:
 class _BimanualLogEnvironment:
     """Observable stand-in environment for explauto's log topics ('motor', 'sensori')."""
 
-    def __init__(self, conf, robot):
+    subscribers: dict[str, list[Any]]  # set by explauto's Observable.__init__
+
+    def __init__(self, conf: Any, robot: BimanualTorso) -> None:
         from explauto.utils.observer import Observable
 
         Observable.__init__(self)
         self.conf = conf
         self.robot = robot
 
-    def subscribe(self, topic, subscriber):
+    def subscribe(self, topic: str, subscriber: Any) -> None:
         self.subscribers[topic].append(subscriber)
 
-    def emit(self, topic, message):
+    def emit(self, topic: str, message: Any) -> None:
         for s in self.subscribers[topic]:
             s._wrapped_handle_notification(topic, message)

@@ -341,7 +341,8 @@ def pusher_play(robot: Any, learner: EventLearner, n_pushes: int, rng: np.random
     return learner
 
 
-def _random_object_pose(robot, rng, centre=(0.0, 1.3), spread=0.65, tries=50):
+def _random_object_pose(robot: BimanualTorso, rng: np.random.Generator, centre: Sequence[float] = (0.0, 1.3),
+                        spread: float = 0.65, tries: int = 50) -> np.ndarray:
     """A random pose around ``centre`` that does not overlap the arms."""
     for _ in range(tries):
         pose = np.array([centre[0] + rng.uniform(-spread, spread), centre[1] + rng.uniform(-spread, spread),
@@ -446,9 +447,11 @@ class EventBasedLearning(BimanualExperiment):
         """The robot of the experiment's environment."""
         return self.env.robot
 
-    def _play_reach(self, robot, rng, arm):
+    def _play_reach(self, robot: BimanualTorso, rng: np.random.Generator, arm: int) -> tuple[np.ndarray, np.ndarray]:
         """One play reach of ``arm`` towards the object (shared by the learning run and the test set)."""
-        c = robot.object_pose()[:2]
+        pose = robot.object_pose()
+        assert pose is not None  # the experiment's torso holds an object
+        c = pose[:2]
         a = rng.uniform(-np.pi, np.pi)
         target = c + self.reach_offset * np.array([np.cos(a), np.sin(a)])
         q = robot.joint_angles().copy()
@@ -456,18 +459,18 @@ class EventBasedLearning(BimanualExperiment):
         q[sl] = self.reachers[arm].inverse(target)
         return q, target
 
-    def _new_pose(self, robot, rng):
+    def _new_pose(self, robot: BimanualTorso, rng: np.random.Generator) -> None:
         robot.rest()
         _random_object_pose(robot, rng)
         robot.reset_sensing()
 
-    def _make_tests(self, seed):
+    def _make_tests(self, seed: int) -> list[tuple]:
         """Held-out (i, j, p_j, v_j, p_i, v_i) tuples from events of a separate play session."""
         env = build_environment("bimanual_torso", "default", seed, obj=self.obj, body=self.body)
         robot = env.robot
         rng = np.random.default_rng(seed)
-        tests = []
-        events = []
+        tests: list[tuple] = []
+        events: list[Event] = []
         robot.add_listener(lambda traj: events.extend(traj.events))
         reach = 0
         targets = self.learner.targets
@@ -487,7 +490,7 @@ class EventBasedLearning(BimanualExperiment):
             events.clear()
         return tests[: self.n_tests]
 
-    def _iteration(self):
+    def _iteration(self) -> None:
         robot, env = self.robot, self.env
         if (self.current_step - 1) % self.reaches_per_pose == 0:
             self._new_pose(robot, self.rng)
@@ -504,16 +507,16 @@ class EventBasedLearning(BimanualExperiment):
         self.log.add("tuples", sum(m.size() for m in self.learner.pairs.values()))
         self.log.add("events", self.learner.n_events)
 
-    def _evaluate(self):
+    def _evaluate(self) -> list[float]:
         return self.learner.prediction_errors(self.tests)
 
-    def _components(self):
+    def _components(self) -> dict[str, Any]:
         return {"env": self.env, "learner": self.learner}
 
-    def _extra_state(self):
+    def _extra_state(self) -> dict[str, Any]:
         return {"arm": self._arm}
 
-    def _load_extra_state(self, extra):
+    def _load_extra_state(self, extra: dict[str, Any]) -> None:
         self._arm = int(extra["arm"])
 
     def set_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
@@ -41,7 +42,7 @@ if TYPE_CHECKING:
 __all__ = ["AbsoluteGoalBabbling", "ContextGoalBabbling"]
 
 
-def _check_delta_env(env, owner):
+def _check_delta_env(env: Any, owner: str) -> None:
     if getattr(env, "mode", None) != "delta":
         raise ExperimentConfigError("%s needs a delta-mode bimanual_torso configuration (m, dm | s, ds); got an "
                                     "environment of mode %r" % (owner, getattr(env, "mode", None)))
@@ -165,17 +166,17 @@ class ContextGoalBabbling(BimanualExperiment):
         """The robot of the experiment's environment."""
         return self.env.robot
 
-    def _m_dims(self):
+    def _m_dims(self) -> list[int]:
         return list(range(self.n_joints))
 
-    def _dm_dims(self):
+    def _dm_dims(self) -> list[int]:
         return list(range(self.n_joints, 2 * self.n_joints))
 
-    def _inverse_in_dims(self):
+    def _inverse_in_dims(self) -> list[int]:
         return self._m_dims() + list(self.env.conf.s_dims)
 
     # ------------------------------------------------------------------ test sets
-    def _make_tests(self, seed):
+    def _make_tests(self, seed: int) -> None:
         """Fixed reachable tests: a posture reached from rest (goto), then a delta command.
 
         Each test keeps the robot state at its posture, so evaluations start
@@ -199,17 +200,17 @@ class ContextGoalBabbling(BimanualExperiment):
         self._test_states = states
 
     @staticmethod
-    def _full_angles(env, m):
+    def _full_angles(env: Any, m: npt.ArrayLike) -> np.ndarray:
         q = env.robot.joint_angles().copy()
         q[env._joints] = m
         return q
 
-    def _testcases_for_log(self):
+    def _testcases_for_log(self) -> list[np.ndarray]:
         n = self.n_joints
         return [t[2 * n:] for t in self.tests]
 
     # ------------------------------------------------------------------ algorithm
-    def _absolute_goal(self):
+    def _absolute_goal(self) -> None:
         """Lines 1-2: a feasible absolute goal, reached through g_abs."""
         env, robot = self.env, self.robot
         conf = env.conf
@@ -231,14 +232,14 @@ class ContextGoalBabbling(BimanualExperiment):
         self._observe_absolute()
         self.log.add("absolute_goal", np.concatenate([goal, env.current_sensori_position]))
 
-    def _observe_absolute(self):
+    def _observe_absolute(self) -> None:
         m = self.env.current_motor_position
         s = self.env.current_sensori_position
         self.abs_map.update(m, s)
         for k in range(self.n_sips):
             self.reach.add(k, s[2 * k:2 * k + 2])
 
-    def _wants_absolute(self):
+    def _wants_absolute(self) -> bool:
         if not self._bootstrapped:
             if self.current_step <= self.n_bootstrap:
                 return True  # motor babbling of absolute postures first
@@ -250,7 +251,7 @@ class ContextGoalBabbling(BimanualExperiment):
             return self.current_step % period == 1 % period
         return self.rng.random() < self.p_abs
 
-    def _iteration(self):
+    def _iteration(self) -> None:
         env = self.env
         n, ns = self.n_joints, self.n_s
         if self._wants_absolute():
@@ -276,7 +277,8 @@ class ContextGoalBabbling(BimanualExperiment):
         self.log.add("tuples", self.sm.size())
         self._emit(np.concatenate([s, ds_goal]), mdm, sds, [], [])
 
-    def _emit(self, choice, inference, perception, motor, sensori):
+    def _emit(self, choice: npt.ArrayLike, inference: npt.ArrayLike, perception: npt.ArrayLike, motor: npt.ArrayLike,
+              sensori: npt.ArrayLike) -> None:
         ag = self.ag
         ag.emit("choice", np.array(choice, dtype=float))
         ag.emit("inference", np.array(inference, dtype=float))
@@ -284,7 +286,7 @@ class ContextGoalBabbling(BimanualExperiment):
         # motor/sensori were emitted by env.update
 
     # ------------------------------------------------------------------ evaluation
-    def _evaluate(self):
+    def _evaluate(self) -> list[float]:
         """Errors on the fixed test set, logged; the kind named by ``evaluation`` is returned (``eval_errors``)."""
         errors = self.evaluate_all()
         for kind in ("forward", "context", "absolute"):
@@ -344,22 +346,22 @@ class ContextGoalBabbling(BimanualExperiment):
             env.current_motor_position, env.current_sensori_position = saved_current
         return {"forward": forward, "context": context, "absolute": absolute}
 
-    def _err(self, diff):
+    def _err(self, diff: npt.ArrayLike) -> float:
         sq = float(np.sum(np.asarray(diff) ** 2))
         return sq if self.error == "squared" else float(np.sqrt(sq))
 
     # ------------------------------------------------------------------ state
-    def _components(self):
+    def _components(self) -> dict[str, Any]:
         comps = {"env": self.env, "sm": self.sm, "im": self.im, "abs_map": self.abs_map, "reach": self.reach}
         for name, c in comps.items():
             if not (hasattr(c, "get_state") and hasattr(c, "set_state")):
                 raise ExperimentConfigError("component %r (%s) cannot be checkpointed" % (name, type(c).__name__))
         return comps
 
-    def _extra_state(self):
+    def _extra_state(self) -> dict[str, Any]:
         return {"bootstrapped": self._bootstrapped}
 
-    def _load_extra_state(self, extra):
+    def _load_extra_state(self, extra: dict[str, Any]) -> None:
         self._bootstrapped = bool(extra["bootstrapped"])
 
     @classmethod
@@ -424,10 +426,10 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         if self.eval_every:
             self.evaluate_at([])
 
-    def _testcases_for_log(self):
+    def _testcases_for_log(self) -> list[np.ndarray]:
         return list(self.tests)
 
-    def _iteration(self):
+    def _iteration(self) -> None:
         env = self.env
         goal = np.asarray(self.im.sample(), dtype=float)
         if self.sm.size() == 0:
@@ -451,7 +453,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.ag.emit("inference", m)
         self.ag.emit("perception", s)
 
-    def _evaluate(self):
+    def _evaluate(self) -> list[float]:
         env, robot = self.env, self.env.robot
         saved = robot.snapshot()
         mode, self.sm.mode = self.sm.mode, "exploit"
@@ -471,7 +473,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
             env._sync_current()
         return errors
 
-    def _components(self):
+    def _components(self) -> dict[str, Any]:
         return {"env": self.env, "sm": self.sm, "im": self.im}
 
     @classmethod
