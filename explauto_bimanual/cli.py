@@ -54,12 +54,28 @@ def _progress(args: argparse.Namespace) -> bool | None:
 def _cmd_study(args: argparse.Namespace) -> int:
     from explauto_bimanual.study import Study
 
+    if args.seeds is not None:
+        return _cmd_study_seeds(args)
     with _validating():  # construction validates the arguments and the folder
         study = Study(args.out, scale=args.scale, seed=args.seed, resume=args.resume, force=args.force,
                       progress=_progress(args), objects=tuple(args.objects))
     with study:  # a ValueError while running is a bug, not the user's
         report = study.run()
     print("Study finished (scale %s, seed %d). Report: %s" % (args.scale, args.seed, report))
+    return 0
+
+
+def _cmd_study_seeds(args: argparse.Namespace) -> int:
+    from explauto_bimanual.multiseed import run_seeds
+    from explauto_bimanual.study import StudyDirectoryError
+
+    try:
+        summary = run_seeds(args.out, scale=args.scale, seeds=args.seeds, n_jobs=args.n_jobs, resume=args.resume,
+                            force=args.force, objects=tuple(args.objects), scheduler=args.scheduler)
+    except StudyDirectoryError as exc:
+        raise _UserError(str(exc)) from None
+    print("Study finished (scale %s, seeds %s). Summary: %s (and summary.json beside it)"
+          % (args.scale, ",".join(map(str, args.seeds)), summary))
     return 0
 
 
@@ -259,7 +275,15 @@ def build_parser() -> argparse.ArgumentParser:
     study = sub.add_parser("study", help="run the paper's whole pipeline and write figures, metrics.json, report.md")
     study.add_argument("--scale", choices=sorted(SCALES), default="quick", help="size of every stage (default: quick)")
     study.add_argument("--out", required=True, type=_out_dir, help="output directory")
-    study.add_argument("--seed", type=seed, default=0, help="random seed in [0, 2**31-1] (default: 0)")
+    seeds = study.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=seed, default=0, help="random seed in [0, 2**31-1] (default: 0)")
+    seeds.add_argument("--seeds", default=None, type=_seeds,
+                       help="several seeds, e.g. 0-4: one study per seed in OUT/seed_N, run in parallel, then "
+                            "OUT/summary.json and summary.md (means with 95 %% confidence intervals)")
+    study.add_argument("--n-jobs", type=_n_jobs, default=None,
+                       help="with --seeds: local worker processes (default: one per seed, at most one per core)")
+    study.add_argument("--scheduler", default=None, metavar="ADDRESS", type=_nonempty,
+                       help="with --seeds: Dask scheduler address (needs explauto-bimanual[dask])")
     study.add_argument("--objects", nargs="+", choices=OBJECTS, default=list(OBJECTS), help="objects to study")
     g = study.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true", help="continue the run found in --out")

@@ -220,8 +220,9 @@ print("object maps on long-forearm events: %.4f" % np.mean(learned.learner.predi
         "(goals drawn uniformly in the sensory bounds, reached by inverting the learned model) learns the "
         "inverse model faster than motor babbling. Here is the same protocol, through explauto's API only "
         "(`make_settings`, `Experiment.from_settings`, the `random` interest model, the `nearest_neighbor` "
-        "model), on `simple_arm` and on our torso's `'default'` configuration (both hands' positions from the "
-        "six joint angles), over several seeds. Our configurations' sensory bounds are what each hand can "
+        "model), on `simple_arm` (the tutorial's `high_dimensional` arm) and on our torso's `'default'` "
+        "configuration (both hands' positions from the six joint angles) and `'left_arm'` (one hand from three), "
+        "over several seeds. Our configurations' sensory bounds are what each hand can "
         "reach (`sensory_bounds='measured'`, see `explauto_bimanual.environments.reach`); with the authors' "
         "much larger model bounds (`'authors'`) most uniformly drawn goals are out of reach.",
         SETUP,
@@ -233,8 +234,8 @@ from explauto.sensorimotor_model import sensorimotor_models
 
 n_iter, n_seeds, n_tests = size(30, 400, 400), size(2, 5, 10), size(5, 50, 50)
 eval_at = sorted({max(1, n_iter // 8), n_iter // 4, n_iter // 2, n_iter})
-CASES = [("simple_arm", "low_dimensional", None), ("bimanual_torso", "default", "measured"),
-         ("bimanual_torso", "default", "authors")]
+CASES = [("simple_arm", "high_dimensional", None), ("bimanual_torso", "default", "measured"),
+         ("bimanual_torso", "default", "authors"), ("bimanual_torso", "left_arm", "measured")]
 
 def experiment(env_name, config, bounds, babbling):
     """Explauto's Experiment.from_settings; the 'authors' case swaps in that environment with the same agent."""
@@ -261,25 +262,25 @@ for env_name, config, bounds in CASES:
             xp.evaluate_at(eval_at, testcases)
             xp.run()
             runs.append([np.mean(e) for e in xp.log.eval_errors])
-        curves[(env_name, bounds, babbling)] = np.array(runs)
+        curves[(env_name, config, bounds, babbling)] = np.array(runs)
 print("done:", len(curves), "curves of", n_seeds, "seeds")''',
         '''def mean_ci(values):
     values = np.asarray(values, dtype=float)
     half = 1.96 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else float("nan")
     return values.mean(), half
 
-fig, axes = plt.subplots(1, len(CASES), figsize=(4.2 * len(CASES), 3.4), sharey=False)
+fig, axes = plt.subplots(1, len(CASES), figsize=(3.6 * len(CASES), 3.4), sharey=False)
 print("final mean test error (mean and 95 %% CI over %d seeds), %d iterations:" % (n_seeds, n_iter))
-for ax, (env_name, _config, bounds) in zip(axes, CASES):
+for ax, (env_name, config, bounds) in zip(axes, CASES):
     for babbling, color in (("motor", "tab:blue"), ("goal", "tab:red")):
-        runs = curves[(env_name, bounds, babbling)]
+        runs = curves[(env_name, config, bounds, babbling)]
         m = runs.mean(0)
         h = 1.96 * runs.std(0, ddof=1) / np.sqrt(len(runs)) if len(runs) > 1 else 0 * m
         ax.plot(eval_at, m, color=color, label=babbling)
         ax.fill_between(eval_at, m - h, m + h, color=color, alpha=0.2)
         mean, half = mean_ci(runs[:, -1])
-        print("  %-14s %-9s %-6s %.3f +- %.3f" % (env_name, bounds or "", babbling, mean, half))
-    ax.set_title("%s%s" % (env_name, "" if bounds is None else " (%s bounds)" % bounds))
+        print("  %-14s %-16s %-9s %-6s %.3f +- %.3f" % (env_name, config, bounds or "", babbling, mean, half))
+    ax.set_title("%s %s%s" % (env_name, config, "" if bounds is None else "\n(%s bounds)" % bounds), fontsize=9)
     ax.set_xlabel("iterations")
     ax.legend()
 axes[0].set_ylabel("mean distance to the test goals")

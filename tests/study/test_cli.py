@@ -326,3 +326,16 @@ def test_an_interrupt_lost_in_a_callback_from_c_is_raised_again_in_the_main_thre
                     time.sleep(0.01)
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_study_over_seeds(tmp_path, capsys):
+    out = tmp_path / "seeds"
+    assert main(["study", "--scale", "tiny", "--seeds", "2-3", "--objects", "box", "--n-jobs", "1", "--out",
+                 str(out), "--no-progress"]) == 0
+    assert "seeds 2,3" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seeds"] == [2, 3] and (out / "seed_2" / "report.md").exists()
+    assert main(["study", "--scale", "tiny", "--seeds", "2-3", "--objects", "box", "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err  # the folders hold these studies already
+    with pytest.raises(SystemExit):
+        main(["study", "--seed", "1", "--seeds", "0-1", "--out", str(out)])
