@@ -264,10 +264,14 @@ for env_name, config, bounds in CASES:
             runs.append([np.mean(e) for e in xp.log.eval_errors])
         curves[(env_name, config, bounds, babbling)] = np.array(runs)
 print("done:", len(curves), "curves of", n_seeds, "seeds")''',
-        '''def mean_ci(values):
+        '''from scipy import stats
+
+def mean_ci(values):
+    """Mean and half width of the 95 % confidence interval (Student's t over seeds)."""
     values = np.asarray(values, dtype=float)
-    half = 1.96 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else float("nan")
-    return values.mean(), half
+    if len(values) < 2:
+        return values.mean(), float("nan")
+    return values.mean(), stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
 
 fig, axes = plt.subplots(1, len(CASES), figsize=(3.6 * len(CASES), 3.4), sharey=False)
 print("final mean test error (mean and 95 %% CI over %d seeds), %d iterations:" % (n_seeds, n_iter))
@@ -275,12 +279,12 @@ for ax, (env_name, config, bounds) in zip(axes, CASES):
     for babbling, color in (("motor", "tab:blue"), ("goal", "tab:red")):
         runs = curves[(env_name, config, bounds, babbling)]
         m = runs.mean(0)
-        h = 1.96 * runs.std(0, ddof=1) / np.sqrt(len(runs)) if len(runs) > 1 else 0 * m
+        h = np.array([mean_ci(column)[1] for column in runs.T]) if len(runs) > 1 else 0 * m
         ax.plot(eval_at, m, color=color, label=babbling)
         ax.fill_between(eval_at, m - h, m + h, color=color, alpha=0.2)
         mean, half = mean_ci(runs[:, -1])
         print("  %-14s %-16s %-9s %-6s %.3f +- %.3f" % (env_name, config, bounds or "", babbling, mean, half))
-    ax.set_title("%s %s%s" % (env_name, config, "" if bounds is None else "\n(%s bounds)" % bounds), fontsize=9)
+    ax.set_title("%s %s%s" % (env_name, config, "" if bounds is None else " (%s bounds)" % bounds), fontsize=9)
     ax.set_xlabel("iterations")
     ax.legend()
 axes[0].set_ylabel("mean distance to the test goals")
@@ -299,6 +303,17 @@ for bounds in ("measured", "authors"):
             np.min(np.linalg.norm(reachable[:, 2:] - g[2:], axis=1)) < 0.1 for g in goals]
     print("%-8s bounds: %4.1f %% of uniform goals have both hands within 0.1 of a reachable position"
           % (bounds, 100 * np.mean(near)))''',
+        "What this shows (quick scale, 400 iterations, 5 seeds, run on 2026-12-15; mean test error and 95 % CI): "
+        "on the tutorial's 7-joint `simple_arm` goal babbling wins, 0.129 ± 0.018 against 0.198 ± 0.030 for motor "
+        "babbling, as in explauto's tutorial. On our torso it does not: both hands from six joints, motor 0.213 ± "
+        "0.013, goal 0.305 ± 0.050 with the measured bounds and 0.380 ± 0.081 with the authors' bounds; one hand "
+        "from three joints, motor 0.050 ± 0.006, goal 0.070 ± 0.024. Two reasons, both measured here: each arm has "
+        "three joints for a 2-D hand position, so uniform motor babbling already covers its reach (goal babbling "
+        "pays in redundant motor spaces, like the 7-joint arm); and a hand's reach is a curved band that fills "
+        "only part of its bounding box, so even with the measured bounds most goals drawn uniformly in the box "
+        "are out of reach (13 % of them have both hands within 0.1 of a reachable position, 0.8 % with the "
+        "authors' bounds). The measured bounds narrow the gap (0.380 → 0.305); the paper's own answer to the "
+        "second reason is its reachability maps (notebook 02), which sample goals where the hands can go.",
     ],
 }
 
@@ -311,12 +326,17 @@ def _compiles(text):
     return True
 
 
+_CODE_LINE = ("import ", "from ", "def ", "for ", "print(", "fig, ")
+
+
 def build():
     for name, cells in NOTEBOOKS.items():
         nb = new_notebook()
         nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
         for c in cells:
             is_code = not c.startswith("#") and _compiles(c)
+            if not is_code and any(line.startswith(_CODE_LINE) for line in c.splitlines()):
+                compile(c, "<%s cell>" % name, "exec")  # a code cell with a syntax error: say where
             nb.cells.append(new_code_cell(c) if is_code else new_markdown_cell(c))
         nbformat.write(nb, os.path.join(HERE, name))
 

@@ -52,7 +52,7 @@ class GraspReflex:
     Every ``control_period`` steps, for each arm (left sign -1, right +1)::
 
         ini = ini_far; d = min(|ee - (c + sign (ini_far, 0))|, 2) / 1.9
-        if h_ee > 0.9:             ini *= 2.5       # strong contact: back off
+        if h_ee > backoff_haptic:  ini *= 2.5       # strong contact: back off
         if d < 0.1 and h_ee < 0.05: ini -= 2 d       # close but not touching: squeeze
         target = (c_x + sign (ini + d), c_y)          # c: object centre
 
@@ -70,15 +70,22 @@ class GraspReflex:
     grasp_haptic : float
         Both end-effector haptics must reach this for a grasp (0.85; the original 0.9 cannot be reached
         here: the contact point lies on the side of the link, 0.055 from its end-effector SIP).
+    backoff_haptic : float, optional
+        A hand backs off (``ini_far * 2.5``) above this haptic. The original backs off above 0.9, its grasp
+        threshold; here the grasp threshold too by default, the same contact that the original's 0.9 meant
+        (0.9 can never fire here, see ``grasp_haptic``).
     """
 
     def __init__(self, robot: Any, reachers: Sequence[AbsoluteMap], ini_far: float = 0.35,
-                 control_period: int = 2, grasp_haptic: float = 0.85, min_frames: int = 10) -> None:
+                 control_period: int = 2, grasp_haptic: float = 0.85, min_frames: int = 10,
+                 backoff_haptic: float | None = None) -> None:
         self.robot = robot
         self.reachers = tuple(reachers)
         self.ini_far = check_real(ini_far, "ini_far", low=0.0, owner="GraspReflex")
         self.control_period = check_int(control_period, "control_period", low=1, high=1000, owner="GraspReflex")
         self.grasp_haptic = check_real(grasp_haptic, "grasp_haptic", low=0.0, high=1.0, owner="GraspReflex")
+        self.backoff_haptic = self.grasp_haptic if backoff_haptic is None else check_real(
+            backoff_haptic, "backoff_haptic", low=0.0, high=1.0, owner="GraspReflex")
         self.min_frames = check_int(min_frames, "min_frames", low=0, high=10**6, owner="GraspReflex")
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
@@ -93,7 +100,7 @@ class GraspReflex:
             g = c + np.array([sign * ini_far, 0.0])
             d = min(float(np.linalg.norm(p - g)), 2.0) / 1.9
             ini = ini_far
-            if h > 0.9:
+            if h > self.backoff_haptic:
                 ini *= 2.5
             if d < 0.1 and h < 0.05:
                 ini -= 2 * d

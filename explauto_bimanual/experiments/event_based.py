@@ -354,6 +354,14 @@ def _random_object_pose(robot: BimanualTorso, rng: np.random.Generator, centre: 
     return np.array([centre[0], centre[1], 0.0])
 
 
+#: The sensor settings of EventBasedLearning's ``sensing``: SensorConfig keyword arguments.
+SENSING: dict[str, dict[str, Any]] = {
+    "authors": dict(event_kinds=("speed_up",), context_speed=float("inf"), context_haptic=0.3,
+                    context_sips=(0, 1, 2, 3, 4, 5)),
+    "text": {},
+}
+
+
 @register_experiment
 class EventBasedLearning(BimanualExperiment):
     """Event-Based Learning during the authors' object play (Algorithm 2, Fig. 3, Fig. 5).
@@ -381,6 +389,13 @@ class EventBasedLearning(BimanualExperiment):
         Held-out test tuples (events of a separate play session), kept as
         ``tests``: ``(i, j, p_j, v_j, p_i, v_i)`` tuples, as
         :meth:`EventLearner.prediction_errors` takes them.
+    sensing : {'authors', 'text'}, default='authors'
+        Which events and causal contexts the robot's sensor reports: the
+        authors' code's (speed onsets only; the context of an event is the
+        arm SIPs with haptic > 0.3, :meth:`SensorConfig.original`) or the
+        paper's words taken literally (every event kind; the context is every
+        other SIP with haptic or speed > 0.01, ``SensorConfig()``); see
+        ``docs/fidelity.md``.
     test_events : {'contact', 'all'}, default='contact'
         Which (event, actuator) pairs are held-out tests: those where the
         actuator SIP touches the object (haptic >= the sensor's ``haptic_on``),
@@ -399,8 +414,9 @@ class EventBasedLearning(BimanualExperiment):
                  reach_offset: float = 0.3, targets: Sequence[int] | None = (6, 7),
                  actuators: Sequence[int] | None = None, triples_for: Sequence[int] = (6,),
                  two_point: Sequence[int] | None = (6, 7), th_error: float = 0.01, map_policy: str = "causal",
-                 event_kinds: Sequence[str] | None = None, n_tests: int = 200, test_events: str = "contact",
-                 eval_every: int = 20, reacher_samples: int = 6000, n_neighbors: int = 1,
+                 event_kinds: Sequence[str] | None = None, sensing: str = "authors", n_tests: int = 200,
+                 test_events: str = "contact", eval_every: int = 20, reacher_samples: int = 6000,
+                 n_neighbors: int = 1,
                  random_state: int | None = 0, progress: bool | None = None,
                  checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
                  th_error_stop: float | None = None) -> None:
@@ -415,6 +431,7 @@ class EventBasedLearning(BimanualExperiment):
         self.two_point = None if two_point is None else tuple(two_point)
         self.th_error, self.map_policy, self.n_neighbors = th_error, map_policy, n_neighbors
         self.event_kinds = None if event_kinds is None else tuple(event_kinds)
+        self.sensing = check_choice(sensing, "sensing", tuple(SENSING), owner=owner)
         self.reacher_samples = reacher_samples
         self.reaches_per_pose = check_int(reaches_per_pose, "reaches_per_pose", low=1, high=10**6, owner=owner)
         # rebuilt at the end of a pose (the next reach starts from a teleport), about every 10 reaches
@@ -424,7 +441,8 @@ class EventBasedLearning(BimanualExperiment):
         self.test_events = check_choice(test_events, "test_events", ("contact", "all"), owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         seeds = spawn_seeds(check_random_state(random_state, owner=owner), 6)
-        env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body)
+        env = build_environment("bimanual_torso", "default", seeds[0], obj=obj, body=body,
+                                sensor_kwargs=SENSING[self.sensing])
         robot = env.robot
         self.learner = EventLearner(robot.sensor.n_sips, targets=targets, actuators=actuators, triples_for=triples_for,
                                     two_point=two_point,
@@ -466,7 +484,8 @@ class EventBasedLearning(BimanualExperiment):
 
     def _make_tests(self, seed: int) -> list[tuple]:
         """Held-out (i, j, p_j, v_j, p_i, v_i) tuples from events of a separate play session."""
-        env = build_environment("bimanual_torso", "default", seed, obj=self.obj, body=self.body)
+        env = build_environment("bimanual_torso", "default", seed, obj=self.obj, body=self.body,
+                                sensor_kwargs=SENSING[self.sensing])
         robot = env.robot
         rng = np.random.default_rng(seed)
         tests: list[tuple] = []

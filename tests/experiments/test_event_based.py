@@ -100,3 +100,24 @@ def test_from_settings():
                       environment_config="circle_delta", interest_model_config="greedy"),
         random_state=0, eval_every=0, pretrain_iterations=10, reacher_samples=500)
     assert bbb.obj == "circle" and bbb.im.eps_random == 0.0
+
+
+def test_sensing_is_the_authors_by_default_and_the_papers_words_as_an_option():
+    from explauto_bimanual.environments.sensing import SensorConfig
+    from explauto_bimanual.experiments.event_based import SENSING
+
+    assert SensorConfig(**SENSING["authors"]) == SensorConfig.original()
+    xp = EventBasedLearning("box", random_state=0, eval_every=0, n_tests=5, reacher_samples=500)
+    assert xp.sensing == "authors" and xp.robot.sensor.config == SensorConfig.original()
+    text = EventBasedLearning("box", sensing="text", random_state=0, eval_every=0, n_tests=5, reacher_samples=500)
+    assert text.robot.sensor.config == SensorConfig()
+    seen = {"authors": [], "text": []}
+    for name, experiment in (("authors", xp), ("text", text)):
+        experiment.robot.add_listener(lambda traj, name=name: seen[name].extend(traj.events))
+        experiment.run(12)
+    # the authors': speed onsets only, contexts of arm SIPs (haptic > 0.3); the text's: every kind, any SIP
+    assert seen["authors"] and {e.kind for e in seen["authors"]} == {"speed_up"}
+    assert all(set(e.context) <= set(range(6)) for e in seen["authors"])
+    assert len({e.kind for e in seen["text"]}) > 1 and any(set(e.context) - set(range(6)) for e in seen["text"])
+    with pytest.raises(ValueError, match="'sensing'"):
+        EventBasedLearning("box", sensing="code", n_tests=5, reacher_samples=500)
