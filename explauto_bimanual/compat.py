@@ -2,16 +2,12 @@
 
 Explauto's only release predates Python 3.10 and numpy 1.24.
 
-**Installing it** needs its sources converted to Python 3 at build time (its
-``setup.py`` asks for setuptools' ``use_2to3``, removed in setuptools 58; stdlib
-lib2to3 is gone in Python 3.13). The repository's ``build_support/explauto-fissix``
-setuptools plugin does that conversion with fissix, the maintained fork of
-lib2to3, with lib2to3's fixers and its doctest pass, on every Python version
-(one install path; see the README). The installed sources equal those of the
-old setuptools<58 build except one line (``dict(list(zip(...)))`` is written
-``dict(zip(...))``). :func:`check_explauto_converted` refuses an explauto that
-was not converted, or was converted with fissix's ``fix_sorted`` (which lib2to3
-never had and which turns ``np.sort(x)`` into ``np.sort(key=cmp_to_key(x))``).
+**Installing it** needs its sources converted to Python 3 at build time: the
+repository's ``build_support/explauto-fissix`` setuptools plugin converts them
+with fissix (lib2to3's fixers and doctest pass; see ``docs/install.md``).
+:func:`check_explauto_converted` refuses an explauto that was not converted, or
+was converted with fissix's ``fix_sorted`` (which lib2to3 never had and which
+turns ``np.sort(x)`` into ``np.sort(key=cmp_to_key(x))``).
 
 **Running it**: this module repairs explauto *in the running process*, without
 editing or copying its files:
@@ -25,12 +21,10 @@ editing or copying its files:
   numpy. ``cma.time`` gets ``clock``; ``cma.array`` maps numpy-1 ``copy=False``
   onto numpy-2 ``copy=None``. numpy itself, ``time`` and ``collections`` are left
   untouched for every other library in the process.
-* **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0``
-  and ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``NonParametric.infer``
-  (dims given as ``range`` or tuples, as the tutorials do, matched none of its query kinds),
-  ``BFGSInverseModel.__init__`` (drops ``disp=False``,
-  which scipy >= 1.15 deprecates and >= 1.18 rejects for L-BFGS-B with an
-  ``OptimizeWarning``; scipy prints nothing by default), ``GmmInterest.sample`` (scikit-learn's tuple),
+* **Method replacements**, written here: ``CMAEvolutionStrategy._set_x0`` and
+  ``BoundaryHandlerBase.has_bounds`` (ndarray truth values), ``NonParametric.infer``
+  (dims given as ``range`` or tuples, as the tutorials do), ``BFGSInverseModel.__init__``
+  (drops ``disp=False``, which scipy >= 1.15 deprecates), ``GmmInterest.sample`` (scikit-learn's tuple),
   ``density_image`` (``histogram2d(normed=)``), ``ExperimentLog.save`` /
   ``from_file`` (npz + JSON instead of pickle, from :mod:`explauto_bimanual.logs`), ``ExperimentPool.settings``
   (ragged array), ``DiscreteProgress.sample_given_context`` (shape bug; written
@@ -68,17 +62,8 @@ import numpy
 
 from explauto_bimanual._validation import check_dims
 
-__all__ = [
-    "EXPLAUTO_VERSION",
-    "SUPPORTED_PYTHON",
-    "ExplautoCompatError",
-    "NumpyProxy",
-    "apply",
-    "check_explauto_converted",
-    "check_explauto_version",
-    "check_python",
-    "is_applied",
-]
+__all__ = ["EXPLAUTO_VERSION", "SUPPORTED_PYTHON", "ExplautoCompatError", "NumpyProxy", "apply",
+           "check_explauto_converted", "check_explauto_version", "check_python", "is_applied"]
 
 #: The only explauto release this layer knows how to repair.
 EXPLAUTO_VERSION = "1.4.0"
