@@ -12,8 +12,8 @@ there and pushes.
 Success: position error below ``pos_tol`` (0.1) and, for objects whose
 rotation is visible (box, triangle), angle error below ``angle_tol`` (0.1 rad)
 within ``max_actions`` actions. Targets (:func:`random_targets`) follow the
-authors' placement: target = (0, 1.2) + r, start = (0, 1.2) - 2 r, r uniform
-in [-d, d]^2, target angle 0.
+authors' placement rule: target = (0, 1.2) + r, start = (0, 1.2) - 2 r, r uniform
+in [-d, d]^2, target angle 0; with d = 0.2 by default, where the authors used 0.4.
 """
 
 from __future__ import annotations
@@ -60,7 +60,11 @@ def _wrap(a: float) -> float:
 
 def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
                    centre: Sequence[float] = (0.0, 1.2)) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``n`` (start, target) pose pairs as the authors placed them (displacement 3 r, r in [-d, d]^2)."""
+    """``n`` (start, target) pose pairs by the authors' rule: displacement 3 r, r in [-d, d]^2, about ``centre``.
+
+    The authors used ``d = 0.4`` (displacements up to 1.2 per axis); the default
+    0.2 is this package's (easier) placement, which the study uses.
+    """
     n = check_int(n, "n", low=1, high=10**6, owner="random_targets")
     out = []
     for _ in range(n):
