@@ -35,8 +35,12 @@ def fork_with_blas_threads_only():
 
     numpy's and scipy's OpenBLAS keep worker threads, so Python 3.12+ warns at every fork. That is
     harmless when no other Python thread runs (checked here): OpenBLAS stops its pool around fork().
-    Only that exact warning is ignored, only in these tests.
+    Only that exact warning is ignored, only in these tests. joblib's reusable process pool, left by an
+    earlier test, keeps management threads: it is shut down first.
     """
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=True)
     assert threading.active_count() == 1, threading.enumerate()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=FORK_IN_THREADED_PROCESS, category=DeprecationWarning)

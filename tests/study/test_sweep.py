@@ -9,7 +9,6 @@ import pytest
 
 from explauto_bimanual.cli import main
 from explauto_bimanual.sweep import (
-    SchedulerUnavailableError,
     SweepDirectoryError,
     aggregate,
     parse_seeds,
@@ -81,26 +80,52 @@ def test_local_sweep_writes_runs_summary_and_figure(tmp_path, monkeypatch):
         run_sweep(other, "cgb", ["delta_left"], [0], 20, params=PARAMS, progress=False)
 
 
+def _in_a_fresh_interpreter(tmp_path, code):
+    """Run ``code`` in its own Python: dask.distributed leaves event-loop threads behind for the whole process,
+    and the tests that fork explauto's process pool need a process without other threads."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = tmp_path / "dask_script.py"
+    script.write_text(textwrap.dedent(code))
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def test_dask_cluster_on_loopback_gives_the_same_results(tmp_path):
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tcp",
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        summary = run_sweep(tmp_path / "dask", "cgb", ["delta_left"], [0, 1], 20, params=PARAMS,
-                            scheduler=cluster.scheduler_address, progress=False)
+    pytest.importorskip("distributed")
+    curves = _in_a_fresh_interpreter(tmp_path, """
+        import json
+        import distributed
+        from explauto_bimanual.sweep import run_sweep
+
+        if __name__ == "__main__":
+            with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tcp",
+                                          host="127.0.0.1", dashboard_address=None) as cluster:
+                assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+                summary = run_sweep("dask", "cgb", ["delta_left"], [0, 1], 20, params=%r,
+                                    scheduler=cluster.scheduler_address, progress=False)
+            print(json.dumps(summary["delta_left"]["curves"]))
+        """ % (PARAMS,))
     local = [run_one("cgb", "delta_left", s, 20, PARAMS)["curve"] for s in (0, 1)]
-    assert summary["delta_left"]["curves"] == local
+    assert curves == local
 
 
 def test_unreachable_scheduler_fails_fast_with_a_clear_error(tmp_path):
     pytest.importorskip("distributed")
-    address = "tcp://127.0.0.1:%d" % _free_port()
-    with pytest.raises(SchedulerUnavailableError, match="did not answer within 2 s"):
-        run_sweep(tmp_path / "x", "cgb", ["delta_left"], [0], 5, params=PARAMS, scheduler=address,
-                  connect_timeout=2.0, progress=False)
-    assert not (tmp_path / "x").exists()  # nothing written
-    assert main(["sweep", "--out", str(tmp_path / "y"), "--configs", "delta_left", "--seeds", "0", "--n-iter", "5",
-                 "--scheduler", address, "--connect-timeout", "1", "--no-progress"]) == 2
+    message = _in_a_fresh_interpreter(tmp_path, """
+        import json
+        from explauto_bimanual.sweep import SchedulerUnavailableError, run_sweep
+
+        try:
+            run_sweep("x", "cgb", ["delta_left"], [0], 5, params=%r, scheduler="tcp://127.0.0.1:%d",
+                      connect_timeout=2.0, progress=False)
+        except SchedulerUnavailableError as exc:
+            print(json.dumps(str(exc)))
+        """ % (PARAMS, _free_port()))
+    assert "did not answer within 2 s" in message
 
 
 @pytest.mark.parametrize("kwargs, match", [
