@@ -4,7 +4,7 @@ This is the one module that uses pymunk's private names (``Space._space``,
 ``pymunk.batch.ffi`` / ``lib`` and the C structs behind ``batch.Buffer``). It
 exists because it pays: Context Goal Babbling runs 28 % and Event-Based
 Learning 17 % more iterations per second with it than with ``BatchBodyIO``
-(``python -m benchmarks.bench_body_io``; ``docs/benchmarks.md``). What it does
+(``python -m benchmarks.ab_body_io``; ``docs/benchmarks.md``). What it does
 differently from ``BatchBodyIO``:
 
 - pymunk writes every body's velocities straight into a numpy array owned

@@ -1,6 +1,6 @@
 """Iterations per second of the experiments with each body I/O class, measured in the same process.
 
-    python -m benchmarks.bench_body_io [--chunks 40] [--io chipmunk --io batch --io plain]
+    python -m benchmarks.ab_body_io [--chunks 40] [--io chipmunk --io batch --io plain]
 
 One experiment per I/O class (same seed, so the same iterations), built one
 after the other; every world an experiment builds gets its class (set on
@@ -71,7 +71,7 @@ def measure(ios: list[str], chunks: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_body_io")
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.ab_body_io")
     parser.add_argument("--io", action="append", default=[], choices=["chipmunk", "batch", "plain"])
     parser.add_argument("--chunks", type=int, default=40)
     args = parser.parse_args(argv)
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, r in result.items():
         print("| %s | " % name + " | ".join(str(r[io]["iterations_per_s"]) for io in ios) + " | " +
               " | ".join(str(r[io]["median_time_ratio_to_%s" % first]) for io in ios[1:]) + " |")
-    out = os.path.join(os.path.dirname(__file__), "results", "bench_body_io.json")
+    out = os.path.join(os.path.dirname(__file__), "results", "ab_body_io.json")
     with open(out, "w") as f:
         json.dump(result, f, indent=2)
     return 0
