@@ -318,7 +318,7 @@ def _density_image(data_x: Any, data_y: Any, res_x: int, res_y: int, width_x: fl
 
     def edges(lo: float, hi: float, res: int) -> numpy.ndarray:
         step = float(hi - lo) / res
-        e = numpy.arange(lo, hi, step)
+        e: numpy.ndarray = numpy.arange(lo, hi, step)
         if e[-1] < hi - 1e-5:
             e = numpy.append(e, hi)
         return e
