@@ -402,7 +402,8 @@ CONFIGURATIONS = {
 
 @functools.lru_cache(maxsize=64)
 def _testcases_cached(config_name: str, n_samples: int, seed: int) -> np.ndarray:
-    env = BimanualTorsoEnvironment(**dict(CONFIGURATIONS[config_name], random_state=seed))
+    kwargs: dict[str, Any] = {**CONFIGURATIONS[config_name], "random_state": seed}
+    env = BimanualTorsoEnvironment(**kwargs)
     goals = []
     for m in env.random_motors(n_samples):
         goals.append(env.update(m, reset=True, log=False))
@@ -529,7 +530,8 @@ PUSHER_CONFIGURATIONS = {
 
 @functools.lru_cache(maxsize=16)
 def _pusher_testcases_cached(config_name: str, n_samples: int, seed: int) -> np.ndarray:
-    env = MobilePusherEnvironment(**dict(PUSHER_CONFIGURATIONS[config_name], random_state=seed))
+    kwargs: dict[str, Any] = {**PUSHER_CONFIGURATIONS[config_name], "random_state": seed}
+    env = MobilePusherEnvironment(**kwargs)
     out = np.array([env.update(m, reset=True, log=False) for m in env.random_motors(n_samples)])
     out.flags.writeable = False
     return out
