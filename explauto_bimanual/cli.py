@@ -58,7 +58,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         return _cmd_study_seeds(args)
     with _validating():  # construction validates the arguments and the folder
         study = Study(args.out, scale=args.scale, seed=args.seed, resume=args.resume, force=args.force,
-                      progress=_progress(args), objects=tuple(args.objects))
+                      progress=_progress(args), objects=tuple(args.objects), n_jobs=args.n_jobs)
     with study:  # a ValueError while running is a bug, not the user's
         report = study.run()
     print("Study finished (scale %s, seed %d). Report: %s" % (args.scale, args.seed, report))
@@ -84,7 +84,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     with _validating():
         study = Study(args.out, scale=args.scale, seed=args.seed, resume=True, force=args.force,
-                      progress=_progress(args), restart_stale=True)
+                      progress=_progress(args), restart_stale=True, n_jobs=args.n_jobs)
     with study:
         report = study.run()
     print("Demo finished. Report: %s (figures in %s/figures)" % (report, args.out))
@@ -280,8 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
     seeds.add_argument("--seeds", default=None, type=_seeds,
                        help="several seeds, e.g. 0-4: one study per seed in OUT/seed_N, run in parallel, then "
                             "OUT/summary.json and summary.md (means with 95 %% confidence intervals)")
-    study.add_argument("--n-jobs", type=_n_jobs, default=None,
-                       help="with --seeds: local worker processes (default: one per seed, at most one per core)")
+    study.add_argument("--n-jobs", type=_n_jobs, default=-1,
+                       help="local worker processes the stages' parts run on (default: -1, every core); the "
+                            "results are the same for any number")
     study.add_argument("--scheduler", default=None, metavar="ADDRESS", type=_nonempty,
                        help="with --seeds: Dask scheduler address (needs explauto-bimanual[dask])")
     study.add_argument("--objects", nargs="+", choices=OBJECTS, default=list(OBJECTS), help="objects to study")
@@ -297,6 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=seed, default=0, help="random seed (default: 0)")
     demo.add_argument("--scale", choices=sorted(SCALES), default="quick", help=argparse.SUPPRESS)
     demo.add_argument("--force", action="store_true", help="start again from scratch")
+    demo.add_argument("--n-jobs", type=_n_jobs, default=-1, help="worker processes (default: -1, every core)")
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     demo.set_defaults(func=_cmd_demo)
 

@@ -69,7 +69,7 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         "transfer.sensory.human_maps_on_long_forearm_events": (
             _path("transfer", "sensory", "human_maps_on_long_forearm_events"), None, "ours"),
         "transfer.ag_agreement_long_forearm": (_path("transfer", "ag_agreement_long_forearm"), None, "ours"),
-        "seconds.total": (_path("total_seconds_this_run"), None, "ours"),
+        "seconds.stages": (lambda m: sum(m["stage_seconds"].values()), None, "ours"),
     }
     paper_tuples = {"f_6_0": 8553, "f_6_1": 1146, "f_6_2": 567, "f_6_3": 7404}
     for obj in ("box", "circle", "triangle"):
@@ -167,11 +167,11 @@ def summary_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _one_seed(out: str, scale: str, seed: int, resume: bool, force: bool, objects: Sequence[str]) -> str:
-    from explauto_bimanual.study import run_study
+def _figures_and_report(out: str) -> str:
+    from explauto_bimanual import reporting
 
-    return run_study(os.path.join(out, "seed_%d" % seed), scale, seed, resume=resume, force=force, progress=False,
-                     objects=objects)
+    reporting.make_figures(out)
+    return reporting.write_report(out)
 
 
 def run_seeds(out: str | os.PathLike, scale: str = "quick", seeds: Sequence[int] = (0, 1, 2, 3, 4),
@@ -179,25 +179,51 @@ def run_seeds(out: str | os.PathLike, scale: str = "quick", seeds: Sequence[int]
               objects: Sequence[str] = ("box", "circle", "triangle"), scheduler: str | None = None) -> str:
     """Run the study for every seed (in parallel) and summarize them; returns the path of ``summary.md``.
 
-    With ``resume``, every seed's study continues where it stopped (a
-    finished one only rewrites its report); ``force`` starts them again.
+    The parts of every seed's stages form one graph of jobs
+    (:mod:`explauto_bimanual.jobs`) on ``n_jobs`` processes (None: every
+    core) or, with ``scheduler``, on a Dask cluster: the cores stay busy to
+    the end rather than waiting for a last seed. With ``resume``, every seed's
+    study continues where it stopped (a finished one only rewrites its
+    report); ``force`` starts them again.
     """
+    import time
+    from contextlib import ExitStack
+
     import joblib
 
+    from explauto_bimanual.jobs import effective_n_jobs, run_jobs
+    from explauto_bimanual.study import Study
+
     out = os.fspath(out)
-    os.makedirs(out, exist_ok=True)
     seeds = [int(s) for s in seeds]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError("The 'seeds' parameter of run_seeds must be distinct seeds. Got %r instead." % (seeds,))
-    jobs = n_jobs if n_jobs is not None else min(len(seeds), os.cpu_count() or 1)
-    calls = [joblib.delayed(_one_seed)(out, scale, s, resume, force, tuple(objects)) for s in seeds]
-    if scheduler is not None:
-        from explauto_bimanual.sweep import _connect
+    workers = effective_n_jobs(-1 if n_jobs is None else n_jobs)
+    os.makedirs(out, exist_ok=True)
+    t0 = time.perf_counter()
+    with ExitStack() as stack:
+        studies = [stack.enter_context(Study(os.path.join(out, "seed_%d" % s), scale, s, resume=resume, force=force,
+                                             progress=False, objects=objects, n_jobs=workers))
+                   for s in seeds]
+        jobs = [job for study in studies for job in study.jobs(key=study.seed)]
+        if scheduler is not None:
+            from explauto_bimanual.sweep import _connect
 
-        client = _connect(scheduler, 10.0)
-        with joblib.parallel_backend("dask", client=client):
-            joblib.Parallel(n_jobs=-1)(calls)
-    else:
-        joblib.Parallel(n_jobs=jobs, backend="loky")(calls)
+            client = _connect(scheduler, 10.0)
+            try:
+                run_jobs(jobs, executor=client.get_executor())
+            finally:
+                client.close()
+        else:
+            run_jobs(jobs, workers)
+        wall = time.perf_counter() - t0
+        for study in studies:
+            study.collect()
+            study.n_jobs = workers
+            study.metrics["total_seconds_this_run"] = wall
+            study.metrics["shared_with"] = len(seeds) - 1
+            study.write_metrics()
+        calls = [joblib.delayed(_figures_and_report)(study.out) for study in studies]
+        joblib.Parallel(n_jobs=min(workers, len(studies)), backend="loky")(calls)
     summarize(out, seeds)
     return os.path.join(out, "summary.md")

@@ -390,7 +390,12 @@ def make_report(out: str | os.PathLike) -> str:
     lines = ["# explauto-bimanual study (scale `%s`, seed %s)" % (m.get("scale"), m.get("seed")), ""]
     total = sum(float(v) for v in m.get("stage_seconds", {}).values())
     lines += ["Total stage time: **%.1f s** (%.1f min) on this machine (%s); the authors report %s."
-              % (total, total / 60, _machine(), PAPER["ebl_time"]), ""]
+              % (total, total / 60, _machine(), PAPER["ebl_time"])]
+    if "total_seconds_this_run" in m:
+        lines.append("The last run took %.1f s (%.1f min) of wall time on %s process(es)%s."
+                     % (m["total_seconds_this_run"], m["total_seconds_this_run"] / 60, m.get("n_jobs", 1),
+                        " shared with %s other seed(s)" % m["shared_with"] if m.get("shared_with") else ""))
+    lines.append("")
     lines += ["| quantity | ours | paper |", "|---|---|---|"]
     dm, ab = m.get("delta_maps", {}), m.get("absolute_map", {})
     if dm:

@@ -1,6 +1,6 @@
 """The stages of the study (:mod:`explauto_bimanual.study`): each runs its experiments and saves what they learned.
 
-A stage is a function of the :class:`~explauto_bimanual.study.Study` that runs it:
+A stage is a function of a :class:`StageContext` (the study's folder, scale, seed...):
 it writes its artefacts under ``stages/<name>/`` (the experiments' checkpoint
 folders, the learned maps as ``.npz``, the task episode) and returns its metrics
 (JSON-able), which the study saves as ``stages/<name>/done.json``. No stage draws:
@@ -17,26 +17,71 @@ the figures are made from these artefacts by :mod:`explauto_bimanual.reporting`.
 7. ``tasks`` -- peg-in-hole and pull-toward success rates, bimanual vs single arm,
    and the episode shown in Fig. 8 and its animation;
 8. ``transfer`` -- a longer forearm: motor maps must be relearned, sensory maps hold.
+
+A stage is done in parts (:func:`stage_parts`: one per object, or the three delta
+maps), each an independent job (:mod:`explauto_bimanual.jobs`) that reads only
+files of the stages it depends on (:func:`part_deps`) and saves its metrics as
+``stages/<name>/parts/<part>.json``; the stage's metrics are the parts' merged.
+Every part seeds its own generators, so the metrics do not depend on how many
+parts run at once or in which order.
 """
 
 from __future__ import annotations
 
 import functools
+import json
 import os
+import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from explauto_bimanual._io import load_npz, save_npz
+from explauto_bimanual._io import atomic_write_text, load_json, load_npz, save_npz
 
 if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling, BimanualExperiment
-    from explauto_bimanual.study import Study
 
-__all__ = ["AG_POSITIONS", "EPISODE_FORMAT", "STAGES", "load_episode", "run_experiment", "run_stage", "save_episode"]
+__all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "STAGES", "StageContext", "load_episode", "part_cost",
+           "part_deps", "run_experiment", "run_part", "run_stage", "save_episode", "stage_parts", "to_json"]
 
 STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "transfer")
+
+#: Stages done as one part per object.
+PER_OBJECT = ("events", "pusher", "bimanual", "tasks")
+
+#: The stages whose files each stage reads (Behaviour-Based Babbling also reads stage 1's
+#: maps with ``bbb_delta='workspace'``).
+DEPENDS: dict[str, tuple[str, ...]] = {"affordances": ("events", "pusher"), "tasks": ("bimanual", "events"),
+                                       "transfer": ("delta_maps", "events")}
+
+
+@dataclass(frozen=True)
+class StageContext:
+    """What a stage needs of its study (picklable, so that parts run in worker processes).
+
+    ``cfg`` is the scale's row of :data:`~explauto_bimanual.study.SCALES`.
+    """
+
+    out: str
+    scale: str
+    seed: int
+    cfg: dict[str, Any] = field(hash=False)
+    objects: tuple[str, ...]
+    bbb_delta: str = "grasp_region"
+    n_neighbors: int = 3
+    progress: bool | None = None
+
+    def path(self, *parts: str) -> str:
+        """The path of ``parts`` inside the output directory."""
+        return os.path.join(self.out, *parts)
+
+    def stage_dir(self, name: str) -> str:
+        """``stages/<name>`` of the output directory, created if absent: where stage ``name`` saves."""
+        d = self.path("stages", name)
+        os.makedirs(d, exist_ok=True)
+        return d
 
 #: Format name of ``stages/tasks/episode.npz`` (the peg-in-hole episode of Fig. 8).
 EPISODE_FORMAT = "explauto-bimanual/task-episode"
@@ -58,9 +103,86 @@ def run_experiment(make: Callable[..., BimanualExperiment], directory: str, n_it
     return xp
 
 
-def run_stage(study: Study, name: str) -> dict[str, Any]:
-    """Run the stage ``name`` (one of :data:`STAGES`) of ``study``; returns its metrics."""
-    return _STAGE_FUNCTIONS[name](study)
+def stage_parts(study: StageContext, name: str) -> tuple[str, ...]:
+    """The parts stage ``name`` is done in: the objects, the three delta maps, or ``('all',)``."""
+    if name in PER_OBJECT:
+        return study.objects
+    return ("both", "left", "right") if name == "delta_maps" else ("all",)
+
+
+def part_deps(study: StageContext, name: str, part: str) -> list[tuple[str, str]]:
+    """The ``(stage, part)`` whose files part ``part`` of stage ``name`` reads.
+
+    A part of a per-object stage reads the same object's part of a per-object
+    stage it depends on, and every part of the others.
+    """
+    needs = DEPENDS.get(name, ())
+    if name == "bimanual" and study.bbb_delta == "workspace":
+        needs = ("delta_maps",)
+    out = []
+    for dep in needs:
+        if name in PER_OBJECT and dep in PER_OBJECT:
+            out.append((dep, part))
+        else:
+            out.extend((dep, p) for p in stage_parts(study, dep))
+    return out
+
+
+def part_cost(study: StageContext, name: str, part: str) -> float:
+    """Rough seconds of a part on a 2-core x86 machine (only orders the jobs: the longest chains start first)."""
+    c = study.cfg
+    per_object = {"events": 0.007 * c["ebl"].get(part, 0) if name == "events" else 0.0,
+                  "pusher": 0.005 * c["pusher"],
+                  "bimanual": 0.03 * c["bbb"].get(part, 0) + 0.004 * c["cgb_arm"] if name == "bimanual" else 0.0,
+                  "tasks": 0.02 * c["task_targets"] * c["task_actions"]}
+    if name in per_object:
+        return per_object[name]
+    return {"delta_maps": 0.006 * (c["cgb"] if part == "both" else c["cgb_arm"]), "absolute_map": 0.01 * c["agb"],
+            "affordances": 2.0, "transfer": 0.004 * c["transfer_cgb"]}[name]
+
+
+def part_file(study: StageContext, name: str, part: str) -> str:
+    """``stages/<name>/parts/<part>.json``: a finished part's metrics."""
+    d = os.path.join(study.stage_dir(name), "parts")
+    os.makedirs(d, exist_ok=True)
+    return os.path.join(d, part + ".json")
+
+
+def run_part(study: StageContext, name: str, part: str) -> dict[str, Any]:
+    """Run part ``part`` of stage ``name``, save its metrics (:func:`part_file`, with ``seconds``), return them."""
+    if part not in stage_parts(study, name):
+        raise ValueError("run_part: stage %r has the parts %s; got %r" % (name, stage_parts(study, name), part))
+    t0 = time.perf_counter()
+    metrics = _PART_FUNCTIONS[name](study, part)
+    metrics = json.loads(json.dumps(metrics, default=to_json))
+    atomic_write_text(part_file(study, name, part), json.dumps(
+        {"metrics": metrics, "seconds": time.perf_counter() - t0}, indent=2))
+    return metrics
+
+
+def load_part(study: StageContext, name: str, part: str) -> dict[str, Any] | None:
+    """The saved record ``{"metrics": ..., "seconds": ...}`` of a finished part, or None."""
+    path = part_file(study, name, part)
+    return load_json(path, what="a stage part's metrics") if os.path.exists(path) else None
+
+
+def run_stage(study: StageContext, name: str) -> dict[str, Any]:
+    """Run every part of stage ``name`` (one of :data:`STAGES`) here, one after the other; returns its metrics."""
+    metrics: dict[str, Any] = {}
+    for part in stage_parts(study, name):
+        metrics.update(run_part(study, name, part))
+    return metrics
+
+
+def to_json(obj: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy arrays and scalars."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    raise TypeError(repr(obj))
 
 
 def _curve(log: Any, key: str | None = None) -> list[float]:
@@ -86,27 +208,29 @@ def _summary(result: dict[str, Any]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- motor maps
-def delta_maps(study: Study) -> dict[str, Any]:
+def delta_maps(study: StageContext, part: str) -> dict[str, Any]:
+    """Part ``'both'``: the two-arm delta map with its learning curves (Fig. 4e); ``'left'``/``'right'``: one arm's."""
     from explauto_bimanual.experiments import ContextGoalBabbling
 
     d = study.stage_dir("delta_maps")
     c = study.cfg
-    xp = run_experiment(lambda **kw: ContextGoalBabbling(
-        "delta", random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], progress=study.progress,
-        checkpoint_every=c["checkpoint_every"], error="norm", **kw), os.path.join(d, "both"), c["cgb"], study.progress)
-    xp.sm.save(os.path.join(d, "delta_both.npz"))
-    metrics = {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "absolute": _curve(xp.log, "eval_absolute"),
-               "context": _curve(xp.log, "eval_context"), "forward": _curve(xp.log, "eval_forward")}
-    for k, arm in enumerate(("left", "right")):
-        arm_xp = run_experiment(lambda arm=arm, k=k, **kw: ContextGoalBabbling(
-            "delta_" + arm, random_state=study.seed + 1 + k, eval_every=0, progress=study.progress,
-            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, arm), c["cgb_arm"], study.progress)
-        arm_xp.sm.save(os.path.join(d, "delta_%s.npz" % arm))
-        metrics["tuples_" + arm] = arm_xp.sm.size()
-    return metrics
+    if part == "both":
+        xp = run_experiment(lambda **kw: ContextGoalBabbling(
+            "delta", random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"],
+            progress=study.progress, checkpoint_every=c["checkpoint_every"], error="norm", **kw),
+            os.path.join(d, "both"), c["cgb"], study.progress)
+        xp.sm.save(os.path.join(d, "delta_both.npz"))
+        return {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "absolute": _curve(xp.log, "eval_absolute"),
+                "context": _curve(xp.log, "eval_context"), "forward": _curve(xp.log, "eval_forward")}
+    k = ("left", "right").index(part)
+    arm_xp = run_experiment(lambda **kw: ContextGoalBabbling(
+        "delta_" + part, random_state=study.seed + 1 + k, eval_every=0, progress=study.progress,
+        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, part), c["cgb_arm"], study.progress)
+    arm_xp.sm.save(os.path.join(d, "delta_%s.npz" % part))
+    return {"tuples_" + part: arm_xp.sm.size()}
 
 
-def absolute_map(study: Study) -> dict[str, Any]:
+def absolute_map(study: StageContext, part: str = "all") -> dict[str, Any]:
     from explauto_bimanual.experiments import AbsoluteGoalBabbling
 
     d = study.stage_dir("absolute_map")
@@ -120,44 +244,39 @@ def absolute_map(study: Study) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- sensory maps
-def events(study: Study) -> dict[str, Any]:
+def events(study: StageContext, obj: str) -> dict[str, Any]:
     from explauto_bimanual.experiments import EventBasedLearning
 
     d = study.stage_dir("events")
     c = study.cfg
-    metrics = {}
-    for k, obj in enumerate(study.objects):
-        xp = run_experiment(lambda obj=obj, k=k, **kw: EventBasedLearning(
-            obj, random_state=study.seed + k, eval_every=max(1, c["ebl"][obj] // 10), n_tests=c["ebl_tests"],
-            reacher_samples=c["reacher_samples"], n_neighbors=study.n_neighbors, progress=study.progress,
-            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["ebl"][obj], study.progress)
-        xp.learner.save(os.path.join(d, "learner_%s.npz" % obj))
-        metrics[obj] = {"reaches": xp.current_step, "events": xp.learner.n_events,
-                        "updates": xp.learner.n_updates, "sizes": xp.learner.sizes(),
-                        "eval_at": xp.log.eval_at, "heldout_error": _curve(xp.log),
-                        "heldout_final": float(np.mean(xp.evaluate())),
-                        "zero_baseline": float(np.mean([np.sum(t[5] ** 2) for t in xp.tests])),
-                        "prequential_error": _chunks(xp.learner.errors, 10)}
-    return metrics
+    k = study.objects.index(obj)
+    xp = run_experiment(lambda **kw: EventBasedLearning(
+        obj, random_state=study.seed + k, eval_every=max(1, c["ebl"][obj] // 10), n_tests=c["ebl_tests"],
+        reacher_samples=c["reacher_samples"], n_neighbors=study.n_neighbors, progress=study.progress,
+        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["ebl"][obj], study.progress)
+    xp.learner.save(os.path.join(d, "learner_%s.npz" % obj))
+    return {obj: {"reaches": xp.current_step, "events": xp.learner.n_events, "updates": xp.learner.n_updates,
+                  "sizes": xp.learner.sizes(), "eval_at": xp.log.eval_at, "heldout_error": _curve(xp.log),
+                  "heldout_final": float(np.mean(xp.evaluate())),
+                  "zero_baseline": float(np.mean([np.sum(t[5] ** 2) for t in xp.tests])),
+                  "prequential_error": _chunks(xp.learner.errors, 10)}}
 
 
-def pusher(study: Study) -> dict[str, Any]:
+def pusher(study: StageContext, obj: str) -> dict[str, Any]:
     from explauto_bimanual.environments import MobilePusher
     from explauto_bimanual.experiments import EventLearner
     from explauto_bimanual.experiments.event_based import pusher_play
 
     d = study.stage_dir("pusher")
-    metrics = {}
-    for k, obj in enumerate(study.objects):
-        robot = MobilePusher(obj=obj)
-        learner = EventLearner(3, targets=(1, 2), two_point=(1, 2), n_neighbors=3, random_state=study.seed)
-        pusher_play(robot, learner, study.cfg["pusher"], np.random.default_rng(study.seed + k))
-        learner.save(os.path.join(d, "learner_%s.npz" % obj))
-        metrics[obj] = {"pushes": study.cfg["pusher"], "sizes": learner.sizes()}
-    return metrics
+    k = study.objects.index(obj)
+    robot = MobilePusher(obj=obj)
+    learner = EventLearner(3, targets=(1, 2), two_point=(1, 2), n_neighbors=3, random_state=study.seed)
+    pusher_play(robot, learner, study.cfg["pusher"], np.random.default_rng(study.seed + k))
+    learner.save(os.path.join(d, "learner_%s.npz" % obj))
+    return {obj: {"pushes": study.cfg["pusher"], "sizes": learner.sizes()}}
 
 
-def affordances(study: Study) -> dict[str, Any]:
+def affordances(study: StageContext, part: str = "all") -> dict[str, Any]:
     """AGs against executed pushes (hands and pusher), and motor equivalence (Figs. 5-6 are drawn by reporting)."""
     from explauto_bimanual import affordances as A
     from explauto_bimanual.environments import BimanualTorso, MobilePusher
@@ -201,8 +320,8 @@ def affordances(study: Study) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- bimanual map and tasks
-def bimanual(study: Study) -> dict[str, Any]:
-    """Behaviour-Based Babbling per object.
+def bimanual(study: StageContext, obj: str) -> dict[str, Any]:
+    """Behaviour-Based Babbling of ``obj``.
 
     The per-arm delta maps it turns hand goals into joint commands with are
     learned by Context Goal Babbling whose absolute goals come from the hand
@@ -214,25 +333,23 @@ def bimanual(study: Study) -> dict[str, Any]:
 
     d = study.stage_dir("bimanual")
     c = study.cfg
+    k = study.objects.index(obj)
     workspace = {arm: study.path("stages", "delta_maps", "delta_%s.npz" % arm) for arm in ("left", "right")}
-    metrics = {}
-    for k, obj in enumerate(study.objects):
-        delta = workspace if study.bbb_delta == "workspace" else None
-        xp = run_experiment(lambda obj=obj, k=k, delta=delta, **kw: BehaviorBasedBabbling(
-            obj, delta_maps=delta, pretrain_iterations=c["cgb_arm"], random_state=study.seed + k,
-            eval_every=max(1, c["bbb"][obj] // 8), reacher_samples=c["reacher_samples"], progress=study.progress,
-            checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["bbb"][obj], study.progress)
-        xp.bimanual.save(os.path.join(d, "bimanual_%s.npz" % obj))
-        for arm, model in xp.delta_models.items():
-            model.save(os.path.join(d, "delta_%s_%s.npz" % (obj, arm)))
-        metrics[obj] = {"tuples": xp.bimanual.size(), "eval_at": xp.log.eval_at, "mse": _curve(xp.log),
-                        "angle": _curve(xp.log, "eval_angle"),
-                        "delta_tuples": {arm: m.size() for arm, m in xp.delta_models.items()},
-                        "goal_error": _chunks(list(xp.log.logs["goal_error"]), 10)}
-    return metrics
+    delta = workspace if study.bbb_delta == "workspace" else None
+    xp = run_experiment(lambda **kw: BehaviorBasedBabbling(
+        obj, delta_maps=delta, pretrain_iterations=c["cgb_arm"], random_state=study.seed + k,
+        eval_every=max(1, c["bbb"][obj] // 8), reacher_samples=c["reacher_samples"], progress=study.progress,
+        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["bbb"][obj], study.progress)
+    xp.bimanual.save(os.path.join(d, "bimanual_%s.npz" % obj))
+    for arm, model in xp.delta_models.items():
+        model.save(os.path.join(d, "delta_%s_%s.npz" % (obj, arm)))
+    return {obj: {"tuples": xp.bimanual.size(), "eval_at": xp.log.eval_at, "mse": _curve(xp.log),
+                  "angle": _curve(xp.log, "eval_angle"),
+                  "delta_tuples": {arm: m.size() for arm, m in xp.delta_models.items()},
+                  "goal_error": _chunks(list(xp.log.logs["goal_error"]), 10)}}
 
 
-def _trained_bbb(study: Study, obj: str) -> BehaviorBasedBabbling:
+def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
     """A BehaviorBasedBabbling holding the bimanual and delta maps stage ``bimanual`` saved for ``obj``."""
     from explauto_bimanual.experiments import BehaviorBasedBabbling
     from explauto_bimanual.sensorimotor_models import SensoryMap
@@ -246,35 +363,36 @@ def _trained_bbb(study: Study, obj: str) -> BehaviorBasedBabbling:
     return bbb
 
 
-def tasks(study: Study) -> dict[str, Any]:
+def tasks(study: StageContext, obj: str) -> dict[str, Any]:
+    """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episode for Fig. 8."""
     from explauto_bimanual import tasks as T
     from explauto_bimanual.experiments import EventLearner
 
     c = study.cfg
-    metrics = {}
-    rng = np.random.default_rng(study.seed)
     budget = c["task_actions"]
-    for obj in study.objects:
-        bbb = _trained_bbb(study, obj)
-        learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
-        maps = {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
-        pairs = T.random_targets(c["task_targets"], rng)
-        bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
-        single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
-                                 pairs) if maps else {"success_rate": float("nan"), "n": 0}
-        pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
-        pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
-                                         max_actions=c["task_actions"]) if maps else None
-        metrics[obj] = {"peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single)},
-                        "pull_toward": {"bimanual": pull_bi.to_dict(),
-                                        "single_arm": None if pull_single is None else pull_single.to_dict()}}
-        if obj == study.objects[0]:
-            # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
-            ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
-            start, target = pairs[ok[0] if ok else 0]
-            episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
-            save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
-            metrics["animation_episode"] = episode.to_dict()
+    # the objects' targets are consecutive draws of one generator
+    rng = np.random.default_rng(study.seed)
+    pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
+    bbb = _trained_bbb(study, obj)
+    learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
+    maps = {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
+    bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
+    single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
+                             pairs) if maps else {"success_rate": float("nan"), "n": 0}
+    pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
+    pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
+                                     max_actions=c["task_actions"]) if maps else None
+    metrics: dict[str, Any] = {obj: {
+        "peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single)},
+        "pull_toward": {"bimanual": pull_bi.to_dict(),
+                        "single_arm": None if pull_single is None else pull_single.to_dict()}}}
+    if obj == study.objects[0]:
+        # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
+        ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
+        start, target = pairs[ok[0] if ok else 0]
+        episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
+        save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
+        metrics["animation_episode"] = episode.to_dict()
     return metrics
 
 
@@ -298,7 +416,7 @@ def load_episode(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------- body change
-def transfer(study: Study) -> dict[str, Any]:
+def transfer(study: StageContext, part: str = "all") -> dict[str, Any]:
     from explauto_bimanual import affordances as A
     from explauto_bimanual.environments import BimanualTorso
     from explauto_bimanual.experiments import ContextGoalBabbling, EventBasedLearning, EventLearner, arm_reacher
@@ -355,6 +473,6 @@ def transfer(study: Study) -> dict[str, Any]:
             "ag_agreement_long_forearm": agreement["long_forearm"], "ag_agreement_human": agreement["human"]}
 
 
-_STAGE_FUNCTIONS: dict[str, Callable[[Study], dict[str, Any]]] = {
+_PART_FUNCTIONS: dict[str, Callable[[StageContext, str], dict[str, Any]]] = {
     "delta_maps": delta_maps, "absolute_map": absolute_map, "events": events, "pusher": pusher,
     "affordances": affordances, "bimanual": bimanual, "tasks": tasks, "transfer": transfer}

@@ -1,14 +1,18 @@
 """The whole study of the paper, reproducibly: ``explauto-bimanual study --scale tiny|quick|paper --out DIR``.
 
 :class:`Study` owns the output folder (its lock, ``study.json``, resume) and runs the
-stages of :mod:`explauto_bimanual.stages` in order, each resumable (the experiments
-inside checkpoint as they run, a finished stage leaves ``stages/<name>/done.json``).
+stages of :mod:`explauto_bimanual.stages`, each resumable (the experiments inside
+checkpoint as they run, a finished part of a stage leaves
+``stages/<name>/parts/<part>.json``, a finished stage ``stages/<name>/done.json``).
+The stages' parts are jobs of a graph (:mod:`explauto_bimanual.jobs`) that runs on
+``n_jobs`` processes; the results do not depend on ``n_jobs``.
 Then it writes ``metrics.json`` and has :mod:`explauto_bimanual.reporting` draw the
 figures and write ``report.md`` (our numbers next to the paper's) from the folder.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -16,12 +20,20 @@ import weakref
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
 from explauto_bimanual._io import atomic_write_text, load_json
 from explauto_bimanual._lock import FolderLock, clear_folder, folder_entries
 from explauto_bimanual._validation import check_choice, check_int
-from explauto_bimanual.stages import STAGES, run_stage
+from explauto_bimanual.jobs import Job, effective_n_jobs, run_jobs
+from explauto_bimanual.stages import (
+    STAGES,
+    StageContext,
+    load_part,
+    part_cost,
+    part_deps,
+    run_part,
+    stage_parts,
+    to_json,
+)
 
 __all__ = ["OBJECTS", "SCALES", "STAGES", "Study", "StudyDirectoryError", "code_fingerprint", "run_study"]
 
@@ -73,6 +85,9 @@ class Study:
         ``nearest_neighbor`` uses 1; single events are noisy, see docs/fidelity.md).
     progress : bool or None
         tqdm bars (None: on a TTY).
+    n_jobs : int or None, default=None
+        Processes the stages' parts run on (None: one, here; -1: every core);
+        see :mod:`explauto_bimanual.jobs`. The results are the same for any value.
     restart_stale : bool, default=False
         When resuming a run made by other code, start again instead of
         raising :class:`StudyDirectoryError` (``make demo`` does this).
@@ -84,7 +99,8 @@ class Study:
 
     def __init__(self, out: str | os.PathLike, scale: str = "quick", seed: int = 0, resume: bool = False,
                  force: bool = False, progress: bool | None = None, objects: Sequence[str] = OBJECTS,
-                 bbb_delta: str = "grasp_region", n_neighbors: int = 3, restart_stale: bool = False) -> None:
+                 bbb_delta: str = "grasp_region", n_neighbors: int = 3, restart_stale: bool = False,
+                 n_jobs: int | None = None) -> None:
         self.scale = check_choice(scale, "scale", tuple(SCALES), owner="Study")
         self.seed = check_int(seed, "seed", low=0, high=2**31 - 1, owner="Study")
         self.out = os.fspath(out)
@@ -95,6 +111,7 @@ class Study:
             raise ValueError("Study: objects=%r must be distinct names among %s" % (objects, OBJECTS))
         self.bbb_delta = check_choice(bbb_delta, "bbb_delta", ("grasp_region", "workspace"), owner="Study")
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=100, owner="Study")
+        self.n_jobs = effective_n_jobs(n_jobs)
         self.metrics: dict[str, Any] = {}
         self.timings: dict[str, float] = {}
         lock = FolderLock(self.out, name="out", owner="Study").acquire()
@@ -155,37 +172,73 @@ class Study:
 
     def stage_dir(self, name: str) -> str:
         """``stages/<name>`` of the output directory, created if absent: where stage ``name`` saves."""
-        d = self.path("stages", name)
-        os.makedirs(d, exist_ok=True)
-        return d
+        return self.context().stage_dir(name)
+
+    def context(self, progress: bool | None = None) -> StageContext:
+        """What the stages need of this study (:class:`~explauto_bimanual.stages.StageContext`)."""
+        return StageContext(self.out, self.scale, self.seed, dict(self.cfg), self.objects, self.bbb_delta,
+                            self.n_neighbors, self.progress if progress is None else progress)
 
     def _done(self, name: str) -> bool:
         return os.path.exists(os.path.join(self.stage_dir(name), "done.json"))
-
-    def _finish(self, name: str, metrics: dict[str, Any]) -> None:
-        atomic_write_text(os.path.join(self.stage_dir(name), "done.json"), json.dumps(metrics, indent=2,
-                                                                                        default=_json))
 
     def _load_metrics(self, name: str) -> dict[str, Any]:
         return load_json(os.path.join(self.stage_dir(name), "done.json"), what="a stage's metrics (done.json)")
 
     # ------------------------------------------------------------------ run
+    def jobs(self, stages: Sequence[str] = STAGES, key: Any = None) -> list[Job]:
+        """The parts of ``stages`` still to run, as jobs (keys ``(key, stage, part)``).
+
+        In worker processes the experiments show no progress bars of their own.
+        """
+        ctx = self.context(progress=False if self.n_jobs > 1 else None)
+        out = []
+        for name in stages:
+            if self._done(name):
+                continue
+            for part in stage_parts(ctx, name):
+                if load_part(ctx, name, part) is None:
+                    deps = tuple((key, n, p) for n, p in part_deps(ctx, name, part) if n in stages)
+                    out.append(Job((key, name, part), functools.partial(run_part, ctx, name, part), deps,
+                                   part_cost(ctx, name, part)))
+        return out
+
+    def collect(self, stages: Sequence[str] = STAGES) -> None:
+        """Merge the finished parts of ``stages`` into ``stages/<name>/done.json`` and :attr:`metrics`.
+
+        A stage's ``seconds`` are its parts' (the work, whichever processes did it).
+        """
+        ctx = self.context()
+        for name in stages:
+            if not self._done(name):
+                metrics: dict[str, Any] = {}
+                seconds = 0.0
+                for part in stage_parts(ctx, name):
+                    record = load_part(ctx, name, part)
+                    if record is None:
+                        raise RuntimeError("Study: part %r of stage %r has not run" % (part, name))
+                    metrics.update(record["metrics"])
+                    seconds += float(record["seconds"])
+                metrics["seconds"] = seconds
+                atomic_write_text(os.path.join(self.stage_dir(name), "done.json"),
+                                  json.dumps(metrics, indent=2, default=to_json))
+            self.metrics[name] = self._load_metrics(name)
+            self.timings[name] = self.metrics[name].get("seconds", 0.0)
+
     def run(self, stages: Sequence[str] = STAGES) -> str:
-        """Run (or resume) the stages, then write the report. Returns the report path."""
+        """Run (or resume) the stages on :attr:`n_jobs` processes, then write the report. Returns the report path."""
         from tqdm import tqdm
 
         stages = [check_choice(s, "stages", STAGES, owner="Study.run") for s in stages]
         t_all = time.perf_counter()
         disable = None if self.progress is None else not self.progress
-        for name in tqdm(stages, desc="study (%s)" % self.scale, unit="stage", disable=disable):
-            t0 = time.perf_counter()
-            if self._done(name):
-                self.metrics[name] = self._load_metrics(name)
-            else:
-                self.metrics[name] = run_stage(self, name)
-                self.metrics[name]["seconds"] = time.perf_counter() - t0
-                self._finish(name, self.metrics[name])
-            self.timings[name] = self.metrics[name].get("seconds", 0.0)
+        jobs = self.jobs(stages)
+        with tqdm(total=len(jobs), desc="study (%s)" % self.scale, unit="job", disable=disable) as bar:
+            def done(job: Job, _: Any) -> None:
+                bar.set_postfix_str("%s/%s" % job.key[1:])
+                bar.update()
+            run_jobs(jobs, self.n_jobs, on_done=done)
+        self.collect(stages)
         self.metrics["total_seconds_this_run"] = time.perf_counter() - t_all
         return self.write_report()
 
@@ -195,31 +248,28 @@ class Study:
         from the folder); returns the report's path."""
         from explauto_bimanual import reporting
 
-        metrics = dict(self.metrics)
-        metrics["scale"], metrics["seed"], metrics["objects"] = self.scale, self.seed, list(self.objects)
-        metrics["stage_seconds"] = self.timings
-        metrics["paper"] = reporting.PAPER
-        atomic_write_text(self.path("metrics.json"), json.dumps(metrics, indent=2, default=_json))
+        self.write_metrics()
         reporting.make_figures(self.out)
         return reporting.write_report(self.out)
 
+    def write_metrics(self) -> None:
+        """Write ``metrics.json``: every stage's metrics, the stage times and the paper's numbers."""
+        from explauto_bimanual import reporting
 
-def _json(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    raise TypeError(repr(obj))
+        metrics = dict(self.metrics)
+        metrics["scale"], metrics["seed"], metrics["objects"] = self.scale, self.seed, list(self.objects)
+        metrics["stage_seconds"] = self.timings
+        metrics["n_jobs"] = self.n_jobs
+        metrics["paper"] = reporting.PAPER
+        atomic_write_text(self.path("metrics.json"), json.dumps(metrics, indent=2, default=to_json))
 
 
 def run_study(out: str | os.PathLike, scale: str = "quick", seed: int = 0, resume: bool = False,
               force: bool = False, progress: bool | None = None, objects: Sequence[str] = OBJECTS,
-              restart_stale: bool = False) -> str:
+              restart_stale: bool = False, n_jobs: int | None = None) -> str:
     """Run the study; returns the path of ``report.md``."""
     with Study(out, scale, seed, resume=resume, force=force, progress=progress, objects=objects,
-               restart_stale=restart_stale) as study:
+               restart_stale=restart_stale, n_jobs=n_jobs) as study:
         return study.run()
 
 

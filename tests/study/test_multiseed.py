@@ -65,10 +65,14 @@ def test_seeds_run_and_resume_independently(tmp_path):
     assert all(len(v["per_seed"]) == 2 for v in first["metrics"].values())
     # seed 1 loses a stage (as if killed during it); seed 0 is finished and must not run again
     os.remove(tmp_path / "seed_1" / "stages" / "tasks" / "done.json")
+    os.remove(tmp_path / "seed_1" / "stages" / "tasks" / "parts" / "box.json")
     done_0 = (tmp_path / "seed_0" / "stages" / "tasks" / "done.json").stat().st_mtime_ns
+    part_0 = (tmp_path / "seed_0" / "stages" / "tasks" / "parts" / "box.json").stat().st_mtime_ns
     run_seeds(tmp_path, "tiny", seeds=[0, 1], n_jobs=1, objects=("box",), resume=True)
+    assert (tmp_path / "seed_1" / "stages" / "tasks" / "parts" / "box.json").exists()
     assert (tmp_path / "seed_1" / "stages" / "tasks" / "done.json").exists()
     assert (tmp_path / "seed_0" / "stages" / "tasks" / "done.json").stat().st_mtime_ns == done_0
+    assert (tmp_path / "seed_0" / "stages" / "tasks" / "parts" / "box.json").stat().st_mtime_ns == part_0
     again = json.loads((tmp_path / "summary.json").read_text())
     for name, value in first["metrics"].items():
         if not name.startswith("seconds"):

@@ -58,6 +58,19 @@ def test_study_writes_everything(tiny_study):
         assert "figures/" + name in report
 
 
+def test_the_results_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
+    """The CLI ran the parts on every core; here they run one after the other in this process."""
+    out, _, _ = tiny_study
+    parallel = json.loads((out / "metrics.json").read_text())
+    stages = ("delta_maps", "events", "bimanual", "tasks")
+    Study(tmp_path / "serial", scale="tiny", objects=("box",), progress=False, n_jobs=1).run(stages=stages)
+    serial = json.loads((tmp_path / "serial" / "metrics.json").read_text())
+    strip = lambda m: {k: v for k, v in m.items() if k != "seconds"}  # noqa: E731
+    for name in stages:
+        assert strip(serial[name]) == strip(parallel[name]), name
+    assert serial["n_jobs"] == 1 and parallel["n_jobs"] == (os.cpu_count() or 1)
+
+
 def test_the_study_leaves_the_process_state_alone(tiny_study):
     _, before, after = tiny_study
     assert after == before
@@ -73,6 +86,7 @@ def test_study_refuses_to_overwrite_and_resumes(tiny_study, capsys):
     # an interrupted stage is redone on resume and gives the same numbers (everything is seeded)
     before = json.loads((tiny_study / "metrics.json").read_text())
     os.remove(tiny_study / "stages" / "tasks" / "done.json")
+    os.remove(tiny_study / "stages" / "tasks" / "parts" / "box.json")
     report_before = (tiny_study / "report.md").read_text()
     assert main(["study", "--scale", "tiny", "--out", out, "--objects", "box", "--resume", "--no-progress"]) == 0
     after = json.loads((tiny_study / "metrics.json").read_text())
