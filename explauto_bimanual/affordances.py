@@ -15,6 +15,8 @@ certain; the paper's normalised distance by default).
 * :func:`bimanual_gradient` -- the bimanual map's inverse over a grid of object positions (Fig. 7);
 * :func:`probe_gradient` -- the ground truth: the same pushes executed on a snapshot of the world;
 * :func:`motor_equivalence` -- which actuators can produce a wanted object motion (§3.2.2);
+* :func:`toward_body_fraction`, :func:`away_from_body_fraction`, :func:`body_direction_counts` -- how many
+  confident directions of an AG move the object toward / away from the torso (Fig. 5's claim);
 * :func:`plot_gradient`, :func:`plot_bimanual_gradient`, :func:`plot_object_outline` -- the figures.
 """
 
@@ -36,9 +38,14 @@ if TYPE_CHECKING:
     from explauto_bimanual.sensorimotor_models import SensoryMap
 
 __all__ = [
+    "AUTHORS_AG_CUTOFF",
+    "AUTHORS_AG_QUERY",
+    "FIG5_POSITIONS",
     "AffordanceGradient",
     "affordance_gradient",
+    "away_from_body_fraction",
     "bimanual_gradient",
+    "body_direction_counts",
     "direction_agreement",
     "inverse_gradient",
     "motor_equivalence",
@@ -48,8 +55,23 @@ __all__ = [
     "plot_object_outline",
     "predict_probes",
     "probe_gradient",
+    "toward_body_fraction",
     "two_point_gradient",
 ]
+
+#: The authors' single-actuator AG query of Fig. 5 (notebook 07-RobotObjectArmByArm), as keyword arguments of
+#: :func:`affordance_gradient`: incidence points at 0.5 from the object centre in 20 directions, the actuator
+#: moving toward the centre at speed 0.05, certainty = the raw (not normalised) nearest-neighbour distance.
+AUTHORS_AG_QUERY: dict[str, Any] = {"radius": 0.5, "n_directions": 20, "speed": 0.05, "normalized": False}
+
+#: The authors' certainty cut-off for :data:`AUTHORS_AG_QUERY`: a direction is drawn (confident) when its raw
+#: distance to the nearest stored input is d <= 1.
+AUTHORS_AG_CUTOFF = 1.0
+
+#: Object poses of Fig. 5's single-actuator AGs: the paper's caption puts the object at (0, 1.5), the authors'
+#: notebook drew it at (0, 1) (and at (0, 0.5) and (0.5, 1)).
+FIG5_POSITIONS: dict[str, tuple[float, float, float]] = {"paper_position": (0.0, 1.5, 0.0),
+                                                        "code_position": (0.0, 1.0, 0.0)}
 
 
 @dataclasses.dataclass
@@ -404,6 +426,79 @@ def direction_agreement(predicted: ArrayLike, measured: ArrayLike, min_norm: flo
     if not ok.any():
         return float("nan")
     return float(np.mean(np.sum(p[ok] * m[ok], axis=1) / (npn[ok] * nm[ok])))
+
+
+# ---------------------------------------------------------------------- toward / away from the body
+def body_direction_counts(ag: AffordanceGradient, min_norm: float = 1e-3, cutoff: float = AUTHORS_AG_CUTOFF
+                          ) -> dict[str, int]:
+    """Count the confident directions of ``ag`` whose object motion points toward or away from the torso.
+
+    The torso is below the objects (its shoulders at y = 0, the objects at
+    y > 0), so "toward the body" is a motion with negative y. A direction k
+    is
+
+    * *confident* when its effect is finite (not an unreachable probe) and
+      ``ag.certainty[k] <= cutoff`` (:meth:`AffordanceGradient.confident`);
+    * *toward* the body when it is confident, ``effect[k, 1] < 0`` and
+      ``|effect[k]| > min_norm``;
+    * *away* from the body when it is confident, ``effect[k, 1] > 0`` and
+      ``|effect[k]| > min_norm``.
+
+    Confident directions with a negligible effect (norm at most ``min_norm``:
+    the object does not move) are neither toward nor away.
+
+    Parameters
+    ----------
+    ag : AffordanceGradient
+        Its ``effect`` is the target SIP's velocity (e.g. the object centre s6).
+    min_norm : float
+        Effects of at most this norm (velocity units) count as no motion.
+    cutoff : float
+        The certainty cut-off, in the units of ``ag.certainty``: 1 for the raw
+        distances of :data:`AUTHORS_AG_QUERY` (the authors' d <= 1); a
+        normalised-distance AG needs its own cut-off.
+
+    Returns
+    -------
+    dict
+        ``{"confident": n, "toward": n_toward, "away": n_away}``.
+    """
+    min_norm = check_real(min_norm, "min_norm", low=0.0, owner="body_direction_counts")
+    cutoff = check_real(cutoff, "cutoff", low=0.0, owner="body_direction_counts")
+    effect = np.asarray(ag.effect, dtype=float)
+    if effect.ndim != 2 or effect.shape[1] != 2 or len(effect) != len(ag.certainty):
+        raise ValueError("The 'ag' parameter of body_direction_counts must have (K, 2) effects and (K,) "
+                         "certainties. Got %r and %r instead." % (effect.shape, np.shape(ag.certainty)))
+    confident = np.isfinite(effect).all(axis=1) & ag.confident(cutoff)
+    moving = confident & (np.linalg.norm(np.nan_to_num(effect), axis=1) > min_norm)
+    return {"confident": int(confident.sum()), "toward": int((moving & (effect[:, 1] < 0)).sum()),
+            "away": int((moving & (effect[:, 1] > 0)).sum())}
+
+
+def toward_body_fraction(ag: AffordanceGradient, min_norm: float = 1e-3, cutoff: float = AUTHORS_AG_CUTOFF
+                         ) -> float:
+    """The fraction of the confident directions of ``ag`` that move the object toward the body (v_y < 0).
+
+    ``toward / confident`` of :func:`body_direction_counts` (see there for
+    what is counted and for the parameters): the denominator holds every
+    confident direction, including those with a negligible effect. NaN when
+    no direction is confident. The paper (Fig. 5) says pushes of the left
+    wrist and elbow (s1, s2) never bring the object toward the body, and the
+    hand (s0) does not bring it fully down.
+    """
+    c = body_direction_counts(ag, min_norm, cutoff)
+    return c["toward"] / c["confident"] if c["confident"] else float("nan")
+
+
+def away_from_body_fraction(ag: AffordanceGradient, min_norm: float = 1e-3, cutoff: float = AUTHORS_AG_CUTOFF
+                            ) -> float:
+    """The fraction of the confident directions of ``ag`` that move the object away from the body (v_y > 0).
+
+    ``away / confident`` of :func:`body_direction_counts`; NaN when no
+    direction is confident.
+    """
+    c = body_direction_counts(ag, min_norm, cutoff)
+    return c["away"] / c["confident"] if c["confident"] else float("nan")
 
 
 # ---------------------------------------------------------------------- motor equivalence
