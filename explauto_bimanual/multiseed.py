@@ -89,6 +89,13 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         for who in ("hand_left", "hand_right", "pusher"):
             out["affordances.%s.%s.agreement" % (obj, who)] = (
                 _path("affordances", "validation", obj, who), None, "ours")
+        # Fig. 5: fraction of the confident directions of AG_6,j (authors' query) moving the object toward the
+        # body; the paper states it only in words (s1, s2: none; s0: not fully down)
+        for j in range(3):
+            out["ag.%s.s%d.toward_body_fraction" % (obj, j)] = (
+                _path("affordances", "toward_body", obj, "s%d" % j, "paper_position"), None, "authors")
+            out["ag.%s.s%d.toward_body_fraction_code_position" % (obj, j)] = (
+                _path("affordances", "toward_body", obj, "s%d" % j, "code_position"), None, "authors")
     return out
 
 

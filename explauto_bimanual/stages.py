@@ -158,7 +158,20 @@ def pusher(study: Study) -> dict[str, Any]:
 
 
 def affordances(study: Study) -> dict[str, Any]:
-    """AGs against executed pushes (hands and pusher), and motor equivalence (Figs. 5-6 are drawn by reporting)."""
+    """AGs against executed pushes (hands and pusher), motor equivalence, and Fig. 5's toward-the-body read-out.
+
+    ``metrics["toward_body"][obj]["s<j>"]`` (j = 0, 1, 2: the left hand, wrist
+    and elbow) holds, for the map f_6,j queried with the authors' AG
+    (:data:`~explauto_bimanual.affordances.AUTHORS_AG_QUERY`, cut-off d <= 1)
+    at the paper's object position (0, 1.5) (``paper_position``) and the
+    authors' code's (0, 1) (``code_position``), the fraction of the confident
+    directions that move the object toward the body
+    (:func:`~explauto_bimanual.affordances.toward_body_fraction`; None when
+    none is confident or the map is empty), ``away_<position>`` the fraction
+    away from it, ``confident_<position>`` the number of confident directions
+    (``confident`` = the paper position's) and ``tuples`` the map's size.
+    Figs. 5-6 are drawn by :mod:`explauto_bimanual.reporting`.
+    """
     from explauto_bimanual import affordances as A
     from explauto_bimanual.environments import BimanualTorso, MobilePusher
     from explauto_bimanual.experiments import EventLearner, arm_reacher
@@ -190,6 +203,24 @@ def affordances(study: Study) -> dict[str, Any]:
             probe = A.probe_gradient(robot, (0.0, 1.3, 0.0), n_directions=c["probes"])
             rows["pusher"] = A.direction_agreement(A.predict_probes(f, probe).effect, probe.effect)
         metrics["validation"][obj] = rows
+    # Fig. 5's claim: the left wrist and elbow (s1, s2) only push the object away from the body, the hand (s0)
+    # does not bring it fully down; read from the maps with the authors' AG query (no simulation)
+    metrics["toward_body"] = {}
+    for obj in study.objects:
+        metrics["toward_body"][obj] = {}
+        for j in range(3):
+            f = learners[obj].pairs.get((6, j))
+            entry: dict[str, Any] = {"tuples": 0 if f is None else f.size()}
+            for where, pos in A.FIG5_POSITIONS.items():
+                counts = {"confident": 0, "toward": 0, "away": 0}
+                if f is not None and f.size():
+                    counts = A.body_direction_counts(A.affordance_gradient(f, pos, **A.AUTHORS_AG_QUERY))
+                n = counts["confident"]
+                entry[where] = counts["toward"] / n if n else None
+                entry["away_" + where] = counts["away"] / n if n else None
+                entry["confident_" + where] = n
+            entry["confident"] = entry["confident_paper_position"]
+            metrics["toward_body"][obj]["s%d" % j] = entry
     # motor equivalence: which actuators move the box right/up at (0, 1)?
     maps = {j: box.pairs[(6, j)] for j in range(6) if (6, j) in box.pairs}
     for goal in ((0.2, 0.0), (0.0, 0.2), (0.0, -0.2)):

@@ -58,6 +58,23 @@ def test_every_metric_name_is_dotted_and_documented():
         assert callable(reader) and protocol in ("ours", "authors")
 
 
+def test_fig5_toward_body_metrics_read_the_affordances_stage(tmp_path):
+    for seed, (paper, code) in enumerate(((0.25, 0.5), (None, 0.0))):
+        d = tmp_path / ("seed_%d" % seed)
+        d.mkdir()
+        entry = {"paper_position": paper, "code_position": code, "confident": 4}
+        (d / "metrics.json").write_text(json.dumps({"affordances": {"toward_body": {"box": {"s1": entry}}}}))
+    m = summarize(tmp_path, [0, 1])["metrics"]
+    assert set(m) == {"ag.box.s1.toward_body_fraction", "ag.box.s1.toward_body_fraction_code_position"}
+    paper, code = m["ag.box.s1.toward_body_fraction"], m["ag.box.s1.toward_body_fraction_code_position"]
+    assert paper["per_seed"] == [0.25, None] and paper["mean"] == 0.25  # no confident direction: not counted
+    assert code["per_seed"] == [0.5, 0.0] and code["mean"] == pytest.approx(0.25)
+    assert paper["protocol"] == code["protocol"] == "authors" and paper["paper"] is None
+    for obj in ("box", "circle", "triangle"):
+        for j in range(3):
+            assert "ag.%s.s%d.toward_body_fraction" % (obj, j) in multiseed.METRICS
+
+
 def test_seeds_run_and_resume_independently(tmp_path):
     run_seeds(tmp_path, "tiny", seeds=[0, 1], n_jobs=1, objects=("box",))
     first = json.loads((tmp_path / "summary.json").read_text())
