@@ -227,11 +227,26 @@ def _fig_transfer(study: _Folder) -> str | None:
     return _save(fig, study, "fig_transfer.png")
 
 
+def _fig5_positions() -> list[tuple[float, float, float]]:
+    """Fig. 5's object poses: the paper's (0, 1.5), the authors' code's (0, 1), then the other AG positions."""
+    from explauto_bimanual.affordances import FIG5_POSITIONS
+    from explauto_bimanual.stages import AG_POSITIONS
+
+    out: list[tuple[float, float, float]] = []
+    for pos in (*FIG5_POSITIONS.values(), *AG_POSITIONS):
+        if pos not in out:
+            out.append(pos)
+    return out
+
+
 def _fig_affordance_gradients(study: _Folder) -> str | None:
-    """Fig. 5: AG_6,j of the torso for j = 0..3 at two object positions (the box's maps, else the first object's)."""
+    """Fig. 5: AG_6,j of the torso for j = 0..3 at the paper's, the code's and the other AG object positions
+    (the box's maps, else the first object's), queried as the authors did (speed 0.05, raw distance, d <= 1 drawn).
+
+    Each panel's title gives how many of its drawn (confident) directions move the object toward the body.
+    """
     from explauto_bimanual import affordances as A
     from explauto_bimanual.environments import make_object
-    from explauto_bimanual.stages import AG_POSITIONS
 
     if "affordances" not in study.metrics:
         return None
@@ -239,21 +254,86 @@ def _fig_affordance_gradients(study: _Folder) -> str | None:
     learner = _event_learner(study.path("stages", "events", "learner_%s.npz" % obj))
     if learner is None:
         return None
-    spec = make_object("box")
-    fig = Figure(figsize=(13, 6.5))
-    axes = fig.subplots(len(AG_POSITIONS), 4)
-    for r, pos in enumerate(AG_POSITIONS):
+    spec = make_object(obj)
+    positions = _fig5_positions()
+    fig = Figure(figsize=(13, 3.3 * len(positions)))
+    axes = fig.subplots(len(positions), 4, squeeze=False)
+    for r, pos in enumerate(positions):
         for j in range(4):
             ax = axes[r, j]
             f = learner.pairs.get((6, j))
             if f is None or f.size() == 0:
+                ax.text(0.5, 0.5, "f_6,%d: no tuples" % j, ha="center", va="center", transform=ax.transAxes)
                 ax.set_axis_off()
                 continue
-            ag = A.affordance_gradient(f, pos)
-            A.plot_gradient(ax, ag, object_spec=spec, scale=2.0, title="AG_6,%d at %s (%d tuples)"
-                            % (j, pos[:2], f.size()))
+            ag = A.affordance_gradient(f, pos, **A.AUTHORS_AG_QUERY)
+            c = A.body_direction_counts(ag)
+            A.plot_gradient(ax, ag, object_spec=spec, scale=2.0, cutoff=A.AUTHORS_AG_CUTOFF,
+                            title="AG_6,%d at (%g, %g), %d tuples\ntoward body: %d of %d confident"
+                            % (j, pos[0], pos[1], f.size(), c["toward"], c["confident"]))
+    fig.suptitle("%s: arrows = 2 x predicted object velocity, circles = 0.3 x distance to the nearest "
+                 "tuple (only d <= 1 drawn); the torso is below (y = 0)" % obj, fontsize=10)
     fig.tight_layout()
     return _save(fig, study, "fig5_affordance_gradients.png")
+
+
+_FIG5_WHERE = (("paper_position", "(0, 1.5)"), ("code_position", "(0, 1)"))
+
+
+def _fig5_row(entries: dict[str, Any], where: str) -> tuple[list[str], str, bool]:
+    """One object and position of Fig. 5's read-out: the s0-s2 cells 'toward of n', s1/s2 away, claim shown?
+
+    The paper's claim (s1 and s2 only push the object away from the body) counts as shown when at least 80 % of
+    the confident directions of both s1 and s2 move the object away (v_y > 0).
+    """
+    cells, away, shown = [], [], True
+    for j in range(3):
+        e = entries.get("s%d" % j, {})
+        n = e.get("confident_" + where, 0)
+        cells.append("%s of %d" % (_fmt(e.get(where), 2), n) if n else "no confident direction")
+        if j:
+            a = e.get("away_" + where)
+            away.append("-" if a is None else "%.2f" % a)
+            shown = shown and a is not None and a >= 0.8
+    return cells, " / ".join(away), shown
+
+
+def _fig5_caption(m: dict[str, Any], objects: Sequence[str]) -> list[str]:
+    """Report table on Fig. 5's claim: s1 and s2 push the object only away from the body; s0 not fully down."""
+    tb = m.get("affordances", {}).get("toward_body")
+    if not tb:
+        return []
+    lines = ["Fig. 5 (authors' AG query: 20 directions, incidence at 0.5, speed 0.05, confident = raw distance "
+             "d <= 1): fraction of the confident directions whose predicted object motion points toward the body "
+             "(v_y < 0), of n confident. The paper says the left wrist and elbow (s1, s2) only push the object "
+             "away and the hand (s0) cannot pull it fully down; counted as shown when at least 80 % of the "
+             "confident directions of both s1 and s2 move the object away (v_y > 0).", "",
+             "| object | object at | s0 toward | s1 toward | s2 toward | s1 / s2 away | paper's claim |",
+             "|---|---|---|---|---|---|---|"]
+    for obj in objects:
+        if not tb.get(obj):
+            continue
+        for where, label in _FIG5_WHERE:
+            cells, away, shown = _fig5_row(tb[obj], where)
+            lines.append("| %s | %s | %s | %s | %s | %s | %s |" % (obj, label, *cells, away,
+                                                                  "shown" if shown else "not shown"))
+    lines.append("")
+    return lines
+
+
+def _fig5_summary(m: dict[str, Any], objects: Sequence[str]) -> list[str]:
+    """The caption line under Fig. 5: its object's toward-the-body fractions and whether the paper's claim shows."""
+    tb = m.get("affordances", {}).get("toward_body")
+    obj = "box" if "box" in objects else (objects[0] if objects else None)
+    if not tb or obj is None or not tb.get(obj):
+        return []
+    parts = []
+    for where, label in _FIG5_WHERE:
+        cells, away, shown = _fig5_row(tb[obj], where)
+        parts.append("at %s toward the body: s0 %s, s1 %s, s2 %s; s1 / s2 away %s: paper's claim %s"
+                     % (label, *cells, away, "shown" if shown else "not shown"))
+    return ["*Fig. 5 (%s): fraction of confident directions (d <= 1) moving the object toward the body -- %s.*"
+            % (obj, "; ".join(parts)), ""]
 
 
 def _fig_objects_vs_pusher(study: _Folder) -> str | None:
@@ -457,6 +537,7 @@ def make_report(out: str | os.PathLike) -> str:
         for e in aff.get("motor_equivalence", []):
             lines.append("- goal %s: %s" % (tuple(e["goal"]), ", ".join("s%s" % a for a in e["achieving"]) or "none"))
         lines.append("")
+        lines += _fig5_caption(m, study.objects)
     tr = m.get("transfer")
     if tr:
         mo, se = tr["motor"], tr["sensory"]
@@ -490,6 +571,8 @@ def make_report(out: str | os.PathLike) -> str:
                           ("fig_task_success.png", "task success"),
                           ("fig_transfer.png", "body change")):
         lines += _image(study, name, caption)
+        if name == "fig5_affordance_gradients.png" and os.path.exists(study.path("figures", name)):
+            lines += _fig5_summary(m, study.objects)
     return "\n".join(lines)
 
 

@@ -52,8 +52,17 @@ def test_study_writes_everything(tiny_study):
     assert metrics["delta_maps"]["tuples"] == 40 and metrics["bimanual"]["box"]["tuples"] == 24
     assert metrics["tasks"]["box"]["peg_in_hole"]["bimanual"]["n"] == 2
     assert set(metrics["stage_seconds"]) == set(STAGES)
+    toward = metrics["affordances"]["toward_body"]["box"]
+    assert set(toward) == {"s0", "s1", "s2"}
+    for entry in toward.values():
+        for where in ("paper_position", "code_position"):
+            n = entry["confident_" + where]
+            assert 0 <= n <= 20 and (entry[where] is None) == (n == 0)
+            if n:
+                assert 0 <= entry[where] <= 1 and entry[where] + entry["away_" + where] <= 1
     report = (out / "report.md").read_text()
     assert "| quantity | ours | paper |" in report and "8553" in report  # the paper's f_6,0 tuple count
+    assert "*Fig. 5 (box): fraction of confident directions" in report and "| box | (0, 1.5) |" in report
     for name in FIGURES:
         assert "figures/" + name in report
 
