@@ -13,11 +13,16 @@ goals::
     Δs <- execute Δm                               # line 6
     update f^Δm with <m, Δm>, <s, Δs>              # line 7
     update the interest model with <s, Δs_goal>    # line 8
-    every eval point: forward and inverse MSE on fixed reachable test sets
+    every eval point: forward and inverse errors on test goals (test_goals)
 
 g_abs (an :class:`~explauto_bimanual.sensorimotor_models.AbsoluteMap`) and the
 reachability maps of the end-effectors are learned along the way from every
 position the arms reach (or passed in, e.g. from event-based learning).
+
+Both experiments evaluate on fixed reachable test sets (``test_goals='reachable'``)
+or with the authors' protocol (``'authors'``, :mod:`.authors_protocol`): goals
+from fixed occupancy maps of the end-effectors, plus a uniform Δs for the
+delta map, redrawn at every evaluation.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
 from ._build import build_environment, build_interest_model, build_sensorimotor_model
+from .authors_protocol import check_test_goals, evaluate_absolute, evaluate_delta, occupancy_maps
 from .base import BimanualExperiment, ExperimentConfigError, check_seed, make_agent, register_experiment, spawn_seeds
 
 if TYPE_CHECKING:
@@ -75,7 +81,17 @@ class ContextGoalBabbling(BimanualExperiment):
         Random absolute postures before the first delta goal (g_abs and the
         maps start empty).
     n_tests : int, default=5
-        Size of the fixed inverse and forward test sets (the paper's 5 goals).
+        Size of the inverse and forward test sets (the paper's 5 goals).
+    test_goals : {'reachable', 'authors'}, default='reachable'
+        'reachable': fixed test sets, each test a posture reached from rest
+        and a delta command run from it (so every goal is reachable), errors
+        as ``error`` says. 'authors': the authors' protocol
+        (:mod:`.authors_protocol`), ``n_tests`` goals redrawn at every
+        evaluation, positions from fixed occupancy maps of the end-effectors
+        and Δs uniform in [-1, 1] per coordinate (mostly out of reach); the
+        errors are the authors' whatever ``error`` says: unsquared norm for
+        the inverse ('absolute') and 'context' measures, squared for
+        'forward'. The goals of each evaluation are logged as ``eval_goals``.
     eval_every : int, default=5
         Evaluate every this many iterations (0: only through ``evaluate_at``).
     evaluation : {'absolute', 'context', 'forward'}, default='absolute'
@@ -83,8 +99,9 @@ class ContextGoalBabbling(BimanualExperiment):
         logged, see :meth:`_evaluate`): 'absolute' is the authors' Fig. 4e
         evaluation, 'context' the pure g^Δm(m, s, Δs) query.
     error : {'squared', 'norm'}, default='squared'
-        Evaluation error per test: squared norm (the paper's MSE) or the
-        unsquared norm (the code's delta-model inverse error).
+        Evaluation error per test of the 'reachable' test goals: squared norm
+        (the paper's MSE) or the unsquared norm (the code's delta-model
+        inverse error).
     update_threshold : float, optional
         Store a tuple only if the forward prediction error exceeds it.
     initial_absolute_map : AbsoluteMap, optional
@@ -104,11 +121,11 @@ class ContextGoalBabbling(BimanualExperiment):
                  sensorimotor_model: Sequence[str] = ("context_nn", "default"),
                  interest_model: Sequence[str] = ("context_discretized_progress", "default"), *,
                  p_abs: float = 1 / 6, schedule: str = "random", absolute_goals: str = "reachability",
-                 n_bootstrap: int = 5, n_tests: int = 5, eval_every: int = 5, evaluation: str = "absolute",
-                 error: str = "squared", update_threshold: float | None = None, random_state: int | None = 0,
-                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
-                 checkpoint_every: int = 0, th_error: float | None = None,
-                 initial_absolute_map: AbsoluteMap | None = None,
+                 n_bootstrap: int = 5, n_tests: int = 5, test_goals: str = "reachable", eval_every: int = 5,
+                 evaluation: str = "absolute", error: str = "squared", update_threshold: float | None = None,
+                 random_state: int | None = 0, progress: bool | None = None,
+                 checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
+                 th_error: float | None = None, initial_absolute_map: AbsoluteMap | None = None,
                  initial_reachability: ReachabilityMaps | None = None) -> None:
         owner = "ContextGoalBabbling"
         check_seed(random_state, owner)
@@ -122,6 +139,7 @@ class ContextGoalBabbling(BimanualExperiment):
         self.absolute_goals = check_choice(absolute_goals, "absolute_goals", ("reachability", "uniform"), owner=owner)
         self.n_bootstrap = check_int(n_bootstrap, "n_bootstrap", low=0, high=10**6, owner=owner)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**5, owner=owner)
+        self.test_goals = check_test_goals(test_goals, owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
         self.evaluation_kind = check_choice(evaluation, "evaluation", ("absolute", "context", "forward"),
@@ -155,7 +173,13 @@ class ContextGoalBabbling(BimanualExperiment):
         agent = make_agent(env.conf, sm, im)
         self._setup_common(env, agent, random_state, progress, checkpoint_dir, checkpoint_every, th_error)
         self.rng = np.random.default_rng(seeds[5])
-        self._make_tests(seeds[6])
+        self._authors_seed = seeds[7]
+        if self.test_goals == "reachable":
+            self._make_tests(seeds[6])
+        else:
+            occupancy_maps(environment_config)  # built now (once per process), not at the first evaluation
+            self.tests = np.zeros((0, 2 * (self.n_joints + self.n_s)))
+            self._test_states: list[Any] = []
         self._bootstrapped = False
         if self.eval_every:
             self.evaluate_at([])
@@ -287,23 +311,39 @@ class ContextGoalBabbling(BimanualExperiment):
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self) -> list[float]:
-        """Errors on the fixed test set, logged; the kind named by ``evaluation`` is returned (``eval_errors``)."""
-        errors = self.evaluate_all()
+        """Errors on the test goals, logged; the kind named by ``evaluation`` is returned (``eval_errors``).
+
+        Logs ``eval_forward``, ``eval_context`` and ``eval_absolute`` (one
+        error per test), and with ``test_goals='authors'`` the goals drawn,
+        ``eval_goals`` (n_tests x (s, Δs)).
+        """
+        errors, goals = self._evaluate_tests()
         for kind in ("forward", "context", "absolute"):
             self.log.add("eval_" + kind, np.array(errors[kind]))
+        if goals is not None:
+            self.log.add("eval_goals", goals)
         return errors[self.evaluation_kind]
 
     def evaluate_all(self) -> dict[str, list[float]]:
-        """Errors of the current map on the fixed reachable test set, without logging or changing the run.
+        """Errors of the current map on its test goals, without logging or changing the run.
 
         Returns ``{'forward': [...], 'context': [...], 'absolute': [...]}``, one
-        error per test (``error`` = 'squared' or 'norm'):
+        error per test. With ``test_goals='reachable'`` (fixed reachable test
+        set; ``error`` = 'squared' or 'norm'):
 
         * forward: f^Δm(m, Δm) vs the observed (s, Δs);
         * context: from the test posture, Δm = g^Δm(m, s, Δs_goal), executed; error on Δs;
         * absolute (the authors' evaluation, Fig. 4e): (m, Δm) = inverse of
           (s_goal, Δs_goal), executed from the rest posture; error on (s, Δs).
+
+        With ``test_goals='authors'``: the same three measures on the goals of
+        the authors' protocol for the current step (see
+        :func:`.authors_protocol.evaluate_delta`).
         """
+        return self._evaluate_tests()[0]
+
+    def _evaluate_tests(self) -> tuple[dict[str, list[float]], np.ndarray | None]:
+        """:meth:`evaluate_all`'s errors, and the authors' goals (None for the reachable test set)."""
         env, robot = self.env, self.robot
         n, ns = self.n_joints, self.n_s
         if not hasattr(self.sm, "mode"):
@@ -315,6 +355,8 @@ class ContextGoalBabbling(BimanualExperiment):
         arm = None if env.arm == "both" else env.arm
         m_dims, dm_dims = self._m_dims(), self._dm_dims()
         try:
+            if self.test_goals == "authors":
+                return evaluate_delta(self)
             eval_rng = np.random.default_rng(12345)  # untrained model: random commands (explauto's bootstrap)
             lo, hi = env.conf.m_mins[:n], env.conf.m_maxs[:n]
             for t, state in zip(self.tests, self._test_states):
@@ -344,7 +386,7 @@ class ContextGoalBabbling(BimanualExperiment):
             self.sm.mode = mode
             robot.restore(saved)
             env.current_motor_position, env.current_sensori_position = saved_current
-        return {"forward": forward, "context": context, "absolute": absolute}
+        return {"forward": forward, "context": context, "absolute": absolute}, None
 
     def _err(self, diff: npt.ArrayLike) -> float:
         sq = float(np.sum(np.asarray(diff) ** 2))
@@ -381,15 +423,22 @@ class AbsoluteGoalBabbling(BimanualExperiment):
     Each iteration: a goal from the interest model, m = g^abs(goal) (with
     exploration noise), a move from the rest posture to m, and an update with
     the joint angles actually reached. Evaluation: squared (or unsquared)
-    error on fixed reachable goals.
+    error on fixed reachable goals, or the authors' protocol.
 
     Parameters
     ----------
     environment_config : str, default='default'
         An absolute configuration of ``'bimanual_torso'``.
     sensorimotor_model, interest_model : (name, config)
+    test_goals : {'reachable', 'authors'}, default='reachable'
+        'reachable': ``n_tests`` fixed goals, each the outcome of a random
+        command from rest, errors as ``error`` says. 'authors': the authors'
+        protocol (:func:`.authors_protocol.evaluate_absolute`), ``n_tests``
+        goals redrawn at every evaluation from fixed occupancy maps of the
+        end-effectors (logged as ``eval_goals``), squared error whatever
+        ``error`` says.
     n_tests, eval_every, error, random_state, progress, checkpoint_dir, checkpoint_every, th_error
-        As :class:`ContextGoalBabbling`.
+        As :class:`ContextGoalBabbling` (``error`` applies to the 'reachable' goals).
     """
 
     kind = "absolute_goal_babbling"
@@ -397,9 +446,10 @@ class AbsoluteGoalBabbling(BimanualExperiment):
     def __init__(self, environment_config: str = "default",
                  sensorimotor_model: Sequence[str] = ("context_nn", "default"),
                  interest_model: Sequence[str] = ("context_discretized_progress", "default"), *, n_tests: int = 5,
-                 eval_every: int = 5, error: str = "squared", random_state: int | None = 0,
-                 progress: bool | None = None, checkpoint_dir: str | os.PathLike | None = None,
-                 checkpoint_every: int = 0, th_error: float | None = None) -> None:
+                 test_goals: str = "reachable", eval_every: int = 5, error: str = "squared",
+                 random_state: int | None = 0, progress: bool | None = None,
+                 checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
+                 th_error: float | None = None) -> None:
         owner = "AbsoluteGoalBabbling"
         check_seed(random_state, owner)
         sm_name, sm_conf = tuple(sensorimotor_model)
@@ -407,6 +457,7 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.environment_config = environment_config
         self.sensorimotor_model, self.interest_model = (sm_name, sm_conf), (im_name, im_conf)
         self.n_tests = check_int(n_tests, "n_tests", low=1, high=10**5, owner=owner)
+        self.test_goals = check_test_goals(test_goals, owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
         self.error = check_choice(error, "error", ("squared", "norm"), owner=owner)
         rng0 = check_random_state(random_state, owner=owner)
@@ -422,7 +473,12 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.rng = np.random.default_rng(seeds[3])
         from explauto_bimanual.environments import testcases
 
-        self.tests = testcases(environment_config, n_samples=self.n_tests, seed=seeds[4] % (2**31))
+        self._authors_seed = seeds[5]
+        if self.test_goals == "reachable":
+            self.tests = testcases(environment_config, n_samples=self.n_tests, seed=seeds[4] % (2**31))
+        else:
+            occupancy_maps(environment_config)  # built now (once per process), not at the first evaluation
+            self.tests = np.zeros((0, env.conf.s_ndims))
         if self.eval_every:
             self.evaluate_at([])
 
@@ -454,11 +510,16 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         self.ag.emit("perception", s)
 
     def _evaluate(self) -> list[float]:
+        """Inverse errors on the test goals (``eval_errors``); the authors' goals are logged as ``eval_goals``."""
         env, robot = self.env, self.env.robot
         saved = robot.snapshot()
         mode, self.sm.mode = self.sm.mode, "exploit"
-        errors = []
+        errors: list[float] = []
         try:
+            if self.test_goals == "authors":
+                errors, goals = evaluate_absolute(self)
+                self.log.add("eval_goals", goals)
+            # the reachable test set (empty with the authors' goals)
             for g in self.tests:
                 if self.sm.size() == 0:
                     errors.append(float(np.sum(g**2)))
