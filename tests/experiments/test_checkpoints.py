@@ -12,6 +12,7 @@ import pytest
 
 from explauto_bimanual._lock import LOCK_NAME
 from explauto_bimanual.experiments import (
+    AbsoluteGoalBabbling,
     BehaviorBasedBabbling,
     BimanualExperiment,
     CheckpointError,
@@ -23,6 +24,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 CASES = {
     "cgb": ("ContextGoalBabbling", dict(random_state=3, eval_every=15, checkpoint_every=20), 100, 70),
+    "cgb_authors": ("ContextGoalBabbling", dict(random_state=3, eval_every=15, checkpoint_every=20,
+                                                test_goals="authors"), 100, 70),
+    "agb_authors": ("AbsoluteGoalBabbling", dict(random_state=2, eval_every=15, checkpoint_every=20,
+                                                 test_goals="authors"), 60, 45),
     "ebl": ("EventBasedLearning", dict(obj="box", random_state=4, eval_every=15, checkpoint_every=20, n_tests=40,
                                        reacher_samples=2000), 80, 50),
     "bbb": ("BehaviorBasedBabbling", dict(obj="box", random_state=5, eval_every=10, checkpoint_every=10,
@@ -69,7 +74,7 @@ def assert_same_run(a_xp, b_xp):
 def test_checkpointed_and_resumed_runs_equal_a_run_without_checkpoints(case, tmp_path):
     cls_name, kwargs, n_iter, kill_at = CASES[case]
     cls = {"ContextGoalBabbling": ContextGoalBabbling, "EventBasedLearning": EventBasedLearning,
-           "BehaviorBasedBabbling": BehaviorBasedBabbling}[cls_name]
+           "BehaviorBasedBabbling": BehaviorBasedBabbling, "AbsoluteGoalBabbling": AbsoluteGoalBabbling}[cls_name]
     plain = cls(progress=False, **{k: v for k, v in kwargs.items() if k != "checkpoint_every"})
     plain.run(n_iter)
     checkpointed = cls(checkpoint_dir=tmp_path / "uninterrupted", progress=False, **kwargs)
