@@ -11,7 +11,7 @@ seed's ``metrics.json`` and writes
 ``DIR/summary.json``
     ``{"scale": ..., "seeds": [...], "metrics": {name: {"mean": x, "ci95": [lo, hi],
     "per_seed": [...], "paper": y or [lo, hi] or null, "protocol": "ours" | "authors"}}}``;
-    ``name`` is a dotted path such as ``peg_in_hole.box.bimanual.success`` (see
+    ``name`` is a dotted path such as ``peg_in_hole.box.paper.success`` (see
     :data:`METRICS` for every name and what it reads); ``ci95`` is the mean
     plus and minus Student's t quantile (0.975, n - 1) times the standard error
     over seeds (null for one seed); ``per_seed`` follows ``seeds``; ``paper``
@@ -57,11 +57,15 @@ def _last(*keys: str) -> Callable[[Metrics], Any]:
 def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
     """name -> (reader of a seed's metrics.json, the paper's number, protocol)."""
     out: dict[str, tuple[Callable[[Metrics], Any], Any, str]] = {
-        "delta_map.tuples": (_path("delta_maps", "tuples"), 2501, "ours"),
-        "fig4d.error.first": (_first("absolute_map", "mean"), 0.7, "ours"),
-        "fig4d.error.final": (_last("absolute_map", "mean"), 0.15, "ours"),
-        "fig4e.error.first": (_first("delta_maps", "absolute"), 1.37, "ours"),
-        "fig4e.error.final": (_last("delta_maps", "absolute"), 1.05, "ours"),
+        "delta_map.tuples": (_path("delta_maps", "tuples"), 2501, "authors"),
+        "fig4d.error.first": (_first("absolute_map", "authors", "mean"), 0.7, "authors"),
+        "fig4d.error.final": (_last("absolute_map", "authors", "mean"), 0.15, "authors"),
+        "fig4e.error.first": (_first("delta_maps", "authors", "absolute"), 1.37, "authors"),
+        "fig4e.error.final": (_last("delta_maps", "authors", "absolute"), 1.05, "authors"),
+        "fig4d_reachable.error.first": (_first("absolute_map", "mean"), None, "ours"),
+        "fig4d_reachable.error.final": (_last("absolute_map", "mean"), None, "ours"),
+        "fig4e_reachable.error.first": (_first("delta_maps", "absolute"), None, "ours"),
+        "fig4e_reachable.error.final": (_last("delta_maps", "absolute"), None, "ours"),
         "transfer.motor.human_map_on_long_forearm": (
             _path("transfer", "motor", "human_map_on_long_forearm"), None, "ours"),
         "transfer.motor.relearned_on_long_forearm": (
@@ -76,16 +80,21 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         for j in range(4):
             f = "f_6_%d" % j
             out["object_map.%s.tuples.%s" % (obj, f)] = (
-                _path("events", obj, "sizes", f), paper_tuples[f] if obj == "box" else None, "ours")
+                _path("events", obj, "sizes", f), paper_tuples[f] if obj == "box" else None, "authors")
         out["object_map.%s.heldout_error.final" % obj] = (_path("events", obj, "heldout_final"), None, "ours")
-        out["bimanual.%s.tuples" % obj] = (_path("bimanual", obj, "tuples"), 5720 if obj == "box" else None, "ours")
-        out["fig7.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), 1.15, "ours")
-        out["fig7.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), [0.6, 0.7], "ours")
-        for how in ("bimanual", "single_arm"):
+        out["bimanual.%s.tuples" % obj] = (_path("bimanual", obj, "tuples"), 5720 if obj == "box" else None,
+                                           "authors")
+        out["fig7_fixed_grasp.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), None, "ours")
+        out["fig7_fixed_grasp.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), None, "ours")
+        # peg-in-hole: ``peg_in_hole`` on the authors' target placement (d = 0.4), ``peg_in_hole_d02`` on ours;
+        # the controllers: ``paper`` (the greedy inverse of the bimanual map), ``single_arm``
+        for how, key in (("paper", "bimanual"), ("single_arm", "single_arm")):
             out["peg_in_hole.%s.%s.success" % (obj, how)] = (
-                _path("tasks", obj, "peg_in_hole", how, "success_rate"), None, "ours")
+                _path("peg_in_hole_authors", obj, key, "success_rate"), None, "authors")
+            out["peg_in_hole_d02.%s.%s.success" % (obj, how)] = (
+                _path("tasks", obj, "peg_in_hole", key, "success_rate"), None, "ours")
             out["pull_toward.%s.%s.position_error" % (obj, how)] = (
-                _path("tasks", obj, "pull_toward", how, "position_error"), None, "ours")
+                _path("tasks", obj, "pull_toward", key, "position_error"), None, "ours")
         for who in ("hand_left", "hand_right", "pusher"):
             out["affordances.%s.%s.agreement" % (obj, who)] = (
                 _path("affordances", "validation", obj, who), None, "ours")

@@ -99,20 +99,25 @@ def _fig_learning_curves(study: _Folder) -> str | None:
     axes = fig.subplots(1, 2)
     ab = m.get("absolute_map")
     if ab and ab.get("eval_at"):
-        x = ab["eval_at"]
-        axes[0].plot(x, ab["mean"], label="mean")
-        axes[0].fill_between(x, ab["min"], ab["max"], alpha=0.25, label="min-max over test goals")
+        authors = ab.get("authors")
+        if authors and authors.get("eval_at"):
+            x = authors["eval_at"]
+            axes[0].plot(x, authors["mean"], label="authors' test goals (occupancy maps)")
+            axes[0].fill_between(x, authors["min"], authors["max"], alpha=0.2, label="min-max over their goals")
+        axes[0].plot(ab["eval_at"], ab["mean"], "--", label="ours: fixed reachable goals")
         axes[0].set_title("Fig. 4d: absolute map, goal babbling (%d tuples)" % ab["tuples"], fontsize=10)
         axes[0].set_xlabel("goals")
         axes[0].set_ylabel("squared error")
-        axes[0].legend()
+        axes[0].legend(fontsize=8)
     dm = m.get("delta_maps")
     if dm and dm.get("eval_at"):
-        x = dm["eval_at"]
-        for key, label in (("absolute", "absolute goals (authors' evaluation)"), ("context", "delta goals in context"),
-                           ("forward", "forward prediction")):
+        authors = dm.get("authors")
+        if authors and authors.get("absolute"):
+            axes[1].plot(authors["eval_at"], authors["absolute"], label="authors' test goals (s, uniform Δs)")
+        for key, label in (("absolute", "ours: fixed reachable goals"), ("context", "ours: delta goals in context"),
+                           ("forward", "ours: forward prediction")):
             if dm.get(key):
-                axes[1].plot(x, dm[key], label=label)
+                axes[1].plot(dm["eval_at"], dm[key], "--", label=label)
         axes[1].set_title("Fig. 4e: delta map, Context Goal Babbling (%d tuples)" % dm["tuples"], fontsize=10)
         axes[1].set_xlabel("delta goals")
         axes[1].set_ylabel("error (norm)")
@@ -192,16 +197,21 @@ def _fig_tasks(study: _Folder) -> str | None:
     fig = Figure(figsize=(6, 3.6))
     ax = fig.subplots()
     x = np.arange(len(objs))
-    bi = [t[o]["peg_in_hole"]["bimanual"]["success_rate"] for o in objs]
-    single = [t[o]["peg_in_hole"]["single_arm"]["success_rate"] for o in objs]
-    ax.bar(x - 0.2, bi, 0.4, label="bimanual (learned maps)")
-    ax.bar(x + 0.2, single, 0.4, label="single arm baseline")
+    authors = study.metrics.get("peg_in_hole_authors", {})
+    bars = [("bimanual, d = 0.2 (ours)", [t[o]["peg_in_hole"]["bimanual"]["success_rate"] for o in objs]),
+            ("single arm, d = 0.2", [t[o]["peg_in_hole"]["single_arm"]["success_rate"] for o in objs])]
+    if all(o in authors for o in objs):
+        bars += [("bimanual, d = 0.4 (authors')", [authors[o]["bimanual"]["success_rate"] for o in objs]),
+                 ("single arm, d = 0.4", [authors[o]["single_arm"]["success_rate"] for o in objs])]
+    width = 0.8 / len(bars)
+    for k, (label, values) in enumerate(bars):
+        ax.bar(x - 0.4 + width * (k + 0.5), values, width, label=label)
     ax.set_xticks(x, objs)
     ax.set_ylim(0, 1)
     ax.set_ylabel("success rate")
     n = t[objs[0]]["peg_in_hole"]["bimanual"].get("n", 0) if objs else 0
-    ax.set_title("peg-in-hole: %d random targets per object" % n, fontsize=10)
-    ax.legend()
+    ax.set_title("peg-in-hole: %d random targets per object and placement" % n, fontsize=10)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return _save(fig, study, "fig_task_success.png")
 
@@ -476,19 +486,29 @@ def make_report(out: str | os.PathLike) -> str:
                      % (m["total_seconds_this_run"], m["total_seconds_this_run"] / 60, m.get("n_jobs", 1),
                         " shared with %s other seed(s)" % m["shared_with"] if m.get("shared_with") else ""))
     lines.append("")
+    lines += ["A number beside the paper's is measured by the authors' protocol (their test goals, logging filters "
+              "and target placement, `docs/fidelity.md`); this package's own measures have rows of their own, "
+              "with no paper number.", ""]
     lines += ["| quantity | ours | paper |", "|---|---|---|"]
     dm, ab = m.get("delta_maps", {}), m.get("absolute_map", {})
     if dm:
         lines.append("| two-arm delta map tuples (CGB goals) | %s | %s |"
                      % (dm.get("tuples"), PAPER["delta_map_tuples"]))
         lines.append("| per-arm delta map tuples | %s / %s | - |" % (dm.get("tuples_left"), dm.get("tuples_right")))
-        lines.append("| Fig. 4e delta map, error on absolute goals (norm) | %s | %s |"
-                     % (_first_last(dm.get("absolute")), PAPER["fig4e_delta_norm_error"]))
-        lines.append("| delta map, error on delta goals in context (norm) | %s | - |" % _first_last(dm.get("context")))
+        if dm.get("authors"):
+            lines.append("| Fig. 4e delta map, error on the authors' test goals (norm over (s, Δs)) | %s | %s |"
+                         % (_first_last(dm["authors"].get("absolute")), PAPER["fig4e_delta_norm_error"]))
+        lines.append("| delta map, error on fixed reachable test goals (ours, norm) | %s | - |"
+                     % _first_last(dm.get("absolute")))
+        lines.append("| delta map, error on delta goals in context (ours, norm) | %s | - |"
+                     % _first_last(dm.get("context")))
     if ab:
         lines.append("| absolute map tuples | %s | %s |" % (ab.get("tuples"), PAPER["absolute_map_tuples"]))
-        lines.append("| Fig. 4d absolute map, mean squared error | %s | %s |"
-                     % (_first_last(ab.get("mean")), PAPER["fig4d_absolute_squared_error"]))
+        if ab.get("authors"):
+            lines.append("| Fig. 4d absolute map, squared error on the authors' test goals | %s | %s |"
+                         % (_first_last(ab["authors"].get("mean")), PAPER["fig4d_absolute_squared_error"]))
+        lines.append("| absolute map, squared error on fixed reachable test goals (ours) | %s | - |"
+                     % _first_last(ab.get("mean")))
     ev = m.get("events", {})
     for obj in study.objects:
         sizes = ev.get(obj, {}).get("sizes", {})
@@ -515,17 +535,24 @@ def make_report(out: str | os.PathLike) -> str:
     if tasks:
         lines += ["## Tasks", "", "Success: object within 0.1 of the target position and 0.1 rad of its angle "
                   "(angle ignored for the circle) within the action budget.", "",
-                  "| object | peg-in-hole bimanual | peg-in-hole single arm | pull toward body: bimanual | "
-                  "single arm |", "|---|---|---|---|---|"]
+                  "Targets: displacement 3 r, r uniform in [-d, d]^2 (the authors' rule); d = 0.2 is ours, "
+                  "d = 0.4 the authors'.", "",
+                  "| object | peg-in-hole bimanual, d = 0.2 | single arm, d = 0.2 | bimanual, d = 0.4 (authors') | "
+                  "single arm, d = 0.4 | pull toward body: bimanual | single arm |", "|---|---|---|---|---|---|---|"]
+        authors = m.get("peg_in_hole_authors", {})
         for obj in study.objects:
             t = tasks.get(obj)
             if not t:
                 continue
             bi, si = t["peg_in_hole"]["bimanual"], t["peg_in_hole"]["single_arm"]
             pb, ps = t["pull_toward"]["bimanual"], t["pull_toward"]["single_arm"]
-            lines.append("| %s | %s of %d (mean position error %s) | %s of %d (%s) | %s | %s |" % (
+            a = authors.get(obj)
+            rates = "%s of %d | %s of %d" % (_fmt(a["bimanual"]["success_rate"], 2), a["bimanual"]["n"],
+                                             _fmt(a["single_arm"]["success_rate"], 2),
+                                             a["single_arm"].get("n", 0)) if a else "- | -"
+            lines.append("| %s | %s of %d (mean position error %s) | %s of %d (%s) | %s | %s | %s |" % (
                 obj, _fmt(bi["success_rate"], 2), bi["n"], _fmt(bi.get("mean_position_error")),
-                _fmt(si["success_rate"], 2), si.get("n", 0), _fmt(si.get("mean_position_error")),
+                _fmt(si["success_rate"], 2), si.get("n", 0), _fmt(si.get("mean_position_error")), rates,
                 "success" if pb["success"] else "error %.2f" % pb["position_error"],
                 "-" if ps is None else ("success" if ps["success"] else "error %.2f" % ps["position_error"])))
         lines.append("")

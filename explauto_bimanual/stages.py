@@ -15,7 +15,8 @@ the figures are made from these artefacts by :mod:`explauto_bimanual.reporting`.
 5. ``affordances`` -- AGs (Figs. 5-6) validated against executed probes, motor equivalence;
 6. ``bimanual`` -- Behavior-Based Babbling per object (Fig. 7);
 7. ``tasks`` -- peg-in-hole and pull-toward success rates, bimanual vs single arm,
-   and the episode shown in Fig. 8 and its animation;
+   and the episode shown in Fig. 8 and its animation; ``peg_in_hole_authors`` -- the
+   same peg-in-hole on the authors' target placement (d = 0.4);
 8. ``transfer`` -- a longer forearm: motor maps must be relearned, sensory maps hold.
 
 A stage is done in parts (:func:`stage_parts`: one per object, or the three delta
@@ -46,14 +47,16 @@ if TYPE_CHECKING:
 __all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "STAGES", "StageContext", "load_episode", "part_cost",
            "part_deps", "run_experiment", "run_part", "run_stage", "save_episode", "stage_parts", "to_json"]
 
-STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "transfer")
+STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "peg_in_hole_authors",
+          "transfer")
 
 #: Stages done as one part per object.
-PER_OBJECT = ("events", "pusher", "bimanual", "tasks")
+PER_OBJECT = ("events", "pusher", "bimanual", "tasks", "peg_in_hole_authors")
 
 #: The stages whose files each stage reads (Behaviour-Based Babbling also reads stage 1's
 #: maps with ``bbb_delta='workspace'``).
 DEPENDS: dict[str, tuple[str, ...]] = {"affordances": ("events", "pusher"), "tasks": ("bimanual", "events"),
+                                       "peg_in_hole_authors": ("bimanual", "events"),
                                        "transfer": ("delta_maps", "events")}
 
 
@@ -107,7 +110,8 @@ def stage_parts(study: StageContext, name: str) -> tuple[str, ...]:
     """The parts stage ``name`` is done in: the objects, the three delta maps, or ``('all',)``."""
     if name in PER_OBJECT:
         return study.objects
-    return ("both", "left", "right") if name == "delta_maps" else ("all",)
+    return {"delta_maps": ("both", "both_authors", "left", "right"), "absolute_map": ("reachable", "authors")
+            }.get(name, ("all",))
 
 
 def part_deps(study: StageContext, name: str, part: str) -> list[tuple[str, str]]:
@@ -134,10 +138,12 @@ def part_cost(study: StageContext, name: str, part: str) -> float:
     per_object = {"events": 0.007 * c["ebl"].get(part, 0) if name == "events" else 0.0,
                   "pusher": 0.005 * c["pusher"],
                   "bimanual": 0.03 * c["bbb"].get(part, 0) + 0.004 * c["cgb_arm"] if name == "bimanual" else 0.0,
-                  "tasks": 0.02 * c["task_targets"] * c["task_actions"]}
+                  "tasks": 0.02 * c["task_targets"] * c["task_actions"],
+                  "peg_in_hole_authors": 0.015 * c["task_targets"] * c["task_actions"]}
     if name in per_object:
         return per_object[name]
-    return {"delta_maps": 0.006 * (c["cgb"] if part == "both" else c["cgb_arm"]), "absolute_map": 0.01 * c["agb"],
+    return {"delta_maps": 0.006 * (c["cgb"] if part.startswith("both") else c["cgb_arm"]),
+            "absolute_map": 0.01 * c["agb"],
             "affordances": 2.0, "transfer": 0.004 * c["transfer_cgb"]}[name]
 
 
@@ -209,19 +215,25 @@ def _summary(result: dict[str, Any]) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- motor maps
 def delta_maps(study: StageContext, part: str) -> dict[str, Any]:
-    """Part ``'both'``: the two-arm delta map with its learning curves (Fig. 4e); ``'left'``/``'right'``: one arm's."""
+    """Part ``'both'``: the two-arm delta map with its learning curves on fixed reachable tests (ours);
+    ``'both_authors'``: the same run evaluated on the authors' test goals (Fig. 4e); ``'left'``/``'right'``:
+    one arm's map."""
     from explauto_bimanual.experiments import ContextGoalBabbling
 
     d = study.stage_dir("delta_maps")
     c = study.cfg
-    if part == "both":
+    if part in ("both", "both_authors"):
+        goals = "reachable" if part == "both" else "authors"
         xp = run_experiment(lambda **kw: ContextGoalBabbling(
-            "delta", random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"],
+            "delta", random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], test_goals=goals,
             progress=study.progress, checkpoint_every=c["checkpoint_every"], error="norm", **kw),
-            os.path.join(d, "both"), c["cgb"], study.progress)
+            os.path.join(d, part), c["cgb"], study.progress)
+        curves = {"eval_at": xp.log.eval_at, "absolute": _curve(xp.log, "eval_absolute"),
+                  "context": _curve(xp.log, "eval_context"), "forward": _curve(xp.log, "eval_forward")}
+        if part == "both_authors":
+            return {"authors": curves}
         xp.sm.save(os.path.join(d, "delta_both.npz"))
-        return {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "absolute": _curve(xp.log, "eval_absolute"),
-                "context": _curve(xp.log, "eval_context"), "forward": _curve(xp.log, "eval_forward")}
+        return {"tuples": xp.sm.size(), **curves}
     k = ("left", "right").index(part)
     arm_xp = run_experiment(lambda **kw: ContextGoalBabbling(
         "delta_" + part, random_state=study.seed + 1 + k, eval_every=0, progress=study.progress,
@@ -230,17 +242,21 @@ def delta_maps(study: StageContext, part: str) -> dict[str, Any]:
     return {"tuples_" + part: arm_xp.sm.size()}
 
 
-def absolute_map(study: StageContext, part: str = "all") -> dict[str, Any]:
+def absolute_map(study: StageContext, part: str) -> dict[str, Any]:
+    """Goal babbling of the absolute map (Fig. 4d): part ``'reachable'`` evaluates on fixed reachable
+    goals (ours), part ``'authors'`` on the authors' goals drawn from the hands' occupancy maps."""
     from explauto_bimanual.experiments import AbsoluteGoalBabbling
 
     d = study.stage_dir("absolute_map")
     c = study.cfg
     xp = run_experiment(lambda **kw: AbsoluteGoalBabbling(
-        random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], progress=study.progress,
-        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, "run"), c["agb"], study.progress)
+        random_state=study.seed, eval_every=c["eval_every"], n_tests=c["n_tests"], test_goals=part,
+        progress=study.progress, checkpoint_every=c["checkpoint_every"], **kw),
+        os.path.join(d, "run" if part == "reachable" else part), c["agb"], study.progress)
     errors = [list(map(float, e)) for e in xp.log.eval_errors]
-    return {"tuples": xp.sm.size(), "eval_at": xp.log.eval_at, "mean": [float(np.mean(e)) for e in errors],
-            "min": [float(np.min(e)) for e in errors], "max": [float(np.max(e)) for e in errors]}
+    curves = {"eval_at": xp.log.eval_at, "mean": [float(np.mean(e)) for e in errors],
+              "min": [float(np.min(e)) for e in errors], "max": [float(np.max(e)) for e in errors]}
+    return {"tuples": xp.sm.size(), **curves} if part == "reachable" else {"authors": curves}
 
 
 # ---------------------------------------------------------------------- sensory maps
@@ -397,24 +413,19 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
 def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episode for Fig. 8."""
     from explauto_bimanual import tasks as T
-    from explauto_bimanual.experiments import EventLearner
 
     c = study.cfg
     budget = c["task_actions"]
     # the objects' targets are consecutive draws of one generator
     rng = np.random.default_rng(study.seed)
     pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
-    bbb = _trained_bbb(study, obj)
-    learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
-    maps = {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
-    bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
-    single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
-                             pairs) if maps else {"success_rate": float("nan"), "n": 0}
+    bbb, maps = _task_models(study, obj)
+    bi, single = _peg_in_hole(bbb, maps, pairs, budget)
     pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
     pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
                                      max_actions=c["task_actions"]) if maps else None
     metrics: dict[str, Any] = {obj: {
-        "peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single)},
+        "peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.2},
         "pull_toward": {"bimanual": pull_bi.to_dict(),
                         "single_arm": None if pull_single is None else pull_single.to_dict()}}}
     if obj == study.objects[0]:
@@ -425,6 +436,37 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
         save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
         metrics["animation_episode"] = episode.to_dict()
     return metrics
+
+
+def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, dict[int, Any]]:
+    """The trained bimanual experiment of ``obj`` and its hand maps f_6,0 / f_6,3 (for the single-arm pushes)."""
+    from explauto_bimanual.experiments import EventLearner
+
+    learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
+    return _trained_bbb(study, obj), {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
+
+
+def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int
+                 ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Peg-in-hole on ``pairs`` by the paper's greedy bimanual controller and by the single-arm baseline."""
+    from explauto_bimanual import tasks as T
+
+    bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
+    single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
+                             pairs) if maps else {"success_rate": float("nan"), "n": 0}
+    return bi, single
+
+
+def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
+    """Peg-in-hole of ``obj`` on the authors' target placement (``d = 0.4``: object-to-target displacements
+    up to 1.2 per axis; stage ``tasks`` uses this package's d = 0.2), same controllers and success criterion."""
+    from explauto_bimanual import tasks as T
+
+    c = study.cfg
+    rng = np.random.default_rng([study.seed, 4])  # the objects' targets are consecutive draws of this generator
+    pairs = [T.random_targets(c["task_targets"], rng, d=0.4) for _ in study.objects][study.objects.index(obj)]
+    bi, single = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"])
+    return {obj: {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.4}}
 
 
 def save_episode(path: str, obj: str, episode: Any) -> None:
@@ -506,4 +548,5 @@ def transfer(study: StageContext, part: str = "all") -> dict[str, Any]:
 
 _PART_FUNCTIONS: dict[str, Callable[[StageContext, str], dict[str, Any]]] = {
     "delta_maps": delta_maps, "absolute_map": absolute_map, "events": events, "pusher": pusher,
-    "affordances": affordances, "bimanual": bimanual, "tasks": tasks, "transfer": transfer}
+    "affordances": affordances, "bimanual": bimanual, "tasks": tasks, "peg_in_hole_authors": peg_in_hole_authors,
+    "transfer": transfer}

@@ -24,9 +24,9 @@ def _seed_folder(root, seed, success, f61):
     d = os.path.join(root, "seed_%d" % seed)
     os.makedirs(d)
     metrics = {"scale": "tiny", "seed": seed,
-               "tasks": {"box": {"peg_in_hole": {"bimanual": {"success_rate": success}}}},
+               "peg_in_hole_authors": {"box": {"bimanual": {"success_rate": success}}},
                "events": {"box": {"sizes": {"f_6_1": f61}}},
-               "absolute_map": {"mean": [2.0, 1.0, 0.5]}}
+               "absolute_map": {"authors": {"mean": [2.0, 1.0, 0.5]}}}
     with open(os.path.join(d, "metrics.json"), "w") as f:
         json.dump(metrics, f)
 
@@ -38,9 +38,9 @@ def test_summary_shape(tmp_path):
     assert summary == json.loads((tmp_path / "summary.json").read_text())
     assert summary["seeds"] == [0, 3] and summary["scale"] == "tiny"
     m = summary["metrics"]
-    assert set(m) == {"peg_in_hole.box.bimanual.success", "object_map.box.tuples.f_6_1", "fig4d.error.first",
+    assert set(m) == {"peg_in_hole.box.paper.success", "object_map.box.tuples.f_6_1", "fig4d.error.first",
                       "fig4d.error.final"}  # only what the seeds' studies measured
-    peg = m["peg_in_hole.box.bimanual.success"]
+    peg = m["peg_in_hole.box.paper.success"]
     assert set(peg) == {"mean", "ci95", "per_seed", "paper", "protocol"}
     assert peg["per_seed"] == [0.2, 0.4] and peg["mean"] == pytest.approx(0.3)
     half = stats.t.ppf(0.975, 1) * np.std([0.2, 0.4], ddof=1) / np.sqrt(2)
@@ -48,7 +48,7 @@ def test_summary_shape(tmp_path):
     assert m["object_map.box.tuples.f_6_1"]["paper"] == 1146 and m["fig4d.error.final"]["per_seed"] == [0.5, 0.5]
     assert all(v["protocol"] in ("ours", "authors") for v in m.values())
     table = (tmp_path / "summary.md").read_text()
-    assert "| peg_in_hole.box.bimanual.success | 0.3 |" in table
+    assert "| peg_in_hole.box.paper.success | 0.3 |" in table
 
 
 def test_every_metric_name_is_dotted_and_documented():
