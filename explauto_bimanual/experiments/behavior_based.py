@@ -17,10 +17,23 @@ motor maps come from Context Goal Babbling: saved maps are loaded
 (``delta_maps=``) or, by default, learned first with
 :class:`~.goal_babbling.ContextGoalBabbling` (``pretrain_iterations``).
 
-Evaluation: the 16 fixed directions of the authors' code (object displacement
-of ``eval_magnitude`` at angles k π/8, α = 0) from one fixed grasp: the squared
-error of <Δs_obj, α> (``eval_errors``) and the angle between the goal and the
-observed object motion (``'eval_angle'``).
+Evaluation, two protocols:
+
+* ours (``eval_every``): the 16 fixed directions of the authors' code (object
+  displacement of ``eval_magnitude`` at angles k π/8, α = 0) from one fixed
+  grasp, on a snapshot of the world: the squared error of <Δs_obj, α>
+  (``eval_errors``) and the angle between the goal and the observed object
+  motion (``'eval_angle'``);
+* the authors' (``authors_eval_every``, off by default; their Fig. 7d): one
+  evaluation action after every k training actions, inside the running
+  episode, from wherever the reflex holds the object. The goal is one of the
+  16 directions (magnitude ``authors_eval_magnitude``, α = 0) drawn at random,
+  the maps are queried in exploit mode and nothing is updated. The entry
+  [angle between goal and object displacement (rad), ‖goal − displacement‖] is
+  logged (``'authors_eval'``, with the training step in ``'authors_eval_at'``)
+  only when both end-effector haptics exceed 0.2 and the object's and both
+  hands' displacements are at least 0.001, as the authors' filter did.
+  :func:`sliding_mean` gives the figure's 100-entry curve.
 """
 
 from __future__ import annotations
@@ -32,7 +45,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+    rng_state,
+    set_rng_state,
+)
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
@@ -53,10 +74,86 @@ from .goal_babbling import ContextGoalBabbling
 if TYPE_CHECKING:
     from explauto_bimanual.environments import RobotState
 
-__all__ = ["BehaviorBasedBabbling", "GRASP_DISTANCE"]
+__all__ = ["AUTHORS_EVAL_HAPTIC", "AUTHORS_EVAL_MIN_DISPLACEMENT", "BehaviorBasedBabbling", "GRASP_DISTANCE",
+           "authors_eval_entry", "sliding_mean"]
 
 #: Reflex hand distance from the object centre per object (half width at the centre's height).
 GRASP_DISTANCE = {"box": 0.35, "circle": 0.45, "triangle": 0.3}
+
+#: The authors' evaluation keeps an action only if both end-effector haptics exceed this (h0, h3 > 0.2).
+AUTHORS_EVAL_HAPTIC = 0.2
+#: ... and the object's and both hands' displacements are at least this long (their ``>= 0.001``).
+AUTHORS_EVAL_MIN_DISPLACEMENT = 0.001
+
+
+def authors_eval_entry(goal: npt.ArrayLike, d_obj: npt.ArrayLike, d_left: npt.ArrayLike, d_right: npt.ArrayLike,
+                       h_left: float, h_right: float) -> np.ndarray | None:
+    """The authors' evaluation entry of one action, or None when their filter drops it.
+
+    Parameters
+    ----------
+    goal : array-like (2,)
+        Wanted object displacement.
+    d_obj, d_left, d_right : array-like (2,)
+        Observed displacements of the object and of the left and right end-effectors.
+    h_left, h_right : float
+        Haptic signals of the end-effectors (SIPs 0 and 3) after the action.
+
+    Returns
+    -------
+    ndarray (2,) or None
+        ``[angle, distance]``: the unsigned angle (rad, in [0, π]) between
+        ``goal`` and ``d_obj`` and ``‖goal − d_obj‖``; None unless both haptics
+        are above :data:`AUTHORS_EVAL_HAPTIC` and all three displacement norms
+        are at least :data:`AUTHORS_EVAL_MIN_DISPLACEMENT`.
+    """
+    owner = "authors_eval_entry"
+    g = check_array(goal, "goal", shape=(2,), owner=owner)
+    if not np.linalg.norm(g) > 0:
+        raise ValueError("The 'goal' parameter of %s must be a non-zero displacement (its angle with the object's "
+                         "is measured). Got %r instead." % (owner, goal))
+    v = check_array(d_obj, "d_obj", shape=(2,), owner=owner)
+    hands = [check_array(d, name, shape=(2,), owner=owner) for d, name in ((d_left, "d_left"), (d_right, "d_right"))]
+    haptics = [check_real(h, name, owner=owner) for h, name in ((h_left, "h_left"), (h_right, "h_right"))]
+    if not all(h > AUTHORS_EVAL_HAPTIC for h in haptics):
+        return None
+    if not all(np.linalg.norm(d) >= AUTHORS_EVAL_MIN_DISPLACEMENT for d in [v, *hands]):
+        return None
+    cos = float(g @ v) / (float(np.linalg.norm(g)) * float(np.linalg.norm(v)))
+    return np.array([float(np.arccos(np.clip(cos, -1.0, 1.0))), float(np.linalg.norm(g - v))])
+
+
+def sliding_mean(values: npt.ArrayLike, window: int = 100, *, partial: bool = True) -> np.ndarray:
+    """Mean of each entry's trailing window: the learning curve of the authors' Fig. 7d (window 100).
+
+    Parameters
+    ----------
+    values : array-like (n,)
+        Finite values in logging order (e.g. the angle column of ``'authors_eval'``).
+    window : int, default=100
+        Entries per window.
+    partial : bool, default=True
+        True: ``n`` means, the ``i``-th over ``values[max(0, i - window + 1) : i + 1]``
+        (the first ``window - 1`` over fewer entries). False: only the full
+        windows, ``max(n - window + 1, 0)`` means, the ``j``-th over
+        ``values[j : j + window]``. The authors' notebook 12 plotted full
+        windows only (its loop, ``range(n - w)``, also leaves out the last one).
+
+    Returns
+    -------
+    ndarray
+        The means, in order.
+    """
+    owner = "sliding_mean"
+    x = check_array(values, "values", shape=(None,), owner=owner)
+    w = check_int(window, "window", low=1, owner=owner)
+    if not isinstance(partial, (bool, np.bool_)):
+        raise TypeError("The 'partial' parameter of %s must be a bool. Got %r instead." % (owner, partial))
+    sums = np.concatenate([[0.0], np.cumsum(x)])
+    ends = np.arange(1, len(x) + 1)
+    starts = np.maximum(ends - w, 0)
+    means = (sums[ends] - sums[starts]) / (ends - starts)
+    return means if partial else means[w - 1:]
 
 
 @register_experiment
@@ -85,7 +182,24 @@ class BehaviorBasedBabbling(BimanualExperiment):
     goal_limit, alpha_limit : float
         Bounds of the object displacement (0.3) and rotation (π/8) goals.
     eval_magnitude : float, default=0.1
-        Object displacement of the 16 evaluation goals.
+        Object displacement of the 16 evaluation goals (our fixed-grasp evaluation).
+    authors_eval_every : int, default=0
+        The authors' in-episode evaluation (see the module docstring): one
+        evaluation action after every ``authors_eval_every`` training actions
+        (0 = never). An evaluation action re-grasps, acts and releases as a
+        training action does, and the episode goes on from where it leaves the
+        object; it is not an iteration, does not count towards
+        ``trials_per_episode`` and updates no model. Its goal is drawn from
+        its own generator, so the training's generators draw the same numbers
+        with it on or off (the trajectory still differs: the object moved).
+        Entries go to the log's ``'authors_eval'`` (``[angle, distance]``, see
+        :func:`authors_eval_entry`) and ``'authors_eval_at'`` (the number of
+        training actions before it). The authors switched between training
+        and evaluation by hand; 2 gives their ratio of training actions to
+        logged evaluations (5740 : 2880) when the filter passes every
+        evaluation action (our inference, see ``docs/fidelity.md``).
+    authors_eval_magnitude : float, default=0.2
+        Object displacement of the authors' evaluation goals (their 0.2).
     update_threshold : float, optional
         Update the bimanual map only above this prediction error (code: 0.01).
     normalize : bool, default=True
@@ -104,7 +218,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
     def __init__(self, obj: str = "box", *, arm_mode: str = "individual", hand_control: str = "delta",
                  context: str = "pre", delta_maps: dict[str, str] | None = None, pretrain_iterations: int = 600,
                  trials_per_episode: int = 11, goal_limit: float = 0.3, alpha_limit: float = np.pi / 8,
-                 eval_magnitude: float = 0.1, update_threshold: float | None = None,
+                 eval_magnitude: float = 0.1, authors_eval_every: int = 0, authors_eval_magnitude: float = 0.2,
+                 update_threshold: float | None = None,
                  interest_model: Sequence[str] = ("context_discretized_progress", "default"),
                  reacher_samples: int = 6000, normalize: bool = True, n_neighbors: int = 1, eval_every: int = 20,
                  random_state: int | None = 0, progress: bool | None = None,
@@ -125,6 +240,9 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.goal_limit = check_real(goal_limit, "goal_limit", low=0.0, low_inclusive=False, owner=owner)
         self.alpha_limit = check_real(alpha_limit, "alpha_limit", low=0.0, low_inclusive=False, owner=owner)
         self.eval_magnitude = check_real(eval_magnitude, "eval_magnitude", low=0.0, low_inclusive=False, owner=owner)
+        self.authors_eval_every = check_int(authors_eval_every, "authors_eval_every", low=0, high=10**9, owner=owner)
+        self.authors_eval_magnitude = check_real(authors_eval_magnitude, "authors_eval_magnitude", low=0.0,
+                                                 low_inclusive=False, owner=owner)
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
@@ -159,6 +277,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.rng = np.random.default_rng(seeds[5])
         self._trial = 0
         self._eval_state = self._fixed_grasp(seeds[6])
+        # the authors' evaluation goals (and its random hands while the map cannot answer): a stream of its own
+        self._authors_rng = np.random.default_rng(seeds[7])
         if self.eval_every:
             self.evaluate_at([])
 
@@ -312,12 +432,54 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.env.emit("sensori", np.concatenate([ctx, d_obj, [alpha]]))
         # release: the reflex pulls the hands back a little (the code's 12 steps at ini_far 0.6)
         self.reflex.run(max_frames=6, ini_far=0.6, until_grasp=False)
+        if self.authors_eval_every and self.current_step % self.authors_eval_every == 0:
+            self._authors_evaluation()
 
     # ------------------------------------------------------------------ evaluation
     def evaluation_goals(self) -> np.ndarray:
         """The 16 fixed goals: displacement ``eval_magnitude`` at angles k π / 8, α = 0."""
         a = np.arange(16) * np.pi / 8
         return self.eval_magnitude * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+    def authors_evaluation_goals(self) -> np.ndarray:
+        """The authors' 16 goals: displacement ``authors_eval_magnitude`` at angles k π / 8, α = 0."""
+        a = np.arange(16) * np.pi / 8
+        return self.authors_eval_magnitude * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+    def _exploit_models(self) -> dict[str, Any]:
+        """The models an evaluation queries, whose exploration noise it switches off."""
+        return {"bimanual": self.bimanual, **{"delta_%s" % k: m for k, m in self.delta_models.items()}}
+
+    def _authors_evaluation(self) -> None:
+        """One evaluation action of the authors' protocol, in the running episode (see the module docstring)."""
+        self.reflex.run(max_frames=90)  # (re)grasp, as before every action
+        p_obj = self._object_pose()[:2].copy()
+        goals = self.authors_evaluation_goals()
+        goal = goals[int(self._authors_rng.integers(len(goals)))]
+        models = self._exploit_models()
+        modes = {k: m.mode for k, m in models.items()}
+        try:
+            for m in models.values():
+                m.mode = "exploit"
+            model = self.bimanual.model
+            if self.bimanual.size() == 0 or (not model.bootstrapped_s and model.bootstrap_random):
+                # the map cannot answer yet (explauto then returns random motor values): random hand movements,
+                # from this evaluation's generator so that the map's own stays the training's
+                hands = self._authors_rng.uniform(-self.goal_limit, self.goal_limit, (2, 2))
+            else:
+                _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=goal, alpha=0.0)
+                hands = np.asarray(hands).reshape(2, 2)
+            d_l, d_r, d_obj, _ = self._act(hands[0], hands[1])
+        finally:
+            for k, m in models.items():
+                m.mode = modes[k]
+        haptics = self.robot.observe().haptics
+        entry = authors_eval_entry(goal, d_obj, d_l, d_r, float(haptics[self.reflex.left_ee]),
+                                   float(haptics[self.reflex.right_ee]))
+        if entry is not None:
+            self.log.add("authors_eval", entry)
+            self.log.add("authors_eval_at", int(self.current_step))
+        self.reflex.run(max_frames=6, ini_far=0.6, until_grasp=False)  # the training action's release
 
     def _evaluate(self) -> list[float]:
         robot = self.robot
@@ -366,10 +528,12 @@ class BehaviorBasedBabbling(BimanualExperiment):
         return cls(cfg["obj"], interest_model=(settings.interest_model, settings.interest_model_config), **kwargs)
 
     def _extra_state(self) -> dict[str, Any]:
-        return {"trial": self._trial}
+        return {"trial": self._trial, "authors_rng": rng_state(self._authors_rng)}
 
     def _load_extra_state(self, extra: dict[str, Any]) -> None:
         self._trial = int(extra["trial"])
+        if "authors_rng" in extra:  # (a checkpoint written before the authors' evaluation existed has none)
+            set_rng_state(self._authors_rng, extra["authors_rng"], "authors_rng", "BehaviorBasedBabbling.set_state")
 
 
 class _RobotComponent:
