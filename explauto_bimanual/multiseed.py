@@ -84,6 +84,12 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         out["object_map.%s.heldout_error.final" % obj] = (_path("events", obj, "heldout_final"), None, "ours")
         out["bimanual.%s.tuples" % obj] = (_path("bimanual", obj, "tuples"), 5720 if obj == "box" else None,
                                            "authors")
+        out["fig7d.%s.angle_error.first" % obj] = (_path("bimanual", obj, "authors_eval", "first"),
+                                                   1.15 if obj == "box" else None, "authors")
+        out["fig7d.%s.angle_error.final" % obj] = (_path("bimanual", obj, "authors_eval", "final"),
+                                                   [0.6, 0.7] if obj == "box" else None, "authors")
+        out["fig7d.%s.logged_entries" % obj] = (_path("bimanual", obj, "authors_eval", "n"),
+                                                2880 if obj == "box" else None, "authors")
         out["fig7_fixed_grasp.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), None, "ours")
         out["fig7_fixed_grasp.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), None, "ours")
         # peg-in-hole: ``peg_in_hole`` on the authors' target placement (d = 0.4), ``peg_in_hole_d02`` on ours;
@@ -105,6 +111,8 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                 _path("affordances", "toward_body", obj, "s%d" % j, "paper_position"), None, "authors")
             out["ag.%s.s%d.toward_body_fraction_code_position" % (obj, j)] = (
                 _path("affordances", "toward_body", obj, "s%d" % j, "code_position"), None, "authors")
+            out["ag.%s.s%d.away_from_body_fraction" % (obj, j)] = (
+                _path("affordances", "toward_body", obj, "s%d" % j, "away_paper_position"), None, "authors")
     return out
 
 
@@ -154,11 +162,117 @@ def summarize(out: str | os.PathLike, seeds: Sequence[int]) -> dict[str, Any]:
             continue
         mean, interval = ci95([v for v in values if v is not None])
         metrics[name] = {"mean": mean, "ci95": interval, "per_seed": values, "paper": paper, "protocol": protocol}
-    summary = {"scale": scales.pop() if len(scales) == 1 else sorted(map(str, scales)), "seeds": list(seeds),
-               "metrics": metrics}
+    summary: dict[str, Any] = {"scale": scales.pop() if len(scales) == 1 else sorted(map(str, scales)),
+                               "seeds": list(seeds), "metrics": metrics}
+    summary["claims"] = claims(summary)
     atomic_write_text(os.path.join(out, "summary.json"), json.dumps(summary, indent=2))
     atomic_write_text(os.path.join(out, "summary.md"), summary_table(summary))
     return summary
+
+
+def _ci_text(m: dict[str, Any] | None) -> str:
+    if m is None:
+        return "not measured"
+    if m["ci95"] is None:
+        return _fmt(m["mean"])
+    return "%s [%s, %s]" % (_fmt(m["mean"]), _fmt(m["ci95"][0]), _fmt(m["ci95"][1]))
+
+
+def _below(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """``a`` is below ``b`` beyond their 95 % intervals (by the means for one seed)."""
+    if a["ci95"] is None or b["ci95"] is None:
+        return bool(a["mean"] < b["mean"])
+    return bool(a["ci95"][1] < b["ci95"][0])
+
+
+def _near(value: float, paper: Any) -> bool:
+    """Within half of the paper's value (or range) of it."""
+    lo, hi = (paper, paper) if not isinstance(paper, list) else paper
+    return bool(0.5 * lo <= value <= 1.5 * hi)
+
+
+def _curve_claim(metrics: dict[str, Any], name: str) -> tuple[str, str]:
+    first, final = metrics.get(name + ".first"), metrics.get(name + ".final")
+    if first is None or final is None:
+        return "not measured", "not measured"
+    ours = "%s -> %s" % (_ci_text(first), _ci_text(final))
+    falls = _below(final, first)
+    near = _near(final["mean"], final["paper"])
+    return ("reproduced" if falls and near else "partly" if falls or near else "not"), ours
+
+
+def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
+    """The paper's claims, each judged on the seeds' summary by a fixed rule (``how`` says which).
+
+    Each entry: ``claim``, ``paper`` (its number or words), ``ours`` (means with
+    95 % CIs), ``verdict`` ('reproduced', 'partly', 'not' or 'not measured') and
+    ``how``. A learning curve's claim is reproduced when the final error is
+    below the first beyond their intervals and within half of the paper's final
+    value of it, partly when one of the two holds.
+    """
+    m = summary["metrics"]
+    out: list[dict[str, str]] = []
+
+    def add(claim: str, paper: str, ours: str, verdict: str, how: str) -> None:
+        out.append({"claim": claim, "paper": paper, "ours": ours, "verdict": verdict, "how": how})
+
+    f = [x for x in (m.get("object_map.box.tuples.f_6_%d" % j) for j in range(3)) if x is not None]
+    if len(f) == 3:
+        seeds_ok = all(a is not None and b is not None and c is not None and a > b > c
+                       for a, b, c in zip(*(x["per_seed"] for x in f)))
+        means_ok = f[0]["mean"] > f[1]["mean"] > f[2]["mean"]
+        add("object-map tuples decrease toward the torso (box: f_6,0 > f_6,1 > f_6,2)", "8553 > 1146 > 567",
+            " > ".join(_ci_text(x) for x in f), "reproduced" if seeds_ok else "partly" if means_ok else "not",
+            "reproduced: ordered in every seed; partly: ordered means")
+    else:
+        add("object-map tuples decrease toward the torso", "8553 > 1146 > 567", "not measured", "not measured", "")
+    for name, claim, paper in (("fig4d.error", "Fig. 4d: the absolute map's error falls", "0.7 -> 0.15"),
+                               ("fig4e.error", "Fig. 4e: the delta map's error falls, slowly", "1.37 -> 1.05"),
+                               ("fig7d.box.angle_error", "Fig. 7d: the bimanual map learns the box's motion "
+                                "direction", "1.15 -> 0.6-0.7 rad")):
+        verdict, ours = _curve_claim(m, name)
+        add(claim, paper, ours, verdict, "final below first beyond the CIs, and within half of the paper's final")
+    away = [a for a in (m.get("ag.box.s%d.away_from_body_fraction" % j) for j in (1, 2)) if a is not None]
+    if len(away) == 2:
+        high = [a["mean"] >= 0.8 for a in away]
+        half = [a["mean"] >= 0.5 for a in away]
+        add("Fig. 5: the wrist and elbow (s1, s2) can only push the box away from the body", "in words",
+            "away in %s / %s of the confident directions" % tuple(_ci_text(a) for a in away),
+            "reproduced" if all(high) else "partly" if any(half) else "not",
+            "at the paper's position (0, 1.5): reproduced if >= 0.8 for both, partly if >= 0.5 for one")
+    toward = m.get("ag.box.s0.toward_body_fraction")
+    if toward is not None:
+        add("Fig. 5: the hand (s0) cannot pull the box fully down", "in words",
+            "toward the body in %s of the confident directions" % _ci_text(toward),
+            "reproduced" if 0 < toward["mean"] < 0.5 else "not",
+            "at (0, 1.5): some directions pull it toward the body (> 0), fewer than half")
+    pull = [p for p in (m.get("pull_toward.box.%s.position_error" % how) for how in ("paper", "single_arm"))
+            if p is not None]
+    if len(pull) == 2:
+        add("Fig. 7: pulling toward the body appears bimanually", "in words",
+            "final distance to the pull target %s bimanually, %s with one arm" % tuple(_ci_text(p) for p in pull),
+            "reproduced" if _below(pull[0], pull[1]) else "partly" if pull[0]["mean"] < pull[1]["mean"] else "not",
+            "the bimanual error below the single arm's beyond the CIs (partly: by the means)")
+    peg = [m.get("peg_in_hole.box.%s.success" % how) for how in ("paper", "single_arm")]
+    if peg[0] is not None:
+        rate = peg[0]["mean"]
+        add("Peg-in-hole is solved in a restricted set of cases (authors' placement, d = 0.4)", "in words",
+            "box success %s (single arm %s)" % (_ci_text(peg[0]), _ci_text(peg[1])),
+            "reproduced" if 0 < rate <= 0.5 else "partly" if rate > 0.5 else "not",
+            "some but at most half of the targets")
+    add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples", "not measured",
+        "not measured", "the study measures the map at its full size only")
+    add("Fig. 6: the two-point maps show rotation for the box, none for the circle", "in words", "not measured",
+        "not measured", "drawn (fig6) but not measured over seeds")
+    return out
+
+
+def claims_table(summary: dict[str, Any]) -> str:
+    """The claims (:func:`claims`) as a markdown table."""
+    lines = ["| claim | paper | ours (mean [95 % CI] over seeds) | verdict | how judged |", "|---|---|---|---|---|"]
+    for c in claims(summary):
+        lines.append("| %s | %s | %s | **%s** | %s |" % (c["claim"], c["paper"], c["ours"], c["verdict"], c["how"]))
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(x: Any) -> str:
@@ -180,6 +294,7 @@ def summary_table(summary: dict[str, Any]) -> str:
         seeds = ", ".join(_fmt(v) for v in m["per_seed"])
         lines.append("| %s | %s | %s | %s | %s | %s |" % (name, _fmt(m["mean"]), ci, seeds, _fmt(m["paper"]),
                                                          m["protocol"]))
+    lines += ["", "## The paper's claims", "", claims_table(summary)]
     return "\n".join(lines) + "\n"
 
 

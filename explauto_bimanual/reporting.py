@@ -179,9 +179,13 @@ def _fig_bimanual(study: _Folder) -> str | None:
         e = bb.get(o)
         if e and e.get("eval_at"):
             axes[2].plot(e["eval_at"], e["mse"], label=o)
-            axes[3].plot(e["eval_at"], e["angle"], label=o)
+            line, = axes[3].plot(e["eval_at"], e["angle"], "--", label="%s: ours (fixed grasp)" % o)
+            authors = e.get("authors_eval") or {}
+            if authors.get("curve"):
+                axes[3].plot(authors["at"], authors["curve"], color=line.get_color(),
+                             label="%s: authors' (in-episode, 100-entry mean)" % o)
     axes[2].set_title("bimanual map: squared error of <ds6, alpha> (16 directions)", fontsize=9)
-    axes[3].set_title("angle between goal and object motion (rad)", fontsize=9)
+    axes[3].set_title("Fig. 7d: angle between goal and object motion (rad)", fontsize=9)
     for ax in axes[2:]:
         ax.set_xlabel("behaviour-based goals")
         ax.legend()
@@ -527,9 +531,14 @@ def make_report(out: str | os.PathLike) -> str:
         if bb.get(obj):
             paper = PAPER["bimanual_tuples"] if obj == "box" else "-"
             lines.append("| %s: bimanual map tuples | %s | %s |" % (obj, bb[obj]["tuples"], paper))
-            lines.append("| %s: bimanual angle error (rad) | %s | %s |"
-                         % (obj, _first_last(bb[obj].get("angle")), PAPER["bimanual_angle_error"] if obj == "box"
-                            else "-"))
+            ae = bb[obj].get("authors_eval") or {}
+            if ae.get("n"):
+                lines.append("| %s: Fig. 7d angle error (rad), authors' protocol (in-episode, logged while both "
+                             "hands touch; first -> last 100 of %d entries from %d evaluation actions) | %s -> %s | "
+                             "%s |" % (obj, ae["n"], ae["attempted"], _fmt(ae["first"]), _fmt(ae["final"]),
+                                       PAPER["bimanual_angle_error"] if obj == "box" else "-"))
+            lines.append("| %s: bimanual angle error (rad), ours (16 goals from one fixed grasp) | %s | - |"
+                         % (obj, _first_last(bb[obj].get("angle"))))
     lines.append("")
     tasks = m.get("tasks", {})
     if tasks:

@@ -86,6 +86,12 @@ class StageContext:
         os.makedirs(d, exist_ok=True)
         return d
 
+#: The authors' in-episode evaluation of Behaviour-Based Babbling (Fig. 7d) in the study: one evaluation
+#: action after every 2 training actions (the authors logged 2880 entries beside 5740 training actions), goals
+#: of 0.1 per action (the authors' 0.2 in their velocity units; see docs/fidelity.md).
+AUTHORS_EVAL_EVERY = 2
+AUTHORS_EVAL_MAGNITUDE = 0.1
+
 #: Format name of ``stages/tasks/episode.npz`` (the peg-in-hole episode of Fig. 8).
 EPISODE_FORMAT = "explauto-bimanual/task-episode"
 
@@ -385,15 +391,40 @@ def bimanual(study: StageContext, obj: str) -> dict[str, Any]:
     delta = workspace if study.bbb_delta == "workspace" else None
     xp = run_experiment(lambda **kw: BehaviorBasedBabbling(
         obj, delta_maps=delta, pretrain_iterations=c["cgb_arm"], random_state=study.seed + k,
-        eval_every=max(1, c["bbb"][obj] // 8), reacher_samples=c["reacher_samples"], progress=study.progress,
-        checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["bbb"][obj], study.progress)
+        eval_every=max(1, c["bbb"][obj] // 8), authors_eval_every=AUTHORS_EVAL_EVERY,
+        authors_eval_magnitude=AUTHORS_EVAL_MAGNITUDE, reacher_samples=c["reacher_samples"],
+        progress=study.progress, checkpoint_every=c["checkpoint_every"], **kw), os.path.join(d, obj), c["bbb"][obj],
+        study.progress)
     xp.bimanual.save(os.path.join(d, "bimanual_%s.npz" % obj))
     for arm, model in xp.delta_models.items():
         model.save(os.path.join(d, "delta_%s_%s.npz" % (obj, arm)))
     return {obj: {"tuples": xp.bimanual.size(), "eval_at": xp.log.eval_at, "mse": _curve(xp.log),
                   "angle": _curve(xp.log, "eval_angle"),
                   "delta_tuples": {arm: m.size() for arm, m in xp.delta_models.items()},
-                  "goal_error": _chunks(list(xp.log.logs["goal_error"]), 10)}}
+                  "goal_error": _chunks(list(xp.log.logs["goal_error"]), 10),
+                  "authors_eval": _authors_curve(xp)}}
+
+
+def _authors_curve(xp: BehaviorBasedBabbling, window: int = 100, points: int = 60) -> dict[str, Any]:
+    """Fig. 7d by the authors' protocol: the 100-entry sliding mean of the logged in-episode angle errors.
+
+    ``first``/``final``: the mean of the first/last ``window`` entries (all of
+    them when fewer); ``curve`` the full-window means at up to ``points``
+    entries, ``at`` the training step each window ends at; ``attempted`` the
+    evaluation actions taken, ``n`` those the authors' filter logged.
+    """
+    from explauto_bimanual.experiments import sliding_mean
+
+    angles = np.asarray([e[0] for e in xp.log.logs.get("authors_eval", [])], dtype=float)
+    at = np.asarray(xp.log.logs.get("authors_eval_at", []), dtype=float)
+    out: dict[str, Any] = {"n": len(angles), "attempted": xp.current_step // max(1, xp.authors_eval_every),
+                           "window": window, "first": float(angles[:window].mean()) if len(angles) else None,
+                           "final": float(angles[-window:].mean()) if len(angles) else None, "curve": [], "at": []}
+    if len(angles) >= window:
+        curve = sliding_mean(angles, window, partial=False)
+        idx = np.unique(np.linspace(0, len(curve) - 1, min(points, len(curve))).astype(int))
+        out["curve"], out["at"] = curve[idx].tolist(), at[idx + window - 1].tolist()
+    return out
 
 
 def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
