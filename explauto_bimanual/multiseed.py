@@ -240,12 +240,17 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
             "away in %s / %s of the confident directions" % tuple(_ci_text(a) for a in away),
             "reproduced" if all(high) else "partly" if any(half) else "not",
             "at the paper's position (0, 1.5): reproduced if >= 0.8 for both, partly if >= 0.5 for one")
+    else:
+        add("Fig. 5: the wrist and elbow (s1, s2) can only push the box away from the body", "in words",
+            "not measured", "not measured", "")
     toward = m.get("ag.box.s0.toward_body_fraction")
     if toward is not None:
         add("Fig. 5: the hand (s0) cannot pull the box fully down", "in words",
             "toward the body in %s of the confident directions" % _ci_text(toward),
             "reproduced" if 0 < toward["mean"] < 0.5 else "not",
             "at (0, 1.5): some directions pull it toward the body (> 0), fewer than half")
+    else:
+        add("Fig. 5: the hand (s0) cannot pull the box fully down", "in words", "not measured", "not measured", "")
     pull = [p for p in (m.get("pull_toward.box.%s.position_error" % how) for how in ("paper", "single_arm"))
             if p is not None]
     if len(pull) == 2:
@@ -253,6 +258,8 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
             "final distance to the pull target %s bimanually, %s with one arm" % tuple(_ci_text(p) for p in pull),
             "reproduced" if _below(pull[0], pull[1]) else "partly" if pull[0]["mean"] < pull[1]["mean"] else "not",
             "the bimanual error below the single arm's beyond the CIs (partly: by the means)")
+    else:
+        add("Fig. 7: pulling toward the body appears bimanually", "in words", "not measured", "not measured", "")
     peg = [m.get("peg_in_hole.box.%s.success" % how) for how in ("paper", "single_arm")]
     if peg[0] is not None:
         rate = peg[0]["mean"]
@@ -260,6 +267,9 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
             "box success %s (single arm %s)" % (_ci_text(peg[0]), _ci_text(peg[1])),
             "reproduced" if 0 < rate <= 0.5 else "partly" if rate > 0.5 else "not",
             "some but at most half of the targets")
+    else:
+        add("Peg-in-hole is solved in a restricted set of cases (authors' placement, d = 0.4)", "in words",
+            "not measured", "not measured", "")
     add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples", "not measured",
         "not measured", "the study measures the map at its full size only")
     add("Fig. 6: the two-point maps show rotation for the box, none for the circle", "in words", "not measured",

@@ -96,3 +96,48 @@ def test_seeds_run_and_resume_independently(tmp_path):
             assert again["metrics"][name]["per_seed"] == value["per_seed"], name
     with pytest.raises(ValueError, match="'seeds'"):
         run_seeds(tmp_path, "tiny", seeds=[1, 1])
+
+
+def _entry(values, paper=None):
+    mean, interval = ci95(values)
+    return {"mean": mean, "ci95": interval, "per_seed": list(values), "paper": paper, "protocol": "authors"}
+
+
+def test_claims_are_judged_by_their_rules():
+    from explauto_bimanual.multiseed import claims, claims_table
+
+    m = {"object_map.box.tuples.f_6_0": _entry([900, 800, 850]), "object_map.box.tuples.f_6_1": _entry([300, 350, 320]),
+         "object_map.box.tuples.f_6_2": _entry([100, 400, 90]),  # one seed out of order: partly
+         "fig4d.error.first": _entry([0.8, 0.7, 0.75], 0.7), "fig4d.error.final": _entry([0.2, 0.15, 0.18], 0.15),
+         "fig4e.error.first": _entry([1.4, 1.3, 1.35], 1.37), "fig4e.error.final": _entry([1.4, 1.3, 1.36], 1.05),
+         "fig7d.box.angle_error.first": _entry([1.2, 1.1, 1.15], 1.15),
+         "fig7d.box.angle_error.final": _entry([1.0, 0.9, 0.95], [0.6, 0.7]),
+         "ag.box.s1.away_from_body_fraction": _entry([0.9, 0.85, 0.95]),
+         "ag.box.s2.away_from_body_fraction": _entry([0.4, 0.3, 0.2]),
+         "ag.box.s0.toward_body_fraction": _entry([0.2, 0.3, 0.25]),
+         "pull_toward.box.paper.position_error": _entry([0.1, 0.12, 0.11]),
+         "pull_toward.box.single_arm.position_error": _entry([0.5, 0.45, 0.55]),
+         "peg_in_hole.box.paper.success": _entry([0.2, 0.3, 0.1]),
+         "peg_in_hole.box.single_arm.success": _entry([0.0, 0.1, 0.0])}
+    verdicts = {c["claim"].split(":")[0].split(" (")[0]: c["verdict"] for c in claims({"metrics": m})}
+    assert verdicts["object-map tuples decrease toward the torso"] == "partly"
+    assert verdicts["Fig. 4d"] == "reproduced"  # falls beyond the CIs, final within half of 0.15
+    assert verdicts["Fig. 4e"] == "partly"  # does not fall, but ends near 1.05
+    assert verdicts["Fig. 7d"] == "partly"  # ends within half of 0.6-0.7 of it, but not below the start beyond the CIs
+    assert [c["verdict"] for c in claims({"metrics": m}) if "s1, s2" in c["claim"]] == ["partly"]
+    assert [c["verdict"] for c in claims({"metrics": m}) if "(s0)" in c["claim"]] == ["reproduced"]
+    assert [c["verdict"] for c in claims({"metrics": m}) if "Fig. 7:" in c["claim"]] == ["reproduced"]
+    assert [c["verdict"] for c in claims({"metrics": m}) if "Peg-in-hole" in c["claim"]] == ["reproduced"]
+    assert verdicts["About 50 tuples suffice for consistent bimanual affordances"] == "not measured"
+    m["object_map.box.tuples.f_6_2"] = _entry([100, 90, 80])
+    m["fig4e.error.final"] = _entry([2.0, 2.1, 2.2], 1.05)
+    m["peg_in_hole.box.paper.success"] = _entry([0.0, 0.0, 0.0])
+    again = {c["claim"].split(":")[0].split(" (")[0]: c["verdict"] for c in claims({"metrics": m})}
+    assert again["object-map tuples decrease toward the torso"] == "reproduced"
+    assert again["Fig. 4e"] == "not"
+    assert [c["verdict"] for c in claims({"metrics": m}) if "Peg-in-hole" in c["claim"]] == ["not"]
+    table = claims_table({"metrics": m})
+    assert table.count("\n") == len(claims({"metrics": m})) + 2 and "**reproduced**" in table
+    # with nothing measured, every claim is listed and says so
+    nothing = claims({"metrics": {}})
+    assert len(nothing) == len(claims({"metrics": m})) and {c["verdict"] for c in nothing} == {"not measured"}

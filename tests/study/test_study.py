@@ -51,6 +51,12 @@ def test_study_writes_everything(tiny_study):
     assert metrics["scale"] == "tiny" and metrics["objects"] == ["box"]
     assert metrics["delta_maps"]["tuples"] == 40 and metrics["bimanual"]["box"]["tuples"] == 24
     assert metrics["tasks"]["box"]["peg_in_hole"]["bimanual"]["n"] == 2
+    # the authors' protocols beside ours: test goals of Figs. 4d/4e, Fig. 7d in episodes, the d = 0.4 placement
+    assert len(metrics["delta_maps"]["authors"]["absolute"]) == len(metrics["delta_maps"]["absolute"])
+    assert len(metrics["absolute_map"]["authors"]["mean"]) == len(metrics["absolute_map"]["mean"])
+    assert metrics["bimanual"]["box"]["authors_eval"]["attempted"] == 24 // 2
+    assert metrics["peg_in_hole_authors"]["box"]["bimanual"]["n"] == 2
+    assert metrics["peg_in_hole_authors"]["box"]["d"] == 0.4 and metrics["tasks"]["box"]["peg_in_hole"]["d"] == 0.2
     assert set(metrics["stage_seconds"]) == set(STAGES)
     toward = metrics["affordances"]["toward_body"]["box"]
     assert set(toward) == {"s0", "s1", "s2"}

@@ -1,0 +1,36 @@
+"""How the study's stages split into parts and what each part waits for."""
+
+import pytest
+
+from explauto_bimanual.stages import STAGES, StageContext, part_cost, part_deps, run_part, stage_parts
+from explauto_bimanual.study import SCALES
+
+
+def _ctx(tmp_path, objects=("box", "circle"), bbb_delta="grasp_region"):
+    return StageContext(str(tmp_path), "paper", 0, dict(SCALES["paper"]), objects, bbb_delta)
+
+
+def test_parts_and_dependencies(tmp_path):
+    ctx = _ctx(tmp_path)
+    assert stage_parts(ctx, "events") == ("box", "circle")
+    assert stage_parts(ctx, "delta_maps") == ("both", "both_authors", "left", "right")
+    assert stage_parts(ctx, "absolute_map") == ("reachable", "authors")
+    # an object's tasks wait for the same object's maps only
+    assert sorted(part_deps(ctx, "tasks", "circle")) == [("bimanual", "circle"), ("events", "circle")]
+    assert sorted(part_deps(ctx, "peg_in_hole_authors", "box")) == [("bimanual", "box"), ("events", "box")]
+    # a stage over all objects waits for every part of what it reads
+    assert sorted(part_deps(ctx, "affordances", "all")) == [("events", "box"), ("events", "circle"),
+                                                            ("pusher", "box"), ("pusher", "circle")]
+    assert ("delta_maps", "both") in part_deps(ctx, "transfer", "all")
+    assert part_deps(ctx, "bimanual", "box") == []
+    assert ("delta_maps", "left") in part_deps(_ctx(tmp_path, bbb_delta="workspace"), "bimanual", "box")
+    for name in STAGES:
+        assert part_deps(ctx, name, stage_parts(ctx, name)[0]) is not None
+        assert all(part_cost(ctx, name, p) > 0 for p in stage_parts(ctx, name))
+    # the box's Behaviour-Based Babbling is the longest part, so its chain is started first
+    assert part_cost(ctx, "bimanual", "box") == max(part_cost(ctx, n, p) for n in STAGES for p in stage_parts(ctx, n))
+
+
+def test_an_unknown_part_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="'sphere'"):
+        run_part(_ctx(tmp_path), "events", "sphere")
