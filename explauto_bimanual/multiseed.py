@@ -54,14 +54,28 @@ def _last(*keys: str) -> Callable[[Metrics], Any]:
     return lambda m: _path(*keys)(m)[-1]
 
 
+#: Evaluations the authors' notebook 01 averaged over (a 20-point moving average of Figs. 4d/4e).
+AUTHORS_SMOOTHING = 20
+
+
+def _smoothed(end: int, *keys: str) -> Callable[[Metrics], Any]:
+    """The mean of the first (``end=0``) or last (``end=-1``) :data:`AUTHORS_SMOOTHING` values of a curve."""
+    def read(m: Metrics) -> Any:
+        curve = list(_path(*keys)(m))
+        part = curve[:AUTHORS_SMOOTHING] if end == 0 else curve[-AUTHORS_SMOOTHING:]
+        return float(np.mean(part)) if part else None
+    return read
+
+
 def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
     """name -> (reader of a seed's metrics.json, the paper's number, protocol)."""
     out: dict[str, tuple[Callable[[Metrics], Any], Any, str]] = {
         "delta_map.tuples": (_path("delta_maps", "tuples"), 2501, "authors"),
-        "fig4d.error.first": (_first("absolute_map", "authors", "mean"), 0.7, "authors"),
-        "fig4d.error.final": (_last("absolute_map", "authors", "mean"), 0.15, "authors"),
-        "fig4e.error.first": (_first("delta_maps", "authors", "absolute"), 1.37, "authors"),
-        "fig4e.error.final": (_last("delta_maps", "authors", "absolute"), 1.05, "authors"),
+        # the authors' test goals, their curves' 20-evaluation smoothing at each end
+        "fig4d.error.first": (_smoothed(0, "absolute_map", "authors", "mean"), 0.7, "authors"),
+        "fig4d.error.final": (_smoothed(-1, "absolute_map", "authors", "mean"), 0.15, "authors"),
+        "fig4e.error.first": (_smoothed(0, "delta_maps", "authors", "absolute"), 1.37, "authors"),
+        "fig4e.error.final": (_smoothed(-1, "delta_maps", "authors", "absolute"), 1.05, "authors"),
         "fig4d_reachable.error.first": (_first("absolute_map", "mean"), None, "ours"),
         "fig4d_reachable.error.final": (_last("absolute_map", "mean"), None, "ours"),
         "fig4e_reachable.error.first": (_first("delta_maps", "absolute"), None, "ours"),

@@ -45,7 +45,9 @@ def test_summary_shape(tmp_path):
     assert peg["per_seed"] == [0.2, 0.4] and peg["mean"] == pytest.approx(0.3)
     half = stats.t.ppf(0.975, 1) * np.std([0.2, 0.4], ddof=1) / np.sqrt(2)
     assert peg["ci95"] == pytest.approx([0.3 - half, 0.3 + half])
-    assert m["object_map.box.tuples.f_6_1"]["paper"] == 1146 and m["fig4d.error.final"]["per_seed"] == [0.5, 0.5]
+    assert m["object_map.box.tuples.f_6_1"]["paper"] == 1146
+    # the authors' curves are compared through their 20-evaluation smoothing: here all 3 at once
+    assert m["fig4d.error.final"]["per_seed"] == [pytest.approx(3.5 / 3)] * 2
     assert all(v["protocol"] in ("ours", "authors") for v in m.values())
     table = (tmp_path / "summary.md").read_text()
     assert "| peg_in_hole.box.paper.success | 0.3 |" in table
