@@ -200,9 +200,9 @@ def _below(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 
 def _near(value: float, paper: Any) -> bool:
-    """Within half of the paper's value (or range) of it."""
+    """Within a quarter of the paper's value (or range) of it."""
     lo, hi = (paper, paper) if not isinstance(paper, list) else paper
-    return bool(0.5 * lo <= value <= 1.5 * hi)
+    return bool(0.75 * lo <= value <= 1.25 * hi)
 
 
 def _curve_claim(metrics: dict[str, Any], name: str) -> tuple[str, str]:
@@ -221,8 +221,8 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
     Each entry: ``claim``, ``paper`` (its number or words), ``ours`` (means with
     95 % CIs), ``verdict`` ('reproduced', 'partly', 'not' or 'not measured') and
     ``how``. A learning curve's claim is reproduced when the final error is
-    below the first beyond their intervals and within half of the paper's final
-    value of it, partly when one of the two holds.
+    below the first beyond their intervals and within a quarter of the paper's
+    final value of it, partly when one of the two holds.
     """
     m = summary["metrics"]
     out: list[dict[str, str]] = []
@@ -245,7 +245,7 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
                                ("fig7d.box.angle_error", "Fig. 7d: the bimanual map learns the box's motion "
                                 "direction", "1.15 -> 0.6-0.7 rad")):
         verdict, ours = _curve_claim(m, name)
-        add(claim, paper, ours, verdict, "final below first beyond the CIs, and within half of the paper's final")
+        add(claim, paper, ours, verdict, "final below first beyond the CIs, and within 25 % of the paper's final")
     away = [a for a in (m.get("ag.box.s%d.away_from_body_fraction" % j) for j in (1, 2)) if a is not None]
     if len(away) == 2:
         high = [a["mean"] >= 0.8 for a in away]

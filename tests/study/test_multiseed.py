@@ -111,8 +111,8 @@ def test_claims_are_judged_by_their_rules():
     m = {"object_map.box.tuples.f_6_0": _entry([900, 800, 850]), "object_map.box.tuples.f_6_1": _entry([300, 350, 320]),
          "object_map.box.tuples.f_6_2": _entry([100, 400, 90]),  # one seed out of order: partly
          "fig4d.error.first": _entry([0.8, 0.7, 0.75], 0.7), "fig4d.error.final": _entry([0.2, 0.15, 0.18], 0.15),
-         "fig4e.error.first": _entry([1.4, 1.3, 1.35], 1.37), "fig4e.error.final": _entry([1.4, 1.3, 1.36], 1.05),
-         "fig7d.box.angle_error.first": _entry([1.2, 1.1, 1.15], 1.15),
+         "fig4e.error.first": _entry([1.4, 1.3, 1.35], 1.37), "fig4e.error.final": _entry([1.3, 1.25, 1.28], 1.05),
+         "fig7d.box.angle_error.first": _entry([1.5, 1.4, 1.45], 1.15),
          "fig7d.box.angle_error.final": _entry([1.0, 0.9, 0.95], [0.6, 0.7]),
          "ag.box.s1.away_from_body_fraction": _entry([0.9, 0.85, 0.95]),
          "ag.box.s2.away_from_body_fraction": _entry([0.4, 0.3, 0.2]),
@@ -123,9 +123,9 @@ def test_claims_are_judged_by_their_rules():
          "peg_in_hole.box.single_arm.success": _entry([0.0, 0.1, 0.0])}
     verdicts = {c["claim"].split(":")[0].split(" (")[0]: c["verdict"] for c in claims({"metrics": m})}
     assert verdicts["object-map tuples decrease toward the torso"] == "partly"
-    assert verdicts["Fig. 4d"] == "reproduced"  # falls beyond the CIs, final within half of 0.15
-    assert verdicts["Fig. 4e"] == "partly"  # does not fall, but ends near 1.05
-    assert verdicts["Fig. 7d"] == "partly"  # ends within half of 0.6-0.7 of it, but not below the start beyond the CIs
+    assert verdicts["Fig. 4d"] == "reproduced"  # falls beyond the CIs, final within 25 % of 0.15
+    assert verdicts["Fig. 4e"] == "partly"  # does not fall beyond the CIs, but ends within 25 % of 1.05
+    assert verdicts["Fig. 7d"] == "partly"  # falls beyond the CIs, but ends above 1.25 x 0.7
     assert [c["verdict"] for c in claims({"metrics": m}) if "s1, s2" in c["claim"]] == ["partly"]
     assert [c["verdict"] for c in claims({"metrics": m}) if "(s0)" in c["claim"]] == ["reproduced"]
     assert [c["verdict"] for c in claims({"metrics": m}) if "Fig. 7:" in c["claim"]] == ["reproduced"]
