@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from explauto_bimanual._validation import check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
@@ -533,6 +533,46 @@ class AbsoluteGoalBabbling(BimanualExperiment):
             robot.restore(saved)
             env._sync_current()
         return errors
+
+    def reach(self, goals: npt.ArrayLike) -> dict[str, np.ndarray]:
+        """Reach each goal with the learned map as the evaluation does (exploit mode): examples of Fig. 4a-c.
+
+        For each goal, m = g^abs(goal), then the rest posture and a move to m.
+
+        Parameters
+        ----------
+        goals : (n, s_ndims) array
+            Sensory goals (the end-effectors' positions, e.g. <s0, s3>).
+
+        Returns
+        -------
+        dict
+            ``goals`` (n, s_ndims), ``reached`` (n, s_ndims), ``commands`` (n, m_ndims) and ``body_poses``
+            (n, n_bodies, 3): the world's bodies after each move. The robot's state and the model's mode are
+            restored afterwards; nothing is logged or learned.
+        """
+        env, robot = self.env, self.env.robot
+        goals = check_array(goals, "goals", shape=(None, env.conf.s_ndims), owner="AbsoluteGoalBabbling.reach")
+        if len(goals) == 0:
+            raise ValueError("The 'goals' parameter of AbsoluteGoalBabbling.reach must hold at least one goal. Got "
+                             "an array of shape %s instead." % (goals.shape,))
+        if self.sm.size() == 0:
+            raise ValueError("AbsoluteGoalBabbling.reach: the map is empty; run the experiment first")
+        saved = robot.snapshot()
+        mode, self.sm.mode = self.sm.mode, "exploit"
+        reached, commands, poses = [], [], []
+        try:
+            for g in goals:
+                m = env.compute_motor_command(np.asarray(self.sm.inverse_prediction(g), dtype=float))
+                reached.append(env.update(m, reset=True, log=False))
+                commands.append(m)
+                poses.append(robot.world.body_poses())
+        finally:
+            self.sm.mode = mode
+            robot.restore(saved)
+            env._sync_current()
+        return {"goals": goals.copy(), "reached": np.array(reached, dtype=float),
+                "commands": np.array(commands, dtype=float), "body_poses": np.array(poses, dtype=float)}
 
     def _components(self) -> dict[str, Any]:
         return {"env": self.env, "sm": self.sm, "im": self.im}

@@ -102,3 +102,41 @@ def test_bad_configurations(kwargs, exc, match):
 def test_absolute_baseline_rejects_delta_configs():
     with pytest.raises(ExperimentConfigError, match="absolute"):
         AbsoluteGoalBabbling("delta")
+
+
+def test_reach_examples_restore_everything_and_replay_the_commands():
+    """Fig. 4a-c's examples: reaching leaves the run as it was (a run reaching halfway logs what one that does not
+    logs), and each example is its command replayed from rest."""
+    from explauto_bimanual.environments import testcases
+
+    xp, ref = (AbsoluteGoalBabbling(random_state=3, eval_every=10, n_tests=3) for _ in range(2))
+    xp.run(20)
+    goals = testcases("default", n_samples=3, seed=11)
+    before, size, mode = xp.env.robot.snapshot(), xp.sm.size(), xp.sm.mode
+    out = xp.reach(goals)
+    assert out["goals"].shape == out["reached"].shape == (3, 4) and out["commands"].shape == (3, 6)
+    assert out["body_poses"].shape == (3, len(xp.env.robot.world.body_poses()), 3)
+    assert np.array_equal(out["goals"], goals)
+    assert np.array_equal(xp.env.robot.snapshot().world.poses, before.world.poses)
+    assert xp.sm.size() == size and xp.sm.mode == mode
+    again = xp.reach(goals)
+    for key in out:
+        np.testing.assert_array_equal(again[key], out[key], err_msg=key)
+    for k, m in enumerate(out["commands"]):
+        np.testing.assert_array_equal(ref.env.update(m, reset=True, log=False), out["reached"][k])
+        np.testing.assert_array_equal(ref.env.robot.world.body_poses(), out["body_poses"][k])
+    xp.run(40)  # (to 40 iterations in all)
+    ref.env.reset()
+    ref.run(40)
+    assert xp.log.eval_errors == ref.log.eval_errors and xp.sm.size() == ref.sm.size()
+
+
+def test_reach_bad_input():
+    xp = AbsoluteGoalBabbling(random_state=0, eval_every=0)
+    with pytest.raises(ValueError, match="map is empty"):
+        xp.reach([[0.0, 1.0, 0.5, 1.0]])
+    xp.run(5)
+    with pytest.raises(ValueError, match="'goals'"):
+        xp.reach(np.zeros((0, 4)))
+    with pytest.raises(ValueError, match="'goals'"):
+        xp.reach([[0.0, 1.0]])
