@@ -77,6 +77,19 @@ def test_single_arm_baseline_and_pull(trained):
         tasks.pull_toward_body(bbb, method="single_arm")
 
 
+def test_pull_toward_body_records_without_changing_the_episode(trained):
+    """Fig. 8's pull is recorded in the study: recording must not change its outcome (the study's metrics)."""
+    bbb, maps = trained
+    plain = tasks.pull_toward_body(bbb, max_actions=4)
+    recorded = tasks.pull_toward_body(bbb, max_actions=4, record=True)
+    assert plain.trajectory is None and recorded.trajectory is not None
+    assert len(recorded.trajectory.steps) == len(recorded.trajectory.body_poses) > 0
+    np.testing.assert_array_equal(recorded.path, plain.path)
+    assert recorded.to_dict() == plain.to_dict()
+    with pytest.raises(ValueError, match="record"):
+        tasks.pull_toward_body(bbb, method="single_arm", maps=maps, record=True)
+
+
 def test_bad_input(trained):
     bbb, maps = trained
     with pytest.raises(ValueError, match="method"):
