@@ -8,15 +8,16 @@ the figures are made from these artefacts by :mod:`explauto_bimanual.reporting`.
 
 1. ``delta_maps`` -- Context Goal Babbling of the two-arm delta map (Fig. 4e) and of
    each arm's (used by the bimanual controller);
-2. ``absolute_map`` -- goal babbling of the absolute map (Fig. 4d);
+2. ``absolute_map`` -- goal babbling of the absolute map (Fig. 4d) and examples of its reaching (Fig. 4a-c);
 3. ``events`` -- Event-Based Learning during object play, per object: the object
    maps f_{6,j}, f_{7,j}, two-point maps, reachability maps (Fig. 3);
 4. ``pusher`` -- systematic pushes of the mobile pusher, per object (Fig. 6 right);
 5. ``affordances`` -- AGs (Figs. 5-6) validated against executed probes, motor equivalence;
 6. ``bimanual`` -- Behavior-Based Babbling per object (Fig. 7);
 7. ``tasks`` -- peg-in-hole and pull-toward success rates, bimanual vs single arm,
-   and the episode shown in Fig. 8 and its animation; ``peg_in_hole_authors`` -- the
-   same peg-in-hole on the authors' target placement (d = 0.4);
+   and the episodes shown in Fig. 8 (a peg-in-hole, with its animation, and the pull toward
+   the body); ``peg_in_hole_authors`` -- the same peg-in-hole on the authors' target
+   placement (d = 0.4);
 8. ``transfer`` -- a longer forearm: motor maps must be relearned, sensory maps hold.
 
 A stage is done in parts (:func:`stage_parts`: one per object, or the three delta
@@ -39,13 +40,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from explauto_bimanual._io import atomic_write_text, load_json, load_npz, save_npz
+from explauto_bimanual._io import atomic_write_text, load_json
+from explauto_bimanual.artefacts import EPISODE_FORMAT, load_episode, save_episode, save_reaching
 
 if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling, BimanualExperiment
 
-__all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "STAGES", "StageContext", "load_episode", "part_cost",
-           "part_deps", "run_experiment", "run_part", "run_stage", "save_episode", "stage_parts", "to_json"]
+__all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "REACHING_EXAMPLES", "STAGES", "StageContext", "load_episode",
+           "part_cost", "part_deps", "run_experiment", "run_part", "run_stage", "save_episode", "stage_parts",
+           "to_json"]
 
 STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "peg_in_hole_authors",
           "transfer")
@@ -92,8 +95,8 @@ class StageContext:
 AUTHORS_EVAL_EVERY = 2
 AUTHORS_EVAL_MAGNITUDE = 0.1
 
-#: Format name of ``stages/tasks/episode.npz`` (the peg-in-hole episode of Fig. 8).
-EPISODE_FORMAT = "explauto-bimanual/task-episode"
+#: How many goal pairs of the end-effectors stage ``absolute_map`` reaches with the learned map for Fig. 4a-c.
+REACHING_EXAMPLES = 3
 
 #: Object positions of Fig. 5's AGs and of their validation by executed pushes.
 AG_POSITIONS = ((0.0, 1.0, 0.0), (0.5, 1.0, 0.0))
@@ -250,7 +253,13 @@ def delta_maps(study: StageContext, part: str) -> dict[str, Any]:
 
 def absolute_map(study: StageContext, part: str) -> dict[str, Any]:
     """Goal babbling of the absolute map (Fig. 4d): part ``'reachable'`` evaluates on fixed reachable
-    goals (ours), part ``'authors'`` on the authors' goals drawn from the hands' occupancy maps."""
+    goals (ours), part ``'authors'`` on the authors' goals drawn from the hands' occupancy maps.
+
+    Part ``'reachable'`` also saves ``reaching.npz`` (Fig. 4a-c): :data:`REACHING_EXAMPLES` goal pairs
+    (s0, s3), each the outcome of a random command from rest (:func:`~explauto_bimanual.environments.testcases`,
+    seeded by the study's seed), reached with the trained map, with the arms' postures.
+    """
+    from explauto_bimanual.environments import testcases
     from explauto_bimanual.experiments import AbsoluteGoalBabbling
 
     d = study.stage_dir("absolute_map")
@@ -262,7 +271,13 @@ def absolute_map(study: StageContext, part: str) -> dict[str, Any]:
     errors = [list(map(float, e)) for e in xp.log.eval_errors]
     curves = {"eval_at": xp.log.eval_at, "mean": [float(np.mean(e)) for e in errors],
               "min": [float(np.min(e)) for e in errors], "max": [float(np.max(e)) for e in errors]}
-    return {"tuples": xp.sm.size(), **curves} if part == "reachable" else {"authors": curves}
+    if part != "reachable":
+        return {"authors": curves}
+    # after the metrics are read: reaching restores the robot and changes nothing they hold
+    seed = int(np.random.default_rng([study.seed, 5]).integers(2**31))
+    examples = xp.reach(testcases(xp.environment_config, n_samples=REACHING_EXAMPLES, seed=seed))
+    save_reaching(os.path.join(d, "reaching.npz"), examples, xp.env.robot.world.geometry())
+    return {"tuples": xp.sm.size(), **curves}
 
 
 # ---------------------------------------------------------------------- sensory maps
@@ -442,7 +457,8 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
 
 
 def tasks(study: StageContext, obj: str) -> dict[str, Any]:
-    """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episode for Fig. 8."""
+    """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episodes for Fig. 8
+    (``episode.npz``: a peg-in-hole episode; ``pull_episode.npz``: the bimanual pull toward the body)."""
     from explauto_bimanual import tasks as T
 
     c = study.cfg
@@ -452,14 +468,17 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
     bbb, maps = _task_models(study, obj)
     bi, single = _peg_in_hole(bbb, maps, pairs, budget)
-    pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"])
+    first = obj == study.objects[0]
+    # the first object's pull is recorded for Fig. 8 (recording only reads what every command records)
+    pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"], record=first)
     pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
                                      max_actions=c["task_actions"]) if maps else None
     metrics: dict[str, Any] = {obj: {
         "peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.2},
         "pull_toward": {"bimanual": pull_bi.to_dict(),
                         "single_arm": None if pull_single is None else pull_single.to_dict()}}}
-    if obj == study.objects[0]:
+    if first:
+        save_episode(os.path.join(study.stage_dir("tasks"), "pull_episode.npz"), obj, pull_bi)
         # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
         ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
         start, target = pairs[ok[0] if ok else 0]
@@ -498,25 +517,6 @@ def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
     pairs = [T.random_targets(c["task_targets"], rng, d=0.4) for _ in study.objects][study.objects.index(obj)]
     bi, single = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"])
     return {obj: {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.4}}
-
-
-def save_episode(path: str, obj: str, episode: Any) -> None:
-    """Write a recorded :class:`~explauto_bimanual.tasks.TaskResult` of ``obj`` (:func:`load_episode` reads it)."""
-    arrays = {"path": np.asarray(episode.path, dtype=float), "start": np.asarray(episode.start, dtype=float),
-              "target": np.asarray(episode.target, dtype=float)}
-    tr = episode.trajectory
-    if tr is not None:
-        arrays.update({"steps": tr.steps, "body_poses": tr.body_poses, "positions": tr.positions,
-                       "velocities": tr.velocities, "haptics": tr.haptics})
-    meta = {"obj": obj, "success": bool(episode.success), "actions": int(episode.actions),
-            "position_error": float(episode.position_error), "angle_error": float(episode.angle_error),
-            "trajectory": tr is not None}
-    save_npz(path, arrays, meta, fmt=EPISODE_FORMAT, version=1)
-
-
-def load_episode(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """``(arrays, meta)`` of a file :func:`save_episode` wrote (FileFormatError naming it if damaged)."""
-    return load_npz(path, fmt=EPISODE_FORMAT, version=1)
 
 
 # ---------------------------------------------------------------------- body change

@@ -25,6 +25,7 @@ from explauto.experiment.log import ExperimentLog
 from explauto.utils.config import make_configuration
 
 from explauto_bimanual._io import DEFLATE_MAX_RATIO, FileFormatError, load_json, load_npz
+from explauto_bimanual.artefacts import load_reaching, save_reaching
 from explauto_bimanual.experiments import BimanualExperiment, CheckpointWarning, ContextGoalBabbling, EventLearner
 from explauto_bimanual.interest_models import ContextDiscretizedProgress, ReachabilityMaps
 from explauto_bimanual.sensorimotor_models import ContextNearestNeighbor
@@ -113,6 +114,18 @@ def _load_learner(path):
     return EventLearner.load(str(path))
 
 
+def _reaching(d):
+    from explauto_bimanual.environments import BimanualTorso
+
+    world = BimanualTorso().world
+    poses = world.body_poses()
+    rng = np.random.default_rng(4)
+    examples = {"goals": rng.uniform(-1, 2, (2, 4)), "reached": rng.uniform(-1, 2, (2, 4)),
+                "commands": rng.uniform(-1, 1, (2, 6)), "body_poses": np.stack([poses, poses + 0.1])}
+    save_reaching(str(d / "reaching.npz"), examples, world.geometry())
+    return d / "reaching.npz"
+
+
 NPZ_LOADERS = {
     "context_nn": (_context_nn, ContextNearestNeighbor.load, lambda m: m.get_state()[0]),
     "mapping": (_mapping, _Map.load, lambda m: m.get_state()[0]),
@@ -122,6 +135,7 @@ NPZ_LOADERS = {
     "experiment_log": (_log, lambda p: ExperimentLog.from_file(str(p)),
                        lambda log: {k: np.asarray(v) for k, v in log._logs.items()}),
     "event_learner": (_learner, _load_learner, lambda m: m.get_state()[0]),
+    "reaching": (_reaching, lambda p: load_reaching(str(p)), lambda loaded: loaded[0]),
     "checkpoint": (_checkpoint, lambda p: BimanualExperiment.resume(os.path.dirname(p)),
                    lambda xp: {k: v for k, v in xp.get_state()[0].items() if not k.startswith("log/")}),
 }
@@ -379,8 +393,14 @@ LEGITIMATE |= {("event_learner", c) for c in ("errors shape (3,)", "meta triples
 FREE_WIDTH_TOPICS = ("tuples", "perception", "goal_error", "absolute_goal")
 
 
+# reaching examples: a world without shapes, a shape made static, commands of any width
+LEGITIMATE |= {("reaching", "meta geometry = []"), ("reaching", "commands shape (2, 7)")}
+
+
 def _legitimate(loader, case):
     if (loader, case) in LEGITIMATE:
+        return True
+    if loader == "reaching" and case.startswith("meta geometry/") and case.endswith("/body = -1"):
         return True
     return loader == "checkpoint" and any(case.startswith("log/topic:%s shape (" % t) for t in FREE_WIDTH_TOPICS)
 
