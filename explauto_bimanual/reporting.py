@@ -1,11 +1,15 @@
-"""Figures and ``report.md`` of a study folder (presentation layer), drawn from what its stages saved.
+"""``report.md`` of a study folder (presentation layer): our numbers beside the paper's, with the figures.
 
 Everything here reads a study's output folder -- ``metrics.json`` (which
 :class:`~explauto_bimanual.study.Study` writes from the stages' ``done.json``
-files) and the ``.npz`` artefacts under ``stages/`` -- and never runs an
-experiment, so the figures and report of a finished or half-finished study can
-be redrawn with :func:`make_figures` and :func:`write_report`. Figures are drawn
-on ``matplotlib.figure.Figure`` objects (no pyplot, no backend to choose).
+files) and the files under ``stages/`` -- and never runs an experiment, so the
+figures and report of a finished or half-finished study can be redrawn with
+:func:`make_figures` and :func:`write_report`. Every figure of the report has a
+caption saying what the paper's figure shows and what ours shows, in this
+study's numbers where there are numbers. The figures are drawn by
+:mod:`explauto_bimanual.figures` and :mod:`explauto_bimanual.episode_figures`
+(:func:`make_figures`, :func:`plot_curve_band` and :func:`plot_sweep` are
+importable from here too).
 """
 
 from __future__ import annotations
@@ -15,12 +19,13 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
-from explauto_bimanual._io import atomic_write_text, load_json
+from explauto_bimanual._io import atomic_write_text
+from explauto_bimanual._study_folder import StudyFolder
+from explauto_bimanual.figures import make_figures, plot_curve_band, plot_sweep
 
-__all__ = ["PAPER", "make_figures", "make_report", "plot_curve_band", "plot_sweep", "write_report"]
+__all__ = ["PAPER", "REPORT_FIGURES", "make_figures", "make_report", "plot_curve_band", "plot_sweep",
+           "write_report"]
 
 #: Numbers reported in (or read from) the paper and the authors' data, for the report.
 PAPER = {
@@ -33,262 +38,6 @@ PAPER = {
     "bimanual_angle_error": "1.15 -> 0.6-0.7 rad",
     "ebl_time": "about 3 h on a quad-core i7 laptop (the object models)",
 }
-
-
-class _Folder:
-    """A study folder as the figures read it: its path, ``metrics.json`` and objects."""
-
-    def __init__(self, out: str | os.PathLike) -> None:
-        self.out = os.fspath(out)
-        self.metrics = load_json(self.path("metrics.json"), what="a study's metrics (metrics.json)")
-        self.objects = list(self.metrics.get("objects", []))
-
-    def path(self, *parts: str) -> str:
-        return os.path.join(self.out, *parts)
-
-
-def plot_curve_band(ax: Axes, x: Sequence[float], curves: Any, label: str | None = None, color: Any = None,
-                    band: str = "ci95") -> Any:
-    """Mean of ``curves`` (n_runs, n_points) with a band: 'ci95' (normal approx.), 'std' or 'minmax'."""
-    c = np.asarray(curves, dtype=float)
-    if c.ndim == 1:
-        c = c[None]
-    mean = np.nanmean(c, axis=0)
-    if band == "minmax":
-        lo, hi = np.nanmin(c, axis=0), np.nanmax(c, axis=0)
-    else:
-        sd = np.nanstd(c, axis=0, ddof=1) if len(c) > 1 else np.zeros_like(mean)
-        width = 1.96 * sd / np.sqrt(len(c)) if band == "ci95" else sd
-        lo, hi = mean - width, mean + width
-    (line,) = ax.plot(x, mean, label=label, color=color)
-    ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.25, lw=0)
-    return line
-
-
-def _save(fig: Figure, study: _Folder, name: str) -> str:
-    path = study.path("figures", name)
-    fig.savefig(path, dpi=90)
-    return path
-
-
-def _event_learner(path: str) -> Any:
-    from explauto_bimanual.experiments import EventLearner
-
-    return EventLearner.load(path) if os.path.exists(path) else None
-
-
-def _fig_reachability(study: _Folder) -> str | None:
-    learner = _event_learner(study.path("stages", "events", "learner_%s.npz" % study.objects[0]))
-    if learner is None:
-        return None
-    fig = Figure(figsize=(16, 3.6))
-    axes = fig.subplots(1, 5)
-    learner.reach.plot(axes, titles={(0, 3): "end-effectors s0, s3", (1, 4): "wrists s1, s4",
-                                     (2, 5): "elbows s2, s5", (6,): "object centre s6", (7,): "object marker s7"})
-    for ax in axes:
-        ax.set_xlim(-3, 3)
-        ax.set_ylim(-1.0, 3.5)
-    fig.suptitle("Fig. 3: reachability maps from event-based learning (%s)" % study.objects[0])
-    fig.tight_layout()
-    return _save(fig, study, "fig3_reachability.png")
-
-
-def _fig_learning_curves(study: _Folder) -> str | None:
-    m = study.metrics
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    ab = m.get("absolute_map")
-    if ab and ab.get("eval_at"):
-        authors = ab.get("authors")
-        if authors and authors.get("eval_at"):
-            x = authors["eval_at"]
-            axes[0].plot(x, authors["mean"], label="authors' test goals (occupancy maps)")
-            axes[0].fill_between(x, authors["min"], authors["max"], alpha=0.2, label="min-max over their goals")
-        axes[0].plot(ab["eval_at"], ab["mean"], "--", label="ours: fixed reachable goals")
-        axes[0].set_title("Fig. 4d: absolute map, goal babbling (%d tuples)" % ab["tuples"], fontsize=10)
-        axes[0].set_xlabel("goals")
-        axes[0].set_ylabel("squared error")
-        axes[0].legend(fontsize=8)
-    dm = m.get("delta_maps")
-    if dm and dm.get("eval_at"):
-        authors = dm.get("authors")
-        if authors and authors.get("absolute"):
-            axes[1].plot(authors["eval_at"], authors["absolute"], label="authors' test goals (s, uniform Δs)")
-        for key, label in (("absolute", "ours: fixed reachable goals"), ("context", "ours: delta goals in context"),
-                           ("forward", "ours: forward prediction")):
-            if dm.get(key):
-                axes[1].plot(dm["eval_at"], dm[key], "--", label=label)
-        axes[1].set_title("Fig. 4e: delta map, Context Goal Babbling (%d tuples)" % dm["tuples"], fontsize=10)
-        axes[1].set_xlabel("delta goals")
-        axes[1].set_ylabel("error (norm)")
-        axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    return _save(fig, study, "fig4_learning_curves.png")
-
-
-def _fig_events(study: _Folder) -> str | None:
-    ev = study.metrics.get("events")
-    if not ev:
-        return None
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    for obj in study.objects:
-        e = ev.get(obj)
-        if not e:
-            continue
-        if e.get("eval_at"):
-            axes[0].plot(e["eval_at"], e["heldout_error"], label=obj)
-        if e.get("prequential_error"):
-            axes[1].plot(np.linspace(0, 1, len(e["prequential_error"])), e["prequential_error"], label=obj)
-    axes[0].set_title("event-based learning: held-out prediction error", fontsize=10)
-    axes[0].set_xlabel("reaches")
-    axes[1].set_title("prequential error of the object maps (per tenth of the run)", fontsize=10)
-    axes[1].set_xlabel("fraction of the run")
-    for ax in axes:
-        ax.set_ylabel("squared error of <s_i, ds_i>")
-        ax.legend()
-    fig.tight_layout()
-    return _save(fig, study, "fig_event_learning.png")
-
-
-def _fig_bimanual(study: _Folder) -> str | None:
-    from explauto_bimanual import affordances as A
-    from explauto_bimanual.environments import make_object
-    from explauto_bimanual.sensorimotor_models import SensoryMap
-
-    bb = study.metrics.get("bimanual")
-    if not bb:
-        return None
-    obj = study.objects[0]
-    path = study.path("stages", "bimanual", "bimanual_%s.npz" % obj)
-    if not os.path.exists(path):
-        return None
-    bimanual = SensoryMap.load(path)
-    spec = make_object(obj)
-    fig = Figure(figsize=(18, 4.4))
-    axes = fig.subplots(1, 4)
-    xs, ys = np.meshgrid([-0.6, 0.0, 0.6], [0.9, 1.5])
-    positions = np.c_[xs.ravel(), ys.ravel()]
-    for ax, (goal, name) in zip(axes[:2], (((0.0, 0.15), "up"), ((0.0, -0.15), "down (toward the body)"))):
-        bg = A.bimanual_gradient(bimanual, positions, goal)
-        A.plot_bimanual_gradient(ax, bg, object_spec=spec, scale=2.0,
-                                 title="Fig. 7: hands (blue left, red right) to move the %s %s" % (obj, name))
-        ax.set_xlim(-1.5, 1.5)
-        ax.set_ylim(0.2, 2.3)
-    for o in study.objects:
-        e = bb.get(o)
-        if e and e.get("eval_at"):
-            axes[2].plot(e["eval_at"], e["mse"], label=o)
-            line, = axes[3].plot(e["eval_at"], e["angle"], "--", label="%s: ours (fixed grasp)" % o)
-            authors = e.get("authors_eval") or {}
-            if authors.get("curve"):
-                axes[3].plot(authors["at"], authors["curve"], color=line.get_color(),
-                             label="%s: authors' (in-episode, 100-entry mean)" % o)
-    axes[2].set_title("bimanual map: squared error of <ds6, alpha> (16 directions)", fontsize=9)
-    axes[3].set_title("Fig. 7d: angle between goal and object motion (rad)", fontsize=9)
-    for ax in axes[2:]:
-        ax.set_xlabel("behaviour-based goals")
-        ax.legend()
-    fig.tight_layout()
-    return _save(fig, study, "fig7_bimanual.png")
-
-
-def _fig_tasks(study: _Folder) -> str | None:
-    t = study.metrics.get("tasks")
-    if not t:
-        return None
-    objs = [o for o in study.objects if o in t]
-    fig = Figure(figsize=(6, 3.6))
-    ax = fig.subplots()
-    x = np.arange(len(objs))
-    authors = study.metrics.get("peg_in_hole_authors", {})
-    bars = [("bimanual, d = 0.2 (ours)", [t[o]["peg_in_hole"]["bimanual"]["success_rate"] for o in objs]),
-            ("single arm, d = 0.2", [t[o]["peg_in_hole"]["single_arm"]["success_rate"] for o in objs])]
-    if all(o in authors for o in objs):
-        bars += [("bimanual, d = 0.4 (authors')", [authors[o]["bimanual"]["success_rate"] for o in objs]),
-                 ("single arm, d = 0.4", [authors[o]["single_arm"]["success_rate"] for o in objs])]
-    width = 0.8 / len(bars)
-    for k, (label, values) in enumerate(bars):
-        ax.bar(x - 0.4 + width * (k + 0.5), values, width, label=label)
-    ax.set_xticks(x, objs)
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("success rate")
-    n = t[objs[0]]["peg_in_hole"]["bimanual"].get("n", 0) if objs else 0
-    ax.set_title("peg-in-hole: %d random targets per object and placement" % n, fontsize=10)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return _save(fig, study, "fig_task_success.png")
-
-
-def _fig_transfer(study: _Folder) -> str | None:
-    tr = study.metrics.get("transfer")
-    if not tr:
-        return None
-    fig = Figure(figsize=(10, 3.8))
-    axes = fig.subplots(1, 2)
-    mo = tr["motor"]
-    axes[0].bar(range(3), [mo["human_map_on_human_body"], mo["human_map_on_long_forearm"],
-                           mo["relearned_on_long_forearm"]], color=["tab:green", "tab:red", "tab:blue"])
-    axes[0].set_xticks(range(3), ["human map,\nhuman body", "human map,\nlong forearm",
-                                  "relearned,\nlong forearm"])
-    axes[0].set_title("motor (delta) map: error on absolute goals", fontsize=10)
-    se = tr["sensory"]
-    axes[1].bar(range(3), [se["human_maps_on_human_events"], se["human_maps_on_long_forearm_events"],
-                           se["no_map_baseline"]], color=["tab:green", "tab:blue", "0.6"])
-    axes[1].set_xticks(range(3), ["human events", "long-forearm\nevents", "no map\n(predict 0)"])
-    axes[1].set_title("object (sensory) maps learned on the human body", fontsize=10)
-    fig.tight_layout()
-    return _save(fig, study, "fig_transfer.png")
-
-
-def _fig5_positions() -> list[tuple[float, float, float]]:
-    """Fig. 5's object poses: the paper's (0, 1.5), the authors' code's (0, 1), then the other AG positions."""
-    from explauto_bimanual.affordances import FIG5_POSITIONS
-    from explauto_bimanual.stages import AG_POSITIONS
-
-    out: list[tuple[float, float, float]] = []
-    for pos in (*FIG5_POSITIONS.values(), *AG_POSITIONS):
-        if pos not in out:
-            out.append(pos)
-    return out
-
-
-def _fig_affordance_gradients(study: _Folder) -> str | None:
-    """Fig. 5: AG_6,j of the torso for j = 0..3 at the paper's, the code's and the other AG object positions
-    (the box's maps, else the first object's), queried as the authors did (speed 0.05, raw distance, d <= 1 drawn).
-
-    Each panel's title gives how many of its drawn (confident) directions move the object toward the body.
-    """
-    from explauto_bimanual import affordances as A
-    from explauto_bimanual.environments import make_object
-
-    if "affordances" not in study.metrics:
-        return None
-    obj = "box" if "box" in study.objects else study.objects[0]
-    learner = _event_learner(study.path("stages", "events", "learner_%s.npz" % obj))
-    if learner is None:
-        return None
-    spec = make_object(obj)
-    positions = _fig5_positions()
-    fig = Figure(figsize=(13, 3.3 * len(positions)))
-    axes = fig.subplots(len(positions), 4, squeeze=False)
-    for r, pos in enumerate(positions):
-        for j in range(4):
-            ax = axes[r, j]
-            f = learner.pairs.get((6, j))
-            if f is None or f.size() == 0:
-                ax.text(0.5, 0.5, "f_6,%d: no tuples" % j, ha="center", va="center", transform=ax.transAxes)
-                ax.set_axis_off()
-                continue
-            ag = A.affordance_gradient(f, pos, **A.AUTHORS_AG_QUERY)
-            c = A.body_direction_counts(ag)
-            A.plot_gradient(ax, ag, object_spec=spec, scale=2.0, cutoff=A.AUTHORS_AG_CUTOFF,
-                            title="AG_6,%d at (%g, %g), %d tuples\ntoward body: %d of %d confident"
-                            % (j, pos[0], pos[1], f.size(), c["toward"], c["confident"]))
-    fig.suptitle("%s: arrows = 2 x predicted object velocity, circles = 0.3 x distance to the nearest "
-                 "tuple (only d <= 1 drawn); the torso is below (y = 0)" % obj, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, study, "fig5_affordance_gradients.png")
 
 
 _FIG5_WHERE = (("paper_position", "(0, 1.5)"), ("code_position", "(0, 1)"))
@@ -350,108 +99,6 @@ def _fig5_summary(m: dict[str, Any], objects: Sequence[str]) -> list[str]:
             % (obj, "; ".join(parts)), ""]
 
 
-def _fig_objects_vs_pusher(study: _Folder) -> str | None:
-    """Fig. 6: per object, the torso's two-point AG (rotations) next to the mobile pusher's."""
-    from explauto_bimanual import affordances as A
-    from explauto_bimanual.environments import make_object
-
-    if "affordances" not in study.metrics:
-        return None
-    learners = {o: _event_learner(study.path("stages", "events", "learner_%s.npz" % o)) for o in study.objects}
-    pushers = {o: _event_learner(study.path("stages", "pusher", "learner_%s.npz" % o)) for o in study.objects}
-    fig = Figure(figsize=(8, 3.6 * len(study.objects)))
-    axes = fig.subplots(len(study.objects), 2, squeeze=False)
-    for r, obj in enumerate(study.objects):
-        spec = make_object(obj)
-        panels = ((learners[obj], (0.0, 1.0, 0.0), 0.5, "torso %s: AG_6,7,0 (%d tuples)"),
-                  (pushers[obj], (0.0, 1.3, 0.0), 0.6, "mobile pusher %s (%d tuples)"))
-        for c, (learner, pose, radius, title) in enumerate(panels):
-            tp = None if learner is None else learner.two_points.get(0)
-            if tp is None or not tp.size():
-                axes[r, c].set_axis_off()
-                continue
-            ag = A.two_point_gradient(tp, pose, marker=spec.marker, marker_rotates=spec.marker_rotates, radius=radius)
-            title = title % (obj, tp.size())
-            A.plot_gradient(axes[r, c], ag, object_spec=spec, scale=2.0, rotation_scale=0.5, title=title)
-    fig.tight_layout()
-    return _save(fig, study, "fig6_objects_vs_pusher.png")
-
-
-def _episode(study: _Folder) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
-    from explauto_bimanual.stages import load_episode
-
-    path = study.path("stages", "tasks", "episode.npz")
-    if "tasks" not in study.metrics or not os.path.exists(path):
-        return None
-    return load_episode(path)
-
-
-def _fig_peg_in_hole(study: _Folder) -> str | None:
-    """Fig. 8: the object's poses after each action of the peg-in-hole episode, and its target (dashed)."""
-    from matplotlib import colormaps
-
-    from explauto_bimanual.affordances import plot_object_outline
-    from explauto_bimanual.environments import make_object
-
-    episode = _episode(study)
-    if episode is None:
-        return None
-    arrays, meta = episode
-    spec, path = make_object(meta["obj"]), arrays["path"]
-    fig = Figure(figsize=(5, 5))
-    ax = fig.subplots()
-    for k, pose in enumerate(path):
-        plot_object_outline(ax, spec, pose, edgecolor=colormaps["viridis"](k / max(1, len(path) - 1)), lw=0.8)
-    plot_object_outline(ax, spec, arrays["target"], edgecolor="k", ls="--", lw=1.5)
-    ax.plot(path[:, 0], path[:, 1], "-", color="0.4", lw=0.8)
-    ax.set_aspect("equal")
-    ax.set_xlim(-1.6, 1.6)
-    ax.set_ylim(-0.2, 2.6)
-    ax.set_title("peg-in-hole: %d actions, %s (error %.2f)" % (meta["actions"],
-                                                              "success" if meta["success"] else "not reached",
-                                                              meta["position_error"]), fontsize=9)
-    return _save(fig, study, "fig8_peg_in_hole.png")
-
-
-def _animation_peg_in_hole(study: _Folder) -> str | None:
-    """The peg-in-hole episode as a GIF, drawn on a torso rebuilt with the episode's object."""
-    from explauto_bimanual.environments import BimanualTorso, Trajectory
-    from explauto_bimanual.environments.drawing import save_animation
-
-    episode = _episode(study)
-    if episode is None or not episode[1]["trajectory"]:
-        return None
-    arrays, meta = episode
-    robot = BimanualTorso(obj=meta["obj"])
-    trajectory = Trajectory(arrays["steps"], arrays["body_poses"], arrays["positions"], arrays["velocities"],
-                            arrays["haptics"], ())
-    shape = [dict(g, body=-1) for g in robot.world.geometry() if g.get("role") == "object"]
-    path = study.path("figures", "peg_in_hole.gif")
-    save_animation(robot, trajectory, path, every=12, fps=15,
-                   target={"geometry": shape, "pose": arrays["target"]}, limits=(-2.2, 2.2, -0.6, 2.6))
-    return path
-
-
-_FIGURES: tuple[tuple[str, Callable[[_Folder], str | None]], ...] = (
-    ("fig3", _fig_reachability), ("fig4", _fig_learning_curves), ("events", _fig_events),
-    ("fig5", _fig_affordance_gradients), ("fig6", _fig_objects_vs_pusher), ("fig7", _fig_bimanual),
-    ("fig8", _fig_peg_in_hole), ("animation", _animation_peg_in_hole), ("tasks", _fig_tasks),
-    ("transfer", _fig_transfer))
-
-
-def make_figures(out: str | os.PathLike) -> dict[str, str]:
-    """Draw into ``out/figures`` every figure the study folder ``out``'s finished stages allow; returns
-    ``{name: path}``."""
-    study = _Folder(out)
-    os.makedirs(study.path("figures"), exist_ok=True)
-    drawn = {}
-    for name, draw in _FIGURES:
-        path = draw(study)
-        if path is not None:
-            drawn[name] = path
-    return drawn
-
-
 def _fmt(v: Any, digits: int = 3) -> str:
     if v is None:
         return "-"
@@ -466,20 +113,182 @@ def _first_last(curve: Sequence[float] | None) -> str:
     return "%.3f -> %.3f" % (curve[0], curve[-1])
 
 
-def _image(study: _Folder, name: str, caption: str) -> list[str]:
-    path = study.path("figures", name)
-    return ["![%s](figures/%s)" % (caption, name), ""] if os.path.exists(path) else []
-
-
 def _machine() -> str:
     import platform
 
     return "%s, %d cores, Python %s" % (platform.machine() or "?", os.cpu_count() or 1, platform.python_version())
 
 
+def _drop(curve: Sequence[float] | None) -> str:
+    """``'first -> last (falls by p %)'`` of a curve (or rises), '-' without one."""
+    if not curve:
+        return "-"
+    first, last = float(curve[0]), float(curve[-1])
+    change = "" if first == 0 else " (%s by %.0f %%)" % ("falls" if last < first else "rises",
+                                                       abs(100 * (last - first) / first))
+    return "%.3f -> %.3f%s" % (first, last, change)
+
+
+def _caption(paper: str, ours: str) -> list[str]:
+    return ["*Paper:* %s *Ours:* %s" % (paper, ours), ""]
+
+
+def _first_object(study: StudyFolder) -> str:
+    return study.objects[0] if study.objects else "-"
+
+
+def _cap_reachability(study: StudyFolder) -> list[str]:
+    obj = _first_object(study)
+    e = study.metrics.get("events", {}).get(obj, {})
+    return _caption("Fig. 3, the occupancy maps of the SIPs after exploration (a Gaussian added at every event "
+                    "that caused an update): hands, wrists, elbows, object centre and marker.",
+                    "the %s's maps from %s reaches with %s events. Qualitative: look for the hands' maps covering "
+                    "the space in front of the torso and shrinking from the hands to the elbows."
+                    % (obj, e.get("reaches", "-"), e.get("events", "-")))
+
+
+def _cap_reaching(study: StudyFolder) -> list[str]:
+    from explauto_bimanual.artefacts import load_reaching
+
+    arrays, _ = load_reaching(study.path("stages", "absolute_map", "reaching.npz"))
+    errors = np.sum((arrays["reached"] - arrays["goals"]) ** 2, axis=1)
+    ab = study.metrics.get("absolute_map", {})
+    return _caption("Fig. 4a-c, examples of bimanual reaching: targets and end positions of the absolute map, "
+                    "errors dashed (no number).",
+                    "%d goal pairs (s0, s3), each the outcome of a random command from rest (so reachable), "
+                    "reached with the trained map (%s tuples): squared errors %s (the evaluation's final mean on "
+                    "the fixed reachable goals: %s)." % (len(errors), ab.get("tuples", "-"),
+                                                        ", ".join("%.3f" % e for e in errors),
+                                                        _fmt((ab.get("mean") or [None])[-1])))
+
+
+def _cap_learning_curves(study: StudyFolder) -> list[str]:
+    ab, dm = study.metrics.get("absolute_map", {}), study.metrics.get("delta_maps", {})
+    return _caption("Fig. 4d, the absolute map's squared error on the authors' test goals falls %s (-79 %%); "
+                    "Fig. 4e, the delta map's error (norm over (s, Δs)) %s (-23 %%)."
+                    % (PAPER["fig4d_absolute_squared_error"], PAPER["fig4e_delta_norm_error"]),
+                    "Fig. 4d on the authors' test goals %s (fixed reachable goals: %s); Fig. 4e on the authors' "
+                    "test goals %s (fixed reachable goals: %s). The first point is the evaluation before any "
+                    "tuple." % (_drop((ab.get("authors") or {}).get("mean")), _drop(ab.get("mean")),
+                                _drop((dm.get("authors") or {}).get("absolute")), _drop(dm.get("absolute"))))
+
+
+def _cap_events(study: StudyFolder) -> list[str]:
+    cells = ["%s %s (predicting no motion: %s)" % (o, _drop(e.get("heldout_error")), _fmt(e.get("zero_baseline")))
+             for o, e in study.metrics.get("events", {}).items() if isinstance(e, dict) and o in study.objects]
+    return _caption("no figure (§3.2 gives the object maps' tuple counts only).",
+                    "held-out prediction error of the object maps: %s." % ("; ".join(cells) or "-"))
+
+
+def _cap_affordance_gradients(study: StudyFolder) -> list[str]:
+    return _caption("Fig. 5, AG_6,j of the hand, wrist, elbow and right hand: no push of the hand (s0) brings "
+                    "the object fully down, and the wrist and elbow (s1, s2) only push it away from the body.",
+                    "the counts of toward-the-body directions are in each panel's title; the paper's claim is "
+                    "judged below.") + _fig5_summary(study.metrics, study.objects)
+
+
+def _cap_objects_vs_pusher(study: StudyFolder) -> list[str]:
+    return _caption("Fig. 6, s0's two-point AGs (displacements of s6 and s7, rotation circles) of the box, "
+                    "circle and triangle beside the mobile robot's, which are smoother and more symmetric; no "
+                    "rotation is predicted for the circle.",
+                    "qualitative (no number tested): look for rotation rings on the box and triangle but not "
+                    "on the circle, and for the pusher's fields being more regular than the torso's.")
+
+
+def _cap_bimanual(study: StudyFolder) -> list[str]:
+    obj = _first_object(study)
+    bb = study.metrics.get("bimanual", {}).get(obj, {})
+    ae = bb.get("authors_eval") or {}
+    n = ae.get("n", 0)
+    authors = "%s -> %s (means of the first and last %d of %d entries)" % (
+        _fmt(ae.get("first")), _fmt(ae.get("final")), min(ae.get("window", 100), n), n) if n else "-"
+    pull = ((study.metrics.get("tasks", {}).get(obj) or {}).get("pull_toward") or {}).get("bimanual")
+    return _caption("Fig. 7a-c, the hands' movements that move the object toward/away from the torso and "
+                    "left/right, queried from the bimanual map on a grid of object positions; with both hands "
+                    "the pull toward the body becomes available. Fig. 7d, the angle between goal and object "
+                    "motion falls %s (authors' in-episode protocol)." % PAPER["bimanual_angle_error"],
+                    "%s, %s tuples: Fig. 7d by the authors' protocol %s, on our fixed grasp %s. Pull toward the "
+                    "body with the bimanual map (0.5 toward the torso, the functional test of the down panel): "
+                    "the %s %s." % (obj, bb.get("tuples", "-"), authors, _drop(bb.get("angle")), obj,
+                                    _outcome(pull)))
+
+
+def _outcome(episode: dict[str, Any] | None) -> str:
+    if not episode:
+        return "-"
+    if episode["success"]:
+        return "reached its target in %d actions (position error %.2f)" % (episode["actions"],
+                                                                          episode["position_error"])
+    return "ended %.2f from its target after %d actions" % (episode["position_error"], episode["actions"])
+
+
+def _cap_peg_in_hole(study: StudyFolder) -> list[str]:
+    obj, tasks = _first_object(study), study.metrics.get("tasks", {})
+    bi = (tasks.get(obj) or {}).get("peg_in_hole", {}).get("bimanual", {})
+    authors = study.metrics.get("peg_in_hole_authors", {}).get(obj, {}).get("bimanual", {})
+    return _caption("Fig. 8, an arbitrary sequence of actions in the peg-in-hole task (no success rate given).",
+                    "the first successful of the %s's episodes (the first if none succeeded): the object %s. "
+                    "Bimanual success rate %s of %s targets (d = 0.2), %s of %s on the authors' placement (d = 0.4)."
+                    % (obj, _outcome(tasks.get("animation_episode")), _fmt(bi.get("success_rate"), 2),
+                       bi.get("n", "-"), _fmt(authors.get("success_rate"), 2), authors.get("n", "-")))
+
+
+def _cap_pull_toward(study: StudyFolder) -> list[str]:
+    obj = _first_object(study)
+    pull = (study.metrics.get("tasks", {}).get(obj) or {}).get("pull_toward") or {}
+    start, target = ((pull.get("bimanual") or {}).get(k) or [np.nan] * 2 for k in ("start", "target"))
+    return _caption("the text's Fig. 8, a sequence of actions for a \"pull toward the agent\" target position "
+                    "(drawn with the arms).",
+                    "the %s pulled with the bimanual map from (%g, %g) to (%g, %g), toward the torso: it %s "
+                    "(single arm: %s)." % (obj, start[0], start[1], target[0], target[1],
+                                           _outcome(pull.get("bimanual")), _outcome(pull.get("single_arm"))))
+
+
+def _cap_animation(study: StudyFolder) -> list[str]:
+    return _caption("no animation.", "the peg-in-hole episode of Fig. 8 above, every 12th physics step.")
+
+
+def _cap_tasks(study: StudyFolder) -> list[str]:
+    tasks = study.metrics.get("tasks", {})
+    cells = ["%s %s / %s" % (o, _fmt(t["peg_in_hole"]["bimanual"]["success_rate"], 2),
+                             _fmt(t["peg_in_hole"]["single_arm"]["success_rate"], 2))
+             for o, t in tasks.items() if o in study.objects]
+    return _caption("no success rate (the bimanual control of §3.3 is shown by example only).",
+                    "peg-in-hole success rates, bimanual / single arm (d = 0.2): %s." % ("; ".join(cells) or "-"))
+
+
+def _cap_transfer(study: StudyFolder) -> list[str]:
+    tr = study.metrics.get("transfer", {})
+    mo, se = tr.get("motor", {}), tr.get("sensory", {})
+    return _caption("no figure; §2 says that with a longer segment the motor maps must be relearned and the "
+                    "sensory maps need not.",
+                    "the human delta map's error on absolute goals is %s on the human body and %s on the long "
+                    "forearm (relearned there: %s); the human object maps' error is %s on human events and %s on "
+                    "long-forearm events (predicting no motion: %s)." % (
+                        _fmt(mo.get("human_map_on_human_body")), _fmt(mo.get("human_map_on_long_forearm")),
+                        _fmt(mo.get("relearned_on_long_forearm")), _fmt(se.get("human_maps_on_human_events")),
+                        _fmt(se.get("human_maps_on_long_forearm_events")), _fmt(se.get("no_map_baseline"))))
+
+
+#: The report's figures in order: (file under ``figures/``, alt text, caption lines of the study folder).
+REPORT_FIGURES: tuple[tuple[str, str, Callable[[StudyFolder], list[str]]], ...] = (
+    ("fig3_reachability.png", "reachability maps", _cap_reachability),
+    ("fig4abc_reaching.png", "bimanual reaching", _cap_reaching),
+    ("fig4_learning_curves.png", "learning curves", _cap_learning_curves),
+    ("fig_event_learning.png", "event-based learning", _cap_events),
+    ("fig5_affordance_gradients.png", "affordance gradients", _cap_affordance_gradients),
+    ("fig6_objects_vs_pusher.png", "objects vs pusher", _cap_objects_vs_pusher),
+    ("fig7_bimanual.png", "bimanual affordances", _cap_bimanual),
+    ("fig8_peg_in_hole.png", "peg-in-hole episode", _cap_peg_in_hole),
+    ("fig8_pull_toward.png", "pull toward the agent", _cap_pull_toward),
+    ("peg_in_hole.gif", "peg-in-hole animation", _cap_animation),
+    ("fig_task_success.png", "task success", _cap_tasks),
+    ("fig_transfer.png", "body change", _cap_transfer))
+
+
 def make_report(out: str | os.PathLike) -> str:
     """The text of ``report.md`` of the study folder ``out``: our numbers next to the paper's, stage times, figures."""
-    study = _Folder(out)
+    study = StudyFolder(out)
     m = study.metrics
     lines = ["# explauto-bimanual study (scale `%s`, seed %s)" % (m.get("scale"), m.get("seed")), ""]
     total = sum(float(v) for v in m.get("stage_seconds", {}).values())
@@ -600,20 +409,11 @@ def make_report(out: str | os.PathLike) -> str:
     for name, sec in m.get("stage_seconds", {}).items():
         lines.append("| %s | %.1f |" % (name, sec))
     lines.append("")
-    lines += ["## Figures", ""]
-    for name, caption in (("fig3_reachability.png", "reachability maps"),
-                          ("fig4_learning_curves.png", "learning curves"),
-                          ("fig_event_learning.png", "event-based learning"),
-                          ("fig5_affordance_gradients.png", "affordance gradients"),
-                          ("fig6_objects_vs_pusher.png", "objects vs pusher"),
-                          ("fig7_bimanual.png", "bimanual affordances"),
-                          ("fig8_peg_in_hole.png", "peg-in-hole episode"),
-                          ("peg_in_hole.gif", "peg-in-hole animation"),
-                          ("fig_task_success.png", "task success"),
-                          ("fig_transfer.png", "body change")):
-        lines += _image(study, name, caption)
-        if name == "fig5_affordance_gradients.png" and os.path.exists(study.path("figures", name)):
-            lines += _fig5_summary(m, study.objects)
+    lines += ["## Figures", "", "Under each figure: what the paper's figure shows, and what ours shows (in this "
+              "study's numbers where the figure's claim has a number; otherwise what to look at).", ""]
+    for name, alt, caption in REPORT_FIGURES:
+        if study.exists("figures", name):
+            lines += ["![%s](figures/%s)" % (alt, name), ""] + caption(study)
     return "\n".join(lines)
 
 
@@ -623,18 +423,3 @@ def write_report(out: str | os.PathLike) -> str:
     atomic_write_text(path, make_report(out))
     return path
 
-
-def plot_sweep(summary: dict[str, dict[str, Any]], path: str, title: str | None = None) -> str:
-    """Mean learning curve per configuration of a sweep with its 95 % confidence band (PNG at ``path``)."""
-    fig = Figure(figsize=(6.5, 4))
-    ax = fig.subplots()
-    for config, s in summary.items():
-        if s["eval_at"]:
-            plot_curve_band(ax, s["eval_at"], s["curves"], label="%s (%d seeds)" % (config, len(s["seeds"])))
-    ax.set_xlabel("iterations (evaluated before iteration t, as explauto)")
-    ax.set_ylabel("evaluation error")
-    ax.set_title(title or "sweep: mean and 95 % confidence band", fontsize=10)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    return path
