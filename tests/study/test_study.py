@@ -8,12 +8,15 @@ import warnings
 
 import pytest
 
+from explauto_bimanual.artefacts import load_episode, load_reaching
 from explauto_bimanual.cli import main
+from explauto_bimanual.stages import REACHING_EXAMPLES
 from explauto_bimanual.study import STAGES, Study, StudyDirectoryError
 
-FIGURES = ["fig3_reachability.png", "fig4_learning_curves.png", "fig5_affordance_gradients.png",
-           "fig6_objects_vs_pusher.png", "fig7_bimanual.png", "fig8_peg_in_hole.png", "fig_event_learning.png",
-           "fig_task_success.png", "fig_transfer.png", "peg_in_hole.gif"]
+FIGURES = ["fig3_reachability.png", "fig4abc_reaching.png", "fig4_learning_curves.png",
+           "fig5_affordance_gradients.png", "fig6_objects_vs_pusher.png", "fig7_bimanual.png", "fig8_peg_in_hole.png",
+           "fig8_pull_toward.png", "fig_event_learning.png", "fig_task_success.png", "fig_transfer.png",
+           "peg_in_hole.gif"]
 
 
 def process_state():
@@ -71,6 +74,35 @@ def test_study_writes_everything(tiny_study):
     assert "*Fig. 5 (box): fraction of confident directions" in report and "| box | (0, 1.5) |" in report
     for name in FIGURES:
         assert "figures/" + name in report
+        # every figure is followed by its caption: what the paper's figure shows, what ours shows
+        assert report.split("figures/%s)" % name)[1].lstrip("\n").startswith("*Paper:*"), name
+    assert "Fig. 4d on the authors' test goals %.3f -> %.3f" % (
+        metrics["absolute_map"]["authors"]["mean"][0], metrics["absolute_map"]["authors"]["mean"][-1]) in report
+    # the study's figure files: Fig. 4a-c's reaching examples, Fig. 8's recorded pull toward the body
+    reaching, _ = load_reaching(str(out / "stages" / "absolute_map" / "reaching.npz"))
+    assert reaching["goals"].shape == (REACHING_EXAMPLES, 4) and len(reaching["body_poses"]) == REACHING_EXAMPLES
+    pull, meta = load_episode(str(out / "stages" / "tasks" / "pull_episode.npz"))
+    recorded = metrics["tasks"]["box"]["pull_toward"]["bimanual"]
+    assert meta["trajectory"] and meta["actions"] == recorded["actions"] and meta["success"] == recorded["success"]
+    assert pull["target"].tolist() == recorded["target"] and len(pull["path"]) == recorded["actions"] + 1
+
+
+def test_figures_whose_files_are_absent_are_skipped(tiny_study, tmp_path):
+    """A study folder made before Fig. 4a-c's and Fig. 8's pull files existed redraws without them."""
+    import shutil
+
+    from explauto_bimanual.reporting import make_figures, write_report
+
+    out = tmp_path / "old"
+    shutil.copytree(tiny_study[0], out)
+    os.remove(out / "stages" / "absolute_map" / "reaching.npz")
+    os.remove(out / "stages" / "tasks" / "pull_episode.npz")
+    shutil.rmtree(out / "figures")
+    drawn = make_figures(out)
+    assert "fig4abc" not in drawn and "fig8_pull" not in drawn and {"fig4", "fig7", "fig8"} <= set(drawn)
+    report = open(write_report(out)).read()
+    assert "fig4abc_reaching.png" not in report and "fig8_pull_toward.png" not in report
+    assert "figures/fig7_bimanual.png" in report
 
 
 def test_the_results_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
