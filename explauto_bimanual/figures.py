@@ -66,6 +66,13 @@ def _fig_reachability(study: StudyFolder) -> str | None:
     return study.save(fig, "fig3_reachability.png")
 
 
+def _moving_average(values: Sequence[float], window: int = 20) -> np.ndarray:
+    """Trailing mean over up to ``window`` values: the smoothing of the authors' Fig. 4 curves (notebook 01)."""
+    from explauto_bimanual.experiments import sliding_mean
+
+    return sliding_mean(values, window)
+
+
 def _fig_learning_curves(study: StudyFolder) -> str | None:
     m = study.metrics
     fig = Figure(figsize=(11, 4))
@@ -75,8 +82,10 @@ def _fig_learning_curves(study: StudyFolder) -> str | None:
         authors = ab.get("authors")
         if authors and authors.get("eval_at"):
             x = authors["eval_at"]
-            axes[0].plot(x, authors["mean"], label="authors' test goals (occupancy maps)")
             axes[0].fill_between(x, authors["min"], authors["max"], alpha=0.2, label="min-max over their goals")
+            line, = axes[0].plot(x, authors["mean"], lw=0.5, alpha=0.5)
+            axes[0].plot(x, _moving_average(authors["mean"]), color=line.get_color(),
+                         label="authors' test goals (occupancy maps), 20-evaluation mean")
         axes[0].plot(ab["eval_at"], ab["mean"], "--", label="ours: fixed reachable goals")
         axes[0].set_title("Fig. 4d: absolute map, goal babbling (%d tuples)" % ab["tuples"], fontsize=10)
         axes[0].set_xlabel("goals")
@@ -86,7 +95,9 @@ def _fig_learning_curves(study: StudyFolder) -> str | None:
     if dm and dm.get("eval_at"):
         authors = dm.get("authors")
         if authors and authors.get("absolute"):
-            axes[1].plot(authors["eval_at"], authors["absolute"], label="authors' test goals (s, uniform Δs)")
+            line, = axes[1].plot(authors["eval_at"], authors["absolute"], lw=0.5, alpha=0.5)
+            axes[1].plot(authors["eval_at"], _moving_average(authors["absolute"]), color=line.get_color(),
+                         label="authors' test goals (s, uniform Δs), 20-evaluation mean")
         for key, label in (("absolute", "ours: fixed reachable goals"), ("context", "ours: delta goals in context"),
                            ("forward", "ours: forward prediction")):
             if dm.get(key):
