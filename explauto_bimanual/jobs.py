@@ -113,7 +113,8 @@ def run_jobs(jobs: Sequence[Job], n_jobs: int | None = 1, *, executor: cf.Execut
         in priority order. Ignored when ``executor`` is given.
     executor : concurrent.futures.Executor, optional
         Where to run the jobs instead of a local pool (e.g. a Dask client's
-        ``get_executor()``); it is not shut down.
+        ``get_executor()``); it is not shut down. Every ready job is submitted
+        to it at once, so the order is then the executor's own.
     on_done : callable(job, result), optional
         Called here as each job finishes (progress, saving).
 
@@ -173,9 +174,8 @@ def run_jobs(jobs: Sequence[Job], n_jobs: int | None = 1, *, executor: cf.Execut
                 if on_done is not None:
                     on_done(job, results[job.key])
     except BaseException:
-        if own:
-            for future in running:
-                future.cancel()
+        for future in running:  # (on a cluster, tasks already started may still finish and write their files)
+            future.cancel()
         raise
     finally:
         if own:

@@ -2,8 +2,8 @@
 
 ``explauto-bimanual study --seeds 0-4 --out DIR`` runs
 :func:`~explauto_bimanual.study.run_study` for each seed into ``DIR/seed_N``
-through :mod:`joblib` (processes on this machine, ``n_jobs``; with
-``scheduler='tcp://host:8786'`` on a Dask cluster, as :mod:`.sweep`). Each
+as one graph of jobs (:mod:`explauto_bimanual.jobs`: processes on this machine,
+``n_jobs``; with ``scheduler='tcp://host:8786'`` on a Dask cluster, as :mod:`.sweep`). Each
 seed's study resumes on its own (``resume=True`` continues the seeds that were
 interrupted and skips the finished ones). Then :func:`summarize` reads every
 seed's ``metrics.json`` and writes
@@ -33,7 +33,7 @@ import numpy as np
 
 from explauto_bimanual._io import atomic_write_text, load_json
 
-__all__ = ["METRICS", "ci95", "metric_names", "run_seeds", "summarize"]
+__all__ = ["METRICS", "ci95", "claims", "claims_table", "metric_names", "run_seeds", "summarize"]
 
 Metrics = dict[str, Any]
 
@@ -59,11 +59,12 @@ AUTHORS_SMOOTHING = 20
 
 
 def _smoothed(end: int, *keys: str) -> Callable[[Metrics], Any]:
-    """The mean of the first (``end=0``) or last (``end=-1``) :data:`AUTHORS_SMOOTHING` values of a curve."""
+    """The first (``end=0``) or last (``end=-1``) of :func:`curve_ends` over :data:`AUTHORS_SMOOTHING` values."""
     def read(m: Metrics) -> Any:
-        curve = list(_path(*keys)(m))
-        part = curve[:AUTHORS_SMOOTHING] if end == 0 else curve[-AUTHORS_SMOOTHING:]
-        return float(np.mean(part)) if part else None
+        from explauto_bimanual.stages import curve_ends
+
+        ends = curve_ends(_path(*keys)(m), AUTHORS_SMOOTHING)
+        return None if ends is None else ends[0 if end == 0 else 1]
     return read
 
 
@@ -102,8 +103,8 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                                                    1.15 if obj == "box" else None, "authors")
         out["fig7d.%s.angle_error.final" % obj] = (_path("bimanual", obj, "authors_eval", "final"),
                                                    [0.6, 0.7] if obj == "box" else None, "authors")
-        out["fig7d.%s.logged_entries" % obj] = (_path("bimanual", obj, "authors_eval", "n"),
-                                                2880 if obj == "box" else None, "authors")
+        # (the authors logged 2880 with their own schedule; ours interleaves one evaluation per 2 actions)
+        out["fig7d.%s.logged_entries" % obj] = (_path("bimanual", obj, "authors_eval", "n"), None, "ours")
         out["fig7_fixed_grasp.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), None, "ours")
         out["fig7_fixed_grasp.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), None, "ours")
         # peg-in-hole: ``peg_in_hole`` on the authors' target placement (d = 0.4), ``peg_in_hole_d02`` on ours;
@@ -354,21 +355,22 @@ def run_seeds(out: str | os.PathLike, scale: str = "quick", seeds: Sequence[int]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError("The 'seeds' parameter of run_seeds must be distinct seeds. Got %r instead." % (seeds,))
     workers = effective_n_jobs(-1 if n_jobs is None else n_jobs)
+    client = None
+    if scheduler is not None:  # before any folder is touched: an unreachable cluster leaves them as they were
+        from explauto_bimanual.sweep import _connect
+
+        client = _connect(scheduler, 10.0)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
     with ExitStack() as stack:
+        if client is not None:
+            stack.callback(client.close)
         studies = [stack.enter_context(Study(os.path.join(out, "seed_%d" % s), scale, s, resume=resume, force=force,
                                              progress=False, objects=objects, n_jobs=workers))
                    for s in seeds]
         jobs = [job for study in studies for job in study.jobs(key=study.seed)]
-        if scheduler is not None:
-            from explauto_bimanual.sweep import _connect
-
-            client = _connect(scheduler, 10.0)
-            try:
-                run_jobs(jobs, executor=client.get_executor())
-            finally:
-                client.close()
+        if client is not None:
+            run_jobs(jobs, executor=client.get_executor())
         else:
             run_jobs(jobs, workers)
         wall = time.perf_counter() - t0

@@ -119,6 +119,26 @@ def _machine() -> str:
     return "%s, %d cores, Python %s" % (platform.machine() or "?", os.cpu_count() or 1, platform.python_version())
 
 
+def _authors_ends(curve: Sequence[float] | None) -> str:
+    """``'first -> last (falls by p %)'`` of a curve of the authors' Fig. 4 protocol, each end the mean of
+    :data:`~explauto_bimanual.multiseed.AUTHORS_SMOOTHING` evaluations as their notebook smoothed them."""
+    from explauto_bimanual.stages import curve_ends
+
+    ends = None if not curve else curve_ends(curve, AUTHORS_SMOOTHING)
+    if curve is None or ends is None:
+        return "-"
+    first, last = ends
+    change = "" if first == 0 else "; %s by %.0f %%" % ("falls" if last < first else "rises",
+                                                      abs(100 * (last - first) / first))
+    return "%.3f -> %.3f (means of %d evaluations%s)" % (first, last, min(AUTHORS_SMOOTHING, len(curve) // 2),
+                                                        change)
+
+
+#: Evaluations averaged at each end of the authors' Fig. 4d/4e curves (their notebook's 20-point smoothing;
+#: the same as :data:`explauto_bimanual.multiseed.AUTHORS_SMOOTHING`).
+AUTHORS_SMOOTHING = 20
+
+
 def _drop(curve: Sequence[float] | None) -> str:
     """``'first -> last (falls by p %)'`` of a curve (or rises), '-' without one."""
     if not curve:
@@ -150,7 +170,10 @@ def _cap_reachability(study: StudyFolder) -> list[str]:
 def _cap_reaching(study: StudyFolder) -> list[str]:
     from explauto_bimanual.artefacts import load_reaching
 
-    arrays, _ = load_reaching(study.path("stages", "absolute_map", "reaching.npz"))
+    path = study.path("stages", "absolute_map", "reaching.npz")
+    if not os.path.exists(path):  # a figure left from an earlier run: no numbers to give
+        return _caption("Fig. 4a-c, examples of bimanual reaching.", "the reaching examples' file is missing.")
+    arrays, _ = load_reaching(path)
     errors = np.sum((arrays["reached"] - arrays["goals"]) ** 2, axis=1)
     ab = study.metrics.get("absolute_map", {})
     return _caption("Fig. 4a-c, examples of bimanual reaching: targets and end positions of the absolute map, "
@@ -167,10 +190,12 @@ def _cap_learning_curves(study: StudyFolder) -> list[str]:
     return _caption("Fig. 4d, the absolute map's squared error on the authors' test goals falls %s (-79 %%); "
                     "Fig. 4e, the delta map's error (norm over (s, Δs)) %s (-23 %%)."
                     % (PAPER["fig4d_absolute_squared_error"], PAPER["fig4e_delta_norm_error"]),
-                    "Fig. 4d on the authors' test goals %s (fixed reachable goals: %s); Fig. 4e on the authors' "
-                    "test goals %s (fixed reachable goals: %s). The first point is the evaluation before any "
-                    "tuple." % (_drop((ab.get("authors") or {}).get("mean")), _drop(ab.get("mean")),
-                                _drop((dm.get("authors") or {}).get("absolute")), _drop(dm.get("absolute"))))
+                    "Fig. 4d on the authors' test goals %s (fixed reachable goals, first and last evaluation: %s); "
+                    "Fig. 4e on the authors' test goals %s (fixed reachable goals: %s). The first evaluation is "
+                    "the one before any tuple." % (_authors_ends((ab.get("authors") or {}).get("mean")),
+                                                   _drop(ab.get("mean")),
+                                                   _authors_ends((dm.get("authors") or {}).get("absolute")),
+                                                   _drop(dm.get("absolute"))))
 
 
 def _cap_events(study: StudyFolder) -> list[str]:
@@ -201,7 +226,8 @@ def _cap_bimanual(study: StudyFolder) -> list[str]:
     ae = bb.get("authors_eval") or {}
     n = ae.get("n", 0)
     authors = "%s -> %s (means of the first and last %d of %d entries)" % (
-        _fmt(ae.get("first")), _fmt(ae.get("final")), min(ae.get("window", 100), n), n) if n else "-"
+        _fmt(ae.get("first")), _fmt(ae.get("final")), ae.get("ends_of", min(ae.get("window", 100), n)), n) \
+        if ae.get("first") is not None else "-"
     pull = ((study.metrics.get("tasks", {}).get(obj) or {}).get("pull_toward") or {}).get("bimanual")
     return _caption("Fig. 7a-c, the hands' movements that move the object toward/away from the torso and "
                     "left/right, queried from the bimanual map on a grid of object positions; with both hands "
@@ -310,7 +336,7 @@ def make_report(out: str | os.PathLike) -> str:
         lines.append("| per-arm delta map tuples | %s / %s | - |" % (dm.get("tuples_left"), dm.get("tuples_right")))
         if dm.get("authors"):
             lines.append("| Fig. 4e delta map, error on the authors' test goals (norm over (s, Δs)) | %s | %s |"
-                         % (_first_last(dm["authors"].get("absolute")), PAPER["fig4e_delta_norm_error"]))
+                         % (_authors_ends(dm["authors"].get("absolute")), PAPER["fig4e_delta_norm_error"]))
         lines.append("| delta map, error on fixed reachable test goals (ours, norm) | %s | - |"
                      % _first_last(dm.get("absolute")))
         lines.append("| delta map, error on delta goals in context (ours, norm) | %s | - |"
@@ -319,7 +345,7 @@ def make_report(out: str | os.PathLike) -> str:
         lines.append("| absolute map tuples | %s | %s |" % (ab.get("tuples"), PAPER["absolute_map_tuples"]))
         if ab.get("authors"):
             lines.append("| Fig. 4d absolute map, squared error on the authors' test goals | %s | %s |"
-                         % (_first_last(ab["authors"].get("mean")), PAPER["fig4d_absolute_squared_error"]))
+                         % (_authors_ends(ab["authors"].get("mean")), PAPER["fig4d_absolute_squared_error"]))
         lines.append("| absolute map, squared error on fixed reachable test goals (ours) | %s | - |"
                      % _first_last(ab.get("mean")))
     ev = m.get("events", {})
@@ -341,10 +367,11 @@ def make_report(out: str | os.PathLike) -> str:
             paper = PAPER["bimanual_tuples"] if obj == "box" else "-"
             lines.append("| %s: bimanual map tuples | %s | %s |" % (obj, bb[obj]["tuples"], paper))
             ae = bb[obj].get("authors_eval") or {}
-            if ae.get("n"):
+            if ae.get("first") is not None:
                 lines.append("| %s: Fig. 7d angle error (rad), authors' protocol (in-episode, logged while both "
-                             "hands touch; first -> last 100 of %d entries from %d evaluation actions) | %s -> %s | "
-                             "%s |" % (obj, ae["n"], ae["attempted"], _fmt(ae["first"]), _fmt(ae["final"]),
+                             "hands touch; means of the first -> last %d of %d entries from %d evaluation actions) "
+                             "| %s -> %s | %s |" % (obj, ae.get("ends_of", ae.get("window", 100)), ae["n"],
+                                                     ae["attempted"], _fmt(ae["first"]), _fmt(ae["final"]),
                                        PAPER["bimanual_angle_error"] if obj == "box" else "-"))
             lines.append("| %s: bimanual angle error (rad), ours (16 goals from one fixed grasp) | %s | - |"
                          % (obj, _first_last(bb[obj].get("angle"))))

@@ -46,9 +46,9 @@ from explauto_bimanual.artefacts import EPISODE_FORMAT, load_episode, save_episo
 if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling, BimanualExperiment
 
-__all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "REACHING_EXAMPLES", "STAGES", "StageContext", "load_episode",
-           "part_cost", "part_deps", "run_experiment", "run_part", "run_stage", "save_episode", "stage_parts",
-           "to_json"]
+__all__ = ["AG_POSITIONS", "DEPENDS", "EPISODE_FORMAT", "REACHING_EXAMPLES", "STAGES", "StageContext", "curve_ends",
+           "load_episode", "part_cost", "part_deps", "run_experiment", "run_part", "run_stage", "save_episode",
+           "stage_parts", "to_json"]
 
 STAGES = ("delta_maps", "absolute_map", "events", "pusher", "affordances", "bimanual", "tasks", "peg_in_hole_authors",
           "transfer")
@@ -116,7 +116,8 @@ def run_experiment(make: Callable[..., BimanualExperiment], directory: str, n_it
 
 
 def stage_parts(study: StageContext, name: str) -> tuple[str, ...]:
-    """The parts stage ``name`` is done in: the objects, the three delta maps, or ``('all',)``."""
+    """The parts stage ``name`` is done in: the objects, the delta maps' four runs, the absolute map's two, or
+    ``('all',)``."""
     if name in PER_OBJECT:
         return study.objects
     return {"delta_maps": ("both", "both_authors", "left", "right"), "absolute_map": ("reachable", "authors")
@@ -136,8 +137,8 @@ def part_deps(study: StageContext, name: str, part: str) -> list[tuple[str, str]
     for dep in needs:
         if name in PER_OBJECT and dep in PER_OBJECT:
             out.append((dep, part))
-        else:
-            out.extend((dep, p) for p in stage_parts(study, dep))
+        else:  # (the delta maps' 'both_authors' run only evaluates: nothing reads its files)
+            out.extend((dep, p) for p in stage_parts(study, dep) if (dep, p) != ("delta_maps", "both_authors"))
     return out
 
 
@@ -420,21 +421,35 @@ def bimanual(study: StageContext, obj: str) -> dict[str, Any]:
                   "authors_eval": _authors_curve(xp)}}
 
 
+def curve_ends(values: Sequence[float] | np.ndarray, window: int) -> tuple[float, float] | None:
+    """Means of the first and of the last ``window`` values, or of the two halves when there are fewer than
+    ``2 window`` (the two never share a value); None for fewer than two values."""
+    v = np.asarray(values, dtype=float)
+    k = min(window, len(v) // 2)
+    if k < 1:
+        return None
+    return float(v[:k].mean()), float(v[-k:].mean())
+
+
 def _authors_curve(xp: BehaviorBasedBabbling, window: int = 100, points: int = 60) -> dict[str, Any]:
     """Fig. 7d by the authors' protocol: the 100-entry sliding mean of the logged in-episode angle errors.
 
-    ``first``/``final``: the mean of the first/last ``window`` entries (all of
-    them when fewer); ``curve`` the full-window means at up to ``points``
-    entries, ``at`` the training step each window ends at; ``attempted`` the
-    evaluation actions taken, ``n`` those the authors' filter logged.
+    ``first``/``final``: :func:`curve_ends` of the logged angles (``ends_of``
+    entries each: ``window``, or half of them when fewer than ``2 window``;
+    None for fewer than 2); ``curve`` the full-window means at up to
+    ``points`` entries, ``at`` the training step each window ends at;
+    ``attempted`` the evaluation actions taken, ``n`` those the authors'
+    filter logged.
     """
     from explauto_bimanual.experiments import sliding_mean
 
     angles = np.asarray([e[0] for e in xp.log.logs.get("authors_eval", [])], dtype=float)
     at = np.asarray(xp.log.logs.get("authors_eval_at", []), dtype=float)
-    out: dict[str, Any] = {"n": len(angles), "attempted": xp.current_step // max(1, xp.authors_eval_every),
-                           "window": window, "first": float(angles[:window].mean()) if len(angles) else None,
-                           "final": float(angles[-window:].mean()) if len(angles) else None, "curve": [], "at": []}
+    ends = curve_ends(angles, window)
+    attempted = xp.current_step // xp.authors_eval_every if xp.authors_eval_every else 0
+    out: dict[str, Any] = {"n": len(angles), "attempted": attempted, "window": window,
+                           "ends_of": min(window, len(angles) // 2), "first": None if ends is None else ends[0],
+                           "final": None if ends is None else ends[1], "curve": [], "at": []}
     if len(angles) >= window:
         curve = sliding_mean(angles, window, partial=False)
         idx = np.unique(np.linspace(0, len(curve) - 1, min(points, len(curve))).astype(int))

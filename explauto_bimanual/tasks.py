@@ -63,7 +63,8 @@ def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
     """``n`` (start, target) pose pairs by the authors' rule: displacement 3 r, r in [-d, d]^2, about ``centre``.
 
     The authors used ``d = 0.4`` (displacements up to 1.2 per axis); the default
-    0.2 is this package's (easier) placement, which the study uses.
+    0.2 is this package's (easier) placement; the study measures both (stages
+    ``tasks`` and ``peg_in_hole_authors``).
     """
     n = check_int(n, "n", low=1, high=10**6, owner="random_targets")
     out = []

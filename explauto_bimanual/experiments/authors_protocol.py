@@ -21,8 +21,10 @@ whose occupancy exceeds ``SUPPORT_THRESHOLD`` times the map's maximum.
 
 The goals of an evaluation come from :func:`evaluation_rng` ``(seed, step)``:
 a run, the same run resumed from a checkpoint, and ``evaluate_all`` called by
-hand at the same step draw the same goals, and the draws never touch the
-run's own generators.
+hand at the same step draw the same goals. The goals are not drawn from the
+run's generators; the model's own exploit-mode queries draw from its
+generator as the reachable protocol's do (a model not yet bootstrapped answers
+randomly), the same number of times, so training is the same under either.
 """
 
 from __future__ import annotations

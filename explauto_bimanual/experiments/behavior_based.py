@@ -532,7 +532,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
 
     def _load_extra_state(self, extra: dict[str, Any]) -> None:
         self._trial = int(extra["trial"])
-        if "authors_rng" in extra:  # (a checkpoint written before the authors' evaluation existed has none)
+        if "authors_rng" in extra:  # absent from checkpoints of runs without the authors' evaluation state
             set_rng_state(self._authors_rng, extra["authors_rng"], "authors_rng", "BehaviorBasedBabbling.set_state")
 
 

@@ -46,8 +46,9 @@ def test_summary_shape(tmp_path):
     half = stats.t.ppf(0.975, 1) * np.std([0.2, 0.4], ddof=1) / np.sqrt(2)
     assert peg["ci95"] == pytest.approx([0.3 - half, 0.3 + half])
     assert m["object_map.box.tuples.f_6_1"]["paper"] == 1146
-    # the authors' curves are compared through their 20-evaluation smoothing: here all 3 at once
-    assert m["fig4d.error.final"]["per_seed"] == [pytest.approx(3.5 / 3)] * 2
+    # the authors' curves are compared through their 20-evaluation means at each end; with fewer than 40
+    # evaluations the ends are the two halves (here one value each), never sharing a value
+    assert m["fig4d.error.first"]["per_seed"] == [2.0, 2.0] and m["fig4d.error.final"]["per_seed"] == [0.5, 0.5]
     assert all(v["protocol"] in ("ours", "authors") for v in m.values())
     table = (tmp_path / "summary.md").read_text()
     assert "| peg_in_hole.box.paper.success | 0.3 |" in table
@@ -143,3 +144,14 @@ def test_claims_are_judged_by_their_rules():
     # with nothing measured, every claim is listed and says so
     nothing = claims({"metrics": {}})
     assert len(nothing) == len(claims({"metrics": m})) and {c["verdict"] for c in nothing} == {"not measured"}
+
+
+def test_an_unreachable_cluster_leaves_the_seed_folders_alone(tmp_path):
+    pytest.importorskip("distributed")
+    from explauto_bimanual.sweep import SchedulerUnavailableError
+
+    (tmp_path / "seed_0").mkdir()
+    (tmp_path / "seed_0" / "precious.txt").write_text("keep")
+    with pytest.raises(SchedulerUnavailableError):
+        run_seeds(tmp_path, "tiny", seeds=[0], force=True, objects=("box",), scheduler="tcp://127.0.0.1:9")
+    assert (tmp_path / "seed_0" / "precious.txt").read_text() == "keep"

@@ -24,9 +24,14 @@ def test_parts_and_dependencies(tmp_path):
     assert ("delta_maps", "both") in part_deps(ctx, "transfer", "all")
     assert part_deps(ctx, "bimanual", "box") == []
     assert ("delta_maps", "left") in part_deps(_ctx(tmp_path, bbb_delta="workspace"), "bimanual", "box")
-    for name in STAGES:
-        assert part_deps(ctx, name, stage_parts(ctx, name)[0]) is not None
-        assert all(part_cost(ctx, name, p) > 0 for p in stage_parts(ctx, name))
+    # every dependency is a part of an earlier stage (the stages' order is a valid order of the graph),
+    # and nothing waits for the evaluation-only delta-map run
+    for k, name in enumerate(STAGES):
+        for part in stage_parts(ctx, name):
+            for dep, dep_part in part_deps(ctx, name, part):
+                assert STAGES.index(dep) < k and dep_part in stage_parts(ctx, dep), (name, part, dep, dep_part)
+                assert (dep, dep_part) != ("delta_maps", "both_authors")
+            assert part_cost(ctx, name, part) > 0
     # the box's Behaviour-Based Babbling is the longest part, so its chain is started first
     assert part_cost(ctx, "bimanual", "box") == max(part_cost(ctx, n, p) for n in STAGES for p in stage_parts(ctx, n))
 
@@ -34,3 +39,12 @@ def test_parts_and_dependencies(tmp_path):
 def test_an_unknown_part_is_refused(tmp_path):
     with pytest.raises(ValueError, match="'sphere'"):
         run_part(_ctx(tmp_path), "events", "sphere")
+
+
+def test_curve_ends_never_share_a_value():
+    from explauto_bimanual.stages import curve_ends
+
+    assert curve_ends(list(range(100)), 20) == (9.5, 89.5)
+    assert curve_ends([1.0, 2.0, 3.0], 20) == (1.0, 3.0)  # halves, the middle left out
+    assert curve_ends([4.0, 6.0], 100) == (4.0, 6.0)
+    assert curve_ends([1.0], 20) is None and curve_ends([], 20) is None

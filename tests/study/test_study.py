@@ -38,7 +38,8 @@ def tiny_study(tmp_path_factory):
     matplotlib.use("pdf")
     try:
         before = process_state()
-        assert main(["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]) == 0
+        assert main(["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress",
+                     "--n-jobs", "2"]) == 0
         after = process_state()
     finally:
         matplotlib.use(previous)
@@ -106,16 +107,16 @@ def test_figures_whose_files_are_absent_are_skipped(tiny_study, tmp_path):
 
 
 def test_the_results_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
-    """The CLI ran the parts on every core; here they run one after the other in this process."""
+    """The CLI ran the parts on 2 processes; here they run one after the other in this process."""
     out, _, _ = tiny_study
     parallel = json.loads((out / "metrics.json").read_text())
-    stages = ("delta_maps", "events", "bimanual", "tasks")
+    stages = ("delta_maps", "absolute_map", "events", "bimanual", "tasks", "peg_in_hole_authors")
     Study(tmp_path / "serial", scale="tiny", objects=("box",), progress=False, n_jobs=1).run(stages=stages)
     serial = json.loads((tmp_path / "serial" / "metrics.json").read_text())
     strip = lambda m: {k: v for k, v in m.items() if k != "seconds"}  # noqa: E731
     for name in stages:
         assert strip(serial[name]) == strip(parallel[name]), name
-    assert serial["n_jobs"] == 1 and parallel["n_jobs"] == (os.cpu_count() or 1)
+    assert serial["n_jobs"] == 1 and parallel["n_jobs"] == 2
 
 
 def test_the_study_leaves_the_process_state_alone(tiny_study):
