@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Job", "effective_n_jobs", "run_jobs"]
+__all__ = ["Job", "effective_n_jobs", "run_jobs", "usable_cores"]
 
 
 @dataclass(frozen=True)
@@ -51,14 +51,20 @@ class Job:
 
 
 def effective_n_jobs(n_jobs: int | None) -> int:
-    """scikit-learn's convention: None is 1, -1 all cores, -2 all but one..."""
+    """scikit-learn's convention: None is 1, -1 every usable core (:func:`usable_cores`), -2 all but one..."""
     if n_jobs is None:
         return 1
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
         raise ValueError("The 'n_jobs' parameter must be a non-zero integer (-1: every core) or None (one). Got %r "
                          "instead." % (n_jobs,))
-    cores = os.cpu_count() or 1
-    return n_jobs if n_jobs > 0 else max(1, cores + 1 + n_jobs)
+    return n_jobs if n_jobs > 0 else max(1, usable_cores() + 1 + n_jobs)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one, else all)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def _priorities(jobs: Sequence[Job]) -> dict[Any, float]:

@@ -82,5 +82,7 @@ def test_bad_graphs_and_n_jobs_are_refused():
         with pytest.raises(ValueError, match="'n_jobs'.*%r" % (bad,)):
             effective_n_jobs(bad)
     assert effective_n_jobs(None) == 1 and effective_n_jobs(3) == 3
-    assert effective_n_jobs(-1) == (os.cpu_count() or 1)
+    from explauto_bimanual.jobs import usable_cores
+
+    assert effective_n_jobs(-1) == usable_cores() >= 1 and effective_n_jobs(-2) == max(1, usable_cores() - 1)
     assert run_jobs([]) == {}
