@@ -14,24 +14,13 @@ from explauto_bimanual.experiments.behavior_based import (
     authors_eval_entry,
 )
 
+from ._state import assert_same_models, model_arrays
 from .test_checkpoints import assert_same_run, run_and_kill
 
 #: A small run: delta maps from a short pretraining, episodes of 5 actions (so several resets), no evaluation of ours.
 FAST = dict(obj="box", random_state=0, eval_every=0, pretrain_iterations=80, reacher_samples=2000,
             trials_per_episode=5)
 N_ITER, EVERY = 24, 1
-
-
-def state_arrays(xp):
-    arrays, _ = xp.get_state()
-    return {k: v for k, v in arrays.items() if not k.startswith("log/")}
-
-
-def assert_same_models(a, b):
-    sa, sb = state_arrays(a), state_arrays(b)
-    assert sa.keys() == sb.keys()
-    for key in sa:
-        np.testing.assert_array_equal(sa[key], sb[key], err_msg=key)
 
 
 def generator_states(xp):
@@ -179,7 +168,7 @@ def test_the_training_generators_draw_the_same_numbers_with_the_evaluation_on_or
     assert generator_states(off) == generator_states(xp)
     assert len(resets) == len(record["resets"]) == N_ITER // FAST["trials_per_episode"] + 1
     np.testing.assert_array_equal(np.array(resets), np.array(record["resets"]))
-    assert not np.array_equal(state_arrays(off)["robot/world.poses"], state_arrays(xp)["robot/world.poses"])
+    assert not np.array_equal(model_arrays(off)["robot/world.poses"], model_arrays(xp)["robot/world.poses"])
 
 
 def test_off_by_default_and_changes_nothing():

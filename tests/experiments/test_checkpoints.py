@@ -20,6 +20,8 @@ from explauto_bimanual.experiments import (
     EventBasedLearning,
 )
 
+from ._state import assert_same_models
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 CASES = {
@@ -52,16 +54,8 @@ def run_and_kill(cls_name, kwargs, directory, kill_at):
     assert proc.returncode == -signal.SIGKILL, proc.stderr
 
 
-def model_arrays(xp):
-    arrays, _ = xp.get_state()
-    return {k: v for k, v in arrays.items() if not k.startswith("log/")}
-
-
 def assert_same_run(a_xp, b_xp):
-    a, b = model_arrays(a_xp), model_arrays(b_xp)
-    assert a.keys() == b.keys()
-    for key in a:
-        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert_same_models(a_xp, b_xp)
     assert a_xp.log.eval_errors == b_xp.log.eval_errors
     assert a_xp.log.eval_at == b_xp.log.eval_at
     a_logs, b_logs = a_xp.log.logs, b_xp.log.logs
