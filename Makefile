@@ -12,6 +12,9 @@ VENV ?= .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.explauto-bimanual-installed
 FISSIX_PLUGIN := build_support/explauto-fissix
+# The suite runs on every core (pytest-xdist; tests that time or pin processes are still exact under it);
+# `make test PYTEST_ARGS=-n0` runs it in one process.
+PYTEST_ARGS ?= -n auto --dist worksteal
 DEMO_OUT ?= demo-output
 
 .PHONY: install test demo lint benchmarks check-python numpy1-test clean
@@ -44,7 +47,7 @@ lint: install
 test: install
 	$(VENV)/bin/ruff check .
 	$(VPY) -m mypy --cache-dir $(VENV)/.mypy_cache
-	$(VPY) -m pytest
+	$(VPY) -m pytest $(PYTEST_ARGS)
 
 demo: install
 	$(VENV)/bin/explauto-bimanual demo --out $(DEMO_OUT)

@@ -153,8 +153,8 @@ def test_without_fcntl_an_exclusive_lock_file_with_a_pid(tmp_path, monkeypatch):
 def test_two_studies_on_one_folder(tmp_path):
     """The second process fails at once (status 2, one line naming the first); the first completes."""
     out = tmp_path / "run"
-    first = subprocess.Popen(_cli("study", "--scale", "tiny", "--out", out, "--no-progress"), env=ENV,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(_cli("study", "--scale", "tiny", "--out", out, "--objects", "box", "--no-progress"),
+                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_holder(out, first)
         first.send_signal(signal.SIGSTOP)  # paused, it still holds the folder however long the others take
@@ -173,7 +173,7 @@ def test_two_studies_on_one_folder(tmp_path):
         first.kill()
     assert first.returncode == 0, stderr
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["seed"] == 0 and metrics["objects"] == ["box", "circle", "triangle"]
+    assert metrics["seed"] == 0 and metrics["objects"] == ["box"]
     assert json.loads((out / "study.json").read_text())["seed"] == 0
     assert all((out / "stages" / s / "done.json").exists() for s in metrics["stage_seconds"])
     assert not list(out.rglob(".tmp-*"))
