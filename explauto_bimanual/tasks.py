@@ -25,9 +25,10 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+from explauto_bimanual._validation import RandomStateLike, check_array, check_choice, check_int, check_real
 
 if TYPE_CHECKING:
+    from explauto_bimanual.controllers import Controller
     from explauto_bimanual.environments.robots import BimanualTorso
     from explauto_bimanual.environments.sensing import Trajectory
     from explauto_bimanual.experiments import BehaviorBasedBabbling, GraspReflex
@@ -91,13 +92,6 @@ def _rotation_visible(robot: BimanualTorso, owner: str) -> bool:
     return spec.kind != "circle"
 
 
-def _trajectory(robot: BimanualTorso) -> Trajectory:
-    """The trajectory of the command just run (every command records one)."""
-    trajectory = robot.last_trajectory
-    assert trajectory is not None
-    return trajectory
-
-
 def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
     pose = _pose(robot)
     pos = float(np.linalg.norm(target[:2] - pose[:2]))
@@ -127,20 +121,36 @@ def _setup(robot: BimanualTorso, reflex: GraspReflex, start: np.ndarray) -> None
     reflex.run(max_frames=240)
 
 
-def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike, *, max_actions: int = 40,
-                pos_tol: float = 0.1, angle_tol: float = 0.1, step: float = 0.1, alpha_step: float = 0.2,
-                record: bool = False) -> TaskResult:
-    """Bring the object from ``start`` to ``target`` (x, y, angle) with both hands (greedy bimanual goals).
+def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike, *,
+                controller: str | Controller = "paper", max_actions: int = 40, pos_tol: float = 0.1,
+                angle_tol: float = 0.1, step: float = 0.1, alpha_step: float = 0.2, record: bool = False,
+                random_state: RandomStateLike = None) -> TaskResult:
+    """Bring the object from ``start`` to ``target`` (x, y, angle) with both hands.
 
     ``bbb`` is a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`
-    (its robot, reflex, bimanual map and delta maps are used; its learning
-    state is not changed).
+    (its robot, reflex, reachers and maps are used; its learning state is not
+    changed). ``controller`` is a name of :data:`~explauto_bimanual.controllers.CONTROLLERS`
+    (``'paper'``: the paper's greedy controller; ``'guided'``, ``'scripted'``,
+    ``'oracle'``: see :mod:`explauto_bimanual.controllers`) built with ``step``
+    (and ``alpha_step`` for ``'paper'``) and ``random_state``, or a
+    :class:`~explauto_bimanual.controllers.Controller`. ``record=True`` keeps
+    the whole episode's sensing (every command, the reflex's included) in the
+    result's ``trajectory``; it does not change the episode.
     """
+    from explauto_bimanual.controllers import make_controller
+
     owner = "peg_in_hole"
     start = check_array(start, "start", shape=(3,), owner=owner)
     target = check_array(target, "target", shape=(3,), owner=owner)
     max_actions = check_int(max_actions, "max_actions", low=1, high=10**5, owner=owner)
-    if bbb.bimanual.size() == 0:
+    if isinstance(controller, str):
+        params: dict[str, Any] = {"step": step}
+        if controller == "paper":
+            params["alpha_step"] = alpha_step
+        ctrl = make_controller(controller, random_state, **params)
+    else:
+        ctrl = make_controller(controller)
+    if bbb.bimanual.size() == 0 and ctrl.name != "scripted":
         raise ValueError("peg_in_hole: the bimanual map is empty; train the BehaviorBasedBabbling first")
     robot = bbb.robot
     saved = robot.snapshot()
@@ -150,35 +160,26 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
     for m in models:
         m.mode = "exploit"
     parts: list[Trajectory] = []
-
-    def act() -> bool:
-        bbb.reflex.run(max_frames=60)
-        if record:
-            parts.append(_trajectory(robot))
-        pose = _pose(robot)
-        err = target[:2] - pose[:2]
-        norm = np.linalg.norm(err)
-        goal = err if norm <= step else err * (step / norm)
-        a_goal = float(np.clip(_wrap(target[2] - pose[2]), -alpha_step, alpha_step)) if rotation_visible else 0.0
-        _, hands = bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=a_goal)
-        hands = np.asarray(hands).reshape(2, 2)
-        bbb._act(hands[0], hands[1])
-        if record:
-            parts.append(_trajectory(robot))
-        return True
-
+    listening = False
     try:
         _setup(robot, bbb.reflex, start)
-        result = _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act)
+        ctrl.start(bbb)
         if record:
-            from explauto_bimanual.environments.sensing import Trajectory
-
-            result.trajectory = Trajectory.concatenate(parts)
-        return result
+            robot.add_listener(parts.append)
+            listening = True
+        result = _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol,
+                          lambda: ctrl.act(bbb, target, rotation_visible))
     finally:
+        if listening:
+            robot.remove_listener(parts.append)  # (it first hands the last command's sensing to the listener)
         for m, mode in zip(models, modes):
             m.mode = mode
         robot.restore(saved)
+    if record:
+        from explauto_bimanual.environments.sensing import Trajectory
+
+        result.trajectory = Trajectory.concatenate(parts)
+    return result
 
 
 def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], start: ArrayLike, target: ArrayLike,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from explauto_bimanual import tasks
-from explauto_bimanual.experiments import BehaviorBasedBabbling, EventBasedLearning
+from explauto_bimanual.experiments import EventBasedLearning
 
 #: Peg-in-hole success floor on near targets (box, seed 0, 20 targets with displacements of at most
 #: 3 x 0.05: 8/20 measured). At the authors' d = 0.2 the greedy controller solves 0-3 of 10 at this scale.
@@ -12,14 +12,12 @@ FLOOR = 0.2
 
 
 @pytest.fixture(scope="module")
-def trained():
-    bbb = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
-    bbb.run(250)
+def trained(trained_bbb):
     ebl = EventBasedLearning("box", random_state=0, eval_every=0, n_tests=10, reacher_samples=4000, progress=False,
                              n_neighbors=3)
     ebl.run(150)
     maps = {j: ebl.learner.pairs[(6, j)] for j in (0, 3)}
-    return bbb, maps
+    return trained_bbb, maps
 
 
 def test_random_targets_follow_the_authors_layout():

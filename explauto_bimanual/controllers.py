@@ -1,0 +1,399 @@
+"""Bimanual controllers for the tasks: one action per call, each from what the robot sees.
+
+Every controller acts on a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`
+(its robot, grasp reflex, reachers and maps) and never changes its maps. An
+action is: the grasp reflex (re)grasps the object, the controller chooses a
+displacement for each hand, the hands execute it. The controllers differ in
+how they choose and execute:
+
+==============  =============================================  ============================================
+name            chooses the hands' displacements               executes them
+==============  =============================================  ============================================
+``'paper'``     greedy 1-NN inverse of the bimanual map         open loop through the delta motor maps g^Δm
+                (the paper's controller, Fig. 8)
+``'guided'``    model-predictive: candidates scored by a        position control (default) or g^Δm
+                k-NN forward model of the bimanual map
+``'scripted'``  both hands along the goal (no learned map)      position control
+``'oracle'``    the guided controller's candidates, scored by   position control
+                simulating each (an upper bound: it uses the
+                simulator, not the maps)
+==============  =============================================  ============================================
+
+Position control moves each hand toward ``its position + gain * Δs`` through
+the arm's reacher (g^abs) with the proportional tracking of the authors'
+code (``frames`` control periods). The wanted object motion of an action is the
+remaining error clipped to ``step`` (and the remaining angle clipped to
+``alpha_step`` where the rotation is visible).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial import cKDTree
+
+from explauto_bimanual._validation import RandomStateLike, check_choice, check_int, check_random_state, check_real
+
+if TYPE_CHECKING:
+    from explauto_bimanual.environments.robots import BimanualTorso
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+
+__all__ = ["CONTROLLERS", "BimanualForwardModel", "Controller", "GuidedController", "OracleController",
+           "PaperController", "ScriptedController", "make_controller", "move_hands"]
+
+#: The controllers :func:`make_controller` builds, by name.
+CONTROLLERS = ("paper", "guided", "scripted", "oracle")
+
+
+def wrap_angle(a: ArrayLike) -> Any:
+    """Angles wrapped to [-π, π)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def object_pose(robot: BimanualTorso) -> np.ndarray:
+    """The object's (x, y, angle); the tasks' robots always hold an object."""
+    pose = robot.object_pose()
+    assert pose is not None
+    return pose
+
+
+def wanted_motion(pose: np.ndarray, target: np.ndarray, step: float, alpha_step: float,
+                  rotation_visible: bool) -> tuple[np.ndarray, float]:
+    """This action's wanted object displacement (the error clipped to ``step``) and rotation."""
+    err = target[:2] - pose[:2]
+    norm = float(np.linalg.norm(err))
+    goal = err if norm <= step else err * (step / norm)
+    alpha = float(np.clip(wrap_angle(target[2] - pose[2]), -alpha_step, alpha_step)) if rotation_visible else 0.0
+    return goal, alpha
+
+
+def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLike, *, execution: str = "position",
+               gain: float = 1.0, frames: int = 18) -> None:
+    """Move the hands by ``ds_left`` / ``ds_right``: by position control, or open loop through g^Δm ('delta').
+
+    'position': each arm tracks ``reacher.inverse(hand + gain * Δs)`` for
+    ``frames`` periods of the reflex's ``control_period`` steps. 'delta': the
+    experiment's delta motor maps turn the displacements into one Δm command
+    (the paper's execution).
+    """
+    execution = check_choice(execution, "execution", ("position", "delta"), owner="move_hands")
+    robot = bbb.robot
+    if execution == "delta":
+        robot.delta(bbb._delta_command(ds_left, ds_right))
+        return
+    pos = robot.sip_positions()
+    q = robot.joint_angles().copy()
+    for k, (ee, ds) in enumerate(((robot.arm_sip_slices[0].start, ds_left), (robot.arm_sip_slices[1].start, ds_right))):
+        sl = robot.world.arm_slices[k]
+        q[sl] = bbb.reachers[k].inverse(pos[ee] + gain * np.asarray(ds, dtype=float))
+    for _ in range(frames):
+        robot.track(q, bbb.reflex.control_period)
+
+
+class BimanualForwardModel:
+    """k-nearest-neighbour forward model of a bimanual map: (Δs_left, Δs_right, s_obj) -> (Δs_obj, α).
+
+    Built once from the map's tuples (a copy: the map is not changed). Inputs
+    are scaled by the map's bounds (velocities by ``v_limit``, positions by the
+    extent of ``position_bounds``); the prediction is the mean outcome of the
+    ``n_neighbors`` nearest tuples and its uncertainty their mean scaled distance.
+    """
+
+    def __init__(self, bimanual: Any, n_neighbors: int = 5) -> None:
+        owner = "BimanualForwardModel"
+        if bimanual.size() == 0:
+            raise ValueError("%s: the bimanual map is empty; train the BehaviorBasedBabbling first" % owner)
+        self.n_neighbors = min(check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner), bimanual.size())
+        t = bimanual.tuples()
+        self.hands = np.asarray(t["actuator_vel"], dtype=float).reshape(-1, 4)
+        self.context = np.asarray(t["target_pos"], dtype=float).reshape(-1, 2)
+        self.motion = np.asarray(t["target_vel"], dtype=float).reshape(-1, 2)
+        self.alpha = np.asarray(t["alpha"], dtype=float).reshape(-1)
+        (xl, yl), (xh, yh) = bimanual.position_bounds
+        self.scale = np.array([bimanual.v_limit] * 4 + [xh - xl, yh - yl], dtype=float)
+        self._tree = cKDTree(np.hstack([self.hands, self.context]) / self.scale)
+
+    def predict(self, hands: ArrayLike, context: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Δs_obj (n, 2), α (n,), uncertainty (n,))`` of hand moves ``hands`` (n, 4) at object position
+        ``context``."""
+        h = np.atleast_2d(np.asarray(hands, dtype=float))
+        x = np.hstack([h, np.broadcast_to(np.asarray(context, dtype=float), (len(h), 2))]) / self.scale
+        dist, idx = self._tree.query(x, k=self.n_neighbors)
+        dist, idx = dist.reshape(len(h), -1), idx.reshape(len(h), -1)
+        return self.motion[idx].mean(1), self.alpha[idx].mean(1), dist.mean(1)
+
+    def stored_near(self, context: ArrayLike, radius: float) -> np.ndarray:
+        """The stored hand moves (m, 4) whose object position lies within ``radius`` of ``context``."""
+        near = np.linalg.norm(self.context - np.asarray(context, dtype=float), axis=1) < radius
+        return self.hands[near]
+
+
+class Controller:
+    """A task controller: :meth:`act` performs one action toward ``target``; False gives up."""
+
+    name = "controller"
+
+    def start(self, bbb: BehaviorBasedBabbling) -> None:
+        """Prepare an episode on ``bbb`` (called once per episode, before the first action)."""
+
+    def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
+        raise NotImplementedError
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor's parameters (what the report records of a controller)."""
+        return {}
+
+
+def _check_common(owner: str, step: float, alpha_step: float, regrasp_frames: int) -> tuple[float, float, int]:
+    return (check_real(step, "step", low=0.0, low_inclusive=False, owner=owner),
+            check_real(alpha_step, "alpha_step", low=0.0, owner=owner),
+            check_int(regrasp_frames, "regrasp_frames", low=0, high=10**5, owner=owner))
+
+
+class PaperController(Controller):
+    """The paper's greedy controller: the bimanual map's 1-NN inverse for the wanted motion, executed through g^Δm.
+
+    Parameters
+    ----------
+    step, alpha_step : float
+        Wanted object displacement (0.1) and rotation (0.2 rad) per action at most.
+    regrasp_frames : int, default=60
+        Reflex frames before each action.
+    """
+
+    name = "paper"
+
+    def __init__(self, step: float = 0.1, alpha_step: float = 0.2, regrasp_frames: int = 60) -> None:
+        self.step, self.alpha_step, self.regrasp_frames = _check_common("PaperController", step, alpha_step,
+                                                                        regrasp_frames)
+
+    def get_params(self) -> dict[str, Any]:
+        return {"step": self.step, "alpha_step": self.alpha_step, "regrasp_frames": self.regrasp_frames}
+
+    def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
+        bbb.reflex.run(max_frames=self.regrasp_frames)
+        pose = object_pose(bbb.robot)
+        goal, alpha = wanted_motion(pose, target, self.step, self.alpha_step, rotation_visible)
+        _, hands = bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=alpha)
+        hands = np.asarray(hands).reshape(2, 2)
+        bbb._act(hands[0], hands[1])
+        return True
+
+
+class ScriptedController(Controller):
+    """No learned map: both hands move along the wanted displacement (``gain`` times it), by position control.
+
+    Parameters
+    ----------
+    step : float, default=0.1
+    gain : float, default=1.0
+        Hand displacement = ``gain`` × wanted object displacement.
+    regrasp_frames : int, default=60
+    """
+
+    name = "scripted"
+
+    def __init__(self, step: float = 0.1, gain: float = 1.0, regrasp_frames: int = 60) -> None:
+        self.step, _, self.regrasp_frames = _check_common("ScriptedController", step, 0.0, regrasp_frames)
+        self.gain = check_real(gain, "gain", low=0.0, low_inclusive=False, owner="ScriptedController")
+
+    def get_params(self) -> dict[str, Any]:
+        return {"step": self.step, "gain": self.gain, "regrasp_frames": self.regrasp_frames}
+
+    def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
+        bbb.reflex.run(max_frames=self.regrasp_frames)
+        goal, _ = wanted_motion(object_pose(bbb.robot), target, self.step, 0.0, False)
+        move_hands(bbb, self.gain * goal, self.gain * goal)
+        return True
+
+
+class GuidedController(Controller):
+    """Visually guided control: model-predictive choice of the hands' moves on the learned bimanual map.
+
+    At each action, after the reflex, the controller sees the object's pose and
+    scores candidate hand moves (Δs_left, Δs_right) by the object pose that a
+    :class:`BimanualForwardModel` of the bimanual map predicts::
+
+        cost = |target_xy - (s_obj + Δs_obj)| + angle_weight |wrap(target_angle - angle - α)|
+               + uncertainty_weight * uncertainty
+
+    (the angle term only where the rotation is visible), executes the best and
+    sees the result at the next action. Candidates: both hands along the
+    wanted displacement at scales ``along``, the stored hand moves recorded
+    within ``context_radius`` of the object's position, and ``n_random``
+    moves uniform in the map's velocity bounds (drawn from the controller's
+    own generator).
+
+    Parameters
+    ----------
+    n_neighbors : int, default=5
+        Tuples averaged by the forward model.
+    step : float, default=0.1
+        Wanted displacement per action at most (it sets the along-goal candidates).
+    along : sequence of float, default=(0.5, 1, 1.5, 2, 3)
+    context_radius : float, default=0.15
+    n_random : int, default=128
+    angle_weight : float, default=0.3
+    uncertainty_weight : float, default=0.0
+    execution : {'position', 'delta'}, default='position'
+        How the chosen moves are executed (see :func:`move_hands`).
+    regrasp : {'always', 'when_lost'}, default='always'
+        Run the reflex before every action (the paper's loop) or only when a
+        hand has lost contact (haptic below ``contact_haptic``).
+    contact_haptic : float, default=0.2
+        The authors' contact threshold of both hands.
+    regrasp_frames : int, default=60
+    random_state : None, int or numpy.random.Generator
+    """
+
+    name = "guided"
+
+    def __init__(self, n_neighbors: int = 5, step: float = 0.1, along: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0),
+                 context_radius: float = 0.15, n_random: int = 128, angle_weight: float = 0.3,
+                 uncertainty_weight: float = 0.0, execution: str = "position", regrasp: str = "always",
+                 contact_haptic: float = 0.2, regrasp_frames: int = 60, random_state: RandomStateLike = None) -> None:
+        owner = "GuidedController"
+        self.step, _, self.regrasp_frames = _check_common(owner, step, 0.0, regrasp_frames)
+        self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner)
+        self.along = tuple(check_real(a, "along", low=0.0, low_inclusive=False, owner=owner) for a in along)
+        self.context_radius = check_real(context_radius, "context_radius", low=0.0, owner=owner)
+        self.n_random = check_int(n_random, "n_random", low=0, high=10**6, owner=owner)
+        self.angle_weight = check_real(angle_weight, "angle_weight", low=0.0, owner=owner)
+        self.uncertainty_weight = check_real(uncertainty_weight, "uncertainty_weight", low=0.0, owner=owner)
+        self.execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
+        self.regrasp = check_choice(regrasp, "regrasp", ("always", "when_lost"), owner=owner)
+        self.contact_haptic = check_real(contact_haptic, "contact_haptic", low=0.0, high=1.0, owner=owner)
+        if not self.along and not self.n_random and self.context_radius == 0:
+            raise ValueError("%s: no candidates (along, n_random and context_radius are all empty)" % owner)
+        self.random_state = random_state
+        self.rng = check_random_state(random_state, owner=owner)
+        self._model: BimanualForwardModel | None = None
+        self._model_of: Any = None
+
+    def get_params(self) -> dict[str, Any]:
+        return {"n_neighbors": self.n_neighbors, "step": self.step, "along": list(self.along),
+                "context_radius": self.context_radius, "n_random": self.n_random, "angle_weight": self.angle_weight,
+                "uncertainty_weight": self.uncertainty_weight, "execution": self.execution, "regrasp": self.regrasp,
+                "contact_haptic": self.contact_haptic, "regrasp_frames": self.regrasp_frames}
+
+    def start(self, bbb: BehaviorBasedBabbling) -> None:
+        # the forward model is rebuilt when the map has changed since (a map grows only: its size tells)
+        key = (id(bbb.bimanual), bbb.bimanual.size())
+        if self._model is None or self._model_of != key:
+            self._model = BimanualForwardModel(bbb.bimanual, self.n_neighbors)
+            self._model_of = key
+
+    def _regrasp(self, bbb: BehaviorBasedBabbling) -> None:
+        robot = bbb.robot
+        if self.regrasp == "when_lost":
+            h = robot.observe().haptics
+            if min(h[robot.arm_sip_slices[0].start], h[robot.arm_sip_slices[1].start]) >= self.contact_haptic:
+                return
+        bbb.reflex.run(max_frames=self.regrasp_frames)
+
+    def candidates(self, bbb: BehaviorBasedBabbling, pose: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The candidate hand moves (n, 4) of an action at object ``pose`` with wanted displacement ``goal``."""
+        assert self._model is not None  # start() ran
+        v = bbb.bimanual.v_limit
+        parts = [np.array([np.concatenate([a * goal, a * goal]) for a in self.along]).reshape(-1, 4),
+                 self._model.stored_near(pose[:2], self.context_radius),
+                 self.rng.uniform(-v, v, (self.n_random, 4))]
+        return np.clip(np.concatenate(parts), -v, v)
+
+    def cost(self, pose: np.ndarray, target: np.ndarray, motion: np.ndarray, alpha: np.ndarray,
+             rotation_visible: bool) -> np.ndarray:
+        """The cost of predicted (or simulated) object motions ``motion`` (n, 2) and rotations ``alpha`` (n,)."""
+        c = np.linalg.norm(target[:2] - (pose[:2] + motion), axis=1)
+        if rotation_visible:
+            c = c + self.angle_weight * np.abs(wrap_angle(target[2] - pose[2] - alpha))
+        return np.asarray(c, dtype=float)
+
+    def choose(self, bbb: BehaviorBasedBabbling, pose: np.ndarray, target: np.ndarray,
+               rotation_visible: bool) -> np.ndarray:
+        """The hand moves (4,) this controller executes at ``pose``."""
+        assert self._model is not None
+        goal, _ = wanted_motion(pose, target, self.step, 0.0, False)
+        cand = self.candidates(bbb, pose, goal)
+        motion, alpha, uncertainty = self._model.predict(cand, pose[:2])
+        cost = self.cost(pose, target, motion, alpha, rotation_visible) + self.uncertainty_weight * uncertainty
+        return np.asarray(cand[int(np.argmin(cost))])
+
+    def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
+        if self._model is None:
+            self.start(bbb)
+        self._regrasp(bbb)
+        hands = self.choose(bbb, object_pose(bbb.robot), target, rotation_visible)
+        move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        return True
+
+
+class OracleController(GuidedController):
+    """An upper bound: the guided controller's candidates, each scored by simulating it (snapshot, run, restore).
+
+    It uses the simulator, not the learned maps, to predict; it tells how much
+    of the guided controller's failures come from its predictions rather than
+    from its candidates, execution or reflex. ``n_candidates`` of the guided
+    candidates (the along-goal ones first, then random ones) are simulated.
+    """
+
+    name = "oracle"
+
+    def __init__(self, n_candidates: int = 32, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.n_candidates = check_int(n_candidates, "n_candidates", low=1, high=10**4, owner="OracleController")
+
+    def get_params(self) -> dict[str, Any]:
+        return dict(super().get_params(), n_candidates=self.n_candidates)
+
+    def start(self, bbb: BehaviorBasedBabbling) -> None:
+        if bbb.bimanual.size():
+            super().start(bbb)
+
+    def candidates(self, bbb: BehaviorBasedBabbling, pose: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        v = bbb.bimanual.v_limit
+        along = np.array([np.concatenate([a * goal, a * goal]) for a in self.along]).reshape(-1, 4)
+        rnd = self.rng.uniform(-v, v, (max(self.n_candidates - len(along), 0), 4))
+        return np.clip(np.concatenate([along, rnd])[: self.n_candidates], -v, v)
+
+    def choose(self, bbb: BehaviorBasedBabbling, pose: np.ndarray, target: np.ndarray,
+               rotation_visible: bool) -> np.ndarray:
+        robot = bbb.robot
+        goal, _ = wanted_motion(pose, target, self.step, 0.0, False)
+        cand = self.candidates(bbb, pose, goal)
+        saved = robot.snapshot()
+        outcomes = []
+        try:
+            for hands in cand:
+                move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+                outcomes.append(object_pose(robot) - pose)
+                robot.restore(saved)
+        finally:
+            robot.restore(saved)
+        out = np.array(outcomes)
+        cost = self.cost(pose, target, out[:, :2], out[:, 2], rotation_visible)
+        return np.asarray(cand[int(np.argmin(cost))])
+
+    def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
+        self._regrasp(bbb)
+        hands = self.choose(bbb, object_pose(bbb.robot), target, rotation_visible)
+        move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        return True
+
+
+def make_controller(controller: str | Controller, random_state: RandomStateLike = None, **params: Any) -> Controller:
+    """A controller by name (:data:`CONTROLLERS`) with its ``params``, or ``controller`` itself if it is one."""
+    if isinstance(controller, Controller):
+        if params:
+            raise ValueError("make_controller: parameters %s given with a Controller instance" % sorted(params))
+        return controller
+    name = check_choice(controller, "controller", CONTROLLERS, owner="make_controller")
+    if name == "paper":
+        return PaperController(**params)
+    if name == "scripted":
+        return ScriptedController(**params)
+    if name == "guided":
+        return GuidedController(random_state=random_state, **params)
+    return OracleController(random_state=random_state, **params)

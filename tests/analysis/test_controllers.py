@@ -1,0 +1,110 @@
+"""Task controllers: each reaches near targets on a small trained run, leaves the maps alone, repeats with its seed."""
+
+import numpy as np
+import pytest
+
+from explauto_bimanual import controllers as C
+from explauto_bimanual import tasks
+
+#: Near targets (displacements of at most 3 x 0.05). On the 250-tuple run of ``trained_bbb`` the guided,
+#: scripted and oracle controllers solved 10 of 10 such targets within 20 actions, the paper's 5 of 10.
+NEAR = tasks.random_targets(3, np.random.default_rng(0), d=0.05)
+
+
+def _state(bbb):
+    arrays, _ = bbb.bimanual.get_state()
+    deltas = {name: m.size() for name, m in bbb.delta_models.items()}
+    return {k: v.copy() for k, v in arrays.items()}, deltas, bbb.robot.snapshot().world.poses.copy()
+
+
+@pytest.mark.parametrize("name", ["guided", "scripted", "oracle"])
+def test_each_controller_reaches_near_targets_and_changes_no_map(trained_bbb, name):
+    arrays, deltas, poses = _state(trained_bbb)
+    results = [tasks.peg_in_hole(trained_bbb, s, t, controller=name, max_actions=20, random_state=1) for s, t in NEAR]
+    assert sum(r.success for r in results) >= 2, [r.to_dict() for r in results]
+    for r in results:
+        if r.success:
+            assert r.position_error < 0.1 and r.angle_error < 0.1
+    after_arrays, after_deltas, after_poses = _state(trained_bbb)
+    assert after_deltas == deltas and np.array_equal(after_poses, poses)
+    assert set(after_arrays) == set(arrays) and all(np.array_equal(after_arrays[k], arrays[k]) for k in arrays)
+
+
+@pytest.mark.parametrize("name", ["guided", "oracle"])
+def test_same_seed_same_episode(trained_bbb, name):
+    start, target = np.array([0.15, 1.05, 0.0]), np.array([-0.05, 1.3, 0.0])
+    runs = [tasks.peg_in_hole(trained_bbb, start, target, controller=name, max_actions=4, random_state=seed)
+            for seed in (5, 5, 6)]
+    assert np.array_equal(runs[0].path, runs[1].path)
+    # the seed matters: its random candidates differ (the chosen moves may still coincide)
+    a = C.make_controller(name, random_state=5)
+    b = C.make_controller(name, random_state=6)
+    a.start(trained_bbb)
+    b.start(trained_bbb)
+    pose = trained_bbb.robot.object_pose()
+    goal = np.array([0.1, 0.0])
+    assert not np.array_equal(a.candidates(trained_bbb, pose, goal), b.candidates(trained_bbb, pose, goal))
+
+
+def test_the_paper_controller_is_the_default(trained_bbb):
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
+    default = tasks.peg_in_hole(trained_bbb, start, target, max_actions=3)
+    paper = tasks.peg_in_hole(trained_bbb, start, target, max_actions=3, controller=C.PaperController())
+    assert np.array_equal(default.path, paper.path)
+
+
+def test_record_keeps_every_command_of_the_episode(trained_bbb):
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
+    res = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, record=True, random_state=0)
+    plain = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, random_state=0)
+    assert np.array_equal(res.path, plain.path)  # recording does not change the episode
+    steps = res.trajectory.steps
+    assert np.all(np.diff(steps) == 1), "the recorded steps have gaps"  # the reflex's commands included
+    assert np.allclose(res.trajectory.positions[-1, 6], res.path[-1, :2])  # s6, the object's centre
+
+
+def test_forward_model_returns_a_stored_outcome_at_its_own_input(trained_bbb):
+    model = C.BimanualForwardModel(trained_bbb.bimanual, n_neighbors=1)
+    t = trained_bbb.bimanual.tuples()
+    for i in (0, 17, trained_bbb.bimanual.size() - 1):
+        motion, alpha, unc = model.predict(np.ravel(t["actuator_vel"][i]), t["target_pos"][i])
+        assert np.allclose(motion[0], t["target_vel"][i])
+        assert alpha[0] == pytest.approx(float(np.ravel(t["alpha"][i])[0]))
+        assert unc[0] == pytest.approx(0.0, abs=1e-12)
+    five = C.BimanualForwardModel(trained_bbb.bimanual, n_neighbors=5)
+    motion, _, _ = five.predict(np.zeros((3, 4)), [0.0, 1.2])
+    assert motion.shape == (3, 2) and np.all(np.isfinite(motion))
+
+
+def test_an_empty_map_is_refused(trained_bbb):
+    from explauto_bimanual.sensorimotor_models import BimanualMap
+
+    with pytest.raises(ValueError, match="empty"):
+        C.BimanualForwardModel(BimanualMap())
+
+
+def test_bad_parameters_are_named():
+    with pytest.raises(ValueError, match="'controller'"):
+        C.make_controller("greedy")
+    with pytest.raises(ValueError, match="'n_neighbors'"):
+        C.GuidedController(n_neighbors=0)
+    with pytest.raises(ValueError, match="'execution'"):
+        C.GuidedController(execution="torque")
+    with pytest.raises(ValueError, match="'regrasp'"):
+        C.GuidedController(regrasp="never")
+    with pytest.raises(ValueError, match="'step'"):
+        C.ScriptedController(step=0.0)
+    with pytest.raises(ValueError, match="'n_candidates'"):
+        C.OracleController(n_candidates=0)
+    with pytest.raises(ValueError, match="parameters"):
+        C.make_controller(C.PaperController(), step=0.2)
+    with pytest.raises(TypeError, match="'random_state'"):
+        C.GuidedController(random_state="seven")
+
+
+def test_delta_execution_runs_through_the_delta_maps(trained_bbb):
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
+    ctrl = C.GuidedController(execution="delta", random_state=0)
+    res = tasks.peg_in_hole(trained_bbb, start, target, controller=ctrl, max_actions=3)
+    pos = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, random_state=0)
+    assert res.actions >= 1 and not np.array_equal(res.path, pos.path)
