@@ -217,29 +217,35 @@ def _fig_bimanual(study: StudyFolder) -> str | None:
     return study.save(fig, "fig7_bimanual.png")
 
 
+#: The controllers drawn in the task figure: (metrics key, legend).
+_TASK_BARS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
+              ("scripted", "scripted (no map)"), ("oracle", "oracle (simulator, first targets)"))
+
+
 def _fig_tasks(study: StudyFolder) -> str | None:
     t = study.metrics.get("tasks")
     if not t:
         return None
     objs = [o for o in study.objects if o in t]
-    fig = Figure(figsize=(6, 3.6))
-    ax = fig.subplots()
-    x = np.arange(len(objs))
     authors = study.metrics.get("peg_in_hole_authors", {})
-    bars = [("bimanual, d = 0.2 (ours)", [t[o]["peg_in_hole"]["bimanual"]["success_rate"] for o in objs]),
-            ("single arm, d = 0.2", [t[o]["peg_in_hole"]["single_arm"]["success_rate"] for o in objs])]
+    panels = [("d = 0.2 (ours)", {o: t[o]["peg_in_hole"] for o in objs})]
     if all(o in authors for o in objs):
-        bars += [("bimanual, d = 0.4 (authors')", [authors[o]["bimanual"]["success_rate"] for o in objs]),
-                 ("single arm, d = 0.4", [authors[o]["single_arm"]["success_rate"] for o in objs])]
-    width = 0.8 / len(bars)
-    for k, (label, values) in enumerate(bars):
-        ax.bar(x - 0.4 + width * (k + 0.5), values, width, label=label)
-    ax.set_xticks(x, objs)
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("success rate")
-    n = t[objs[0]]["peg_in_hole"]["bimanual"].get("n", 0) if objs else 0
-    ax.set_title("peg-in-hole: %d random targets per object and placement" % n, fontsize=10)
-    ax.legend(fontsize=7)
+        panels.insert(0, ("d = 0.4 (the authors' placement)", {o: authors[o] for o in objs}))
+    fig = Figure(figsize=(5.2 * len(panels), 3.6))
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    x = np.arange(len(objs))
+    for ax, (title, pegs) in zip(axes, panels):
+        bars = [(label, [(pegs[o].get(key) or {}).get("success_rate", np.nan) for o in objs])
+                for key, label in _TASK_BARS if any(key in pegs[o] for o in objs)]
+        width = 0.8 / len(bars)
+        for k, (label, values) in enumerate(bars):
+            ax.bar(x - 0.4 + width * (k + 0.5), values, width, label=label)
+        ax.set_xticks(x, objs)
+        ax.set_ylim(0, 1)
+        ax.set_ylabel("success rate")
+        n = pegs[objs[0]]["bimanual"].get("n", 0) if objs else 0
+        ax.set_title("peg-in-hole, %s: %d targets per object" % (title, n), fontsize=9)
+    axes[0].legend(fontsize=7)
     fig.tight_layout()
     return study.save(fig, "fig_task_success.png")
 

@@ -108,12 +108,16 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         out["fig7_fixed_grasp.%s.angle_error.first" % obj] = (_first("bimanual", obj, "angle"), None, "ours")
         out["fig7_fixed_grasp.%s.angle_error.final" % obj] = (_last("bimanual", obj, "angle"), None, "ours")
         # peg-in-hole: ``peg_in_hole`` on the authors' target placement (d = 0.4), ``peg_in_hole_d02`` on ours;
-        # the controllers: ``paper`` (the greedy inverse of the bimanual map), ``single_arm``
-        for how, key in (("paper", "bimanual"), ("single_arm", "single_arm")):
+        # the controllers (explauto_bimanual.controllers): ``paper`` (the greedy inverse of the bimanual map),
+        # ``single_arm``, ``guided`` (model-predictive on the learned map), ``scripted`` (no map) and ``oracle``
+        # (simulator look-ahead, on the first ``oracle_targets`` targets)
+        for how, key in (("paper", "bimanual"), ("single_arm", "single_arm"), ("guided", "guided"),
+                         ("scripted", "scripted"), ("oracle", "oracle")):
             out["peg_in_hole.%s.%s.success" % (obj, how)] = (
                 _path("peg_in_hole_authors", obj, key, "success_rate"), None, "authors")
             out["peg_in_hole_d02.%s.%s.success" % (obj, how)] = (
                 _path("tasks", obj, "peg_in_hole", key, "success_rate"), None, "ours")
+        for how, key in (("paper", "bimanual"), ("single_arm", "single_arm"), ("guided", "guided")):
             out["pull_toward.%s.%s.position_error" % (obj, how)] = (
                 _path("tasks", obj, "pull_toward", key, "position_error"), None, "ours")
         for who in ("hand_left", "hand_right", "pusher"):

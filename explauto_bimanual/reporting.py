@@ -248,6 +248,62 @@ def _outcome(episode: dict[str, Any] | None) -> str:
     return "ended %.2f from its target after %d actions" % (episode["position_error"], episode["actions"])
 
 
+#: The peg-in-hole controllers of the report's table: (metrics key, column title).
+_CONTROLLER_COLUMNS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
+                       ("scripted", "scripted (no map)"), ("oracle", "oracle (simulator)"))
+
+
+def _rate(summary: dict[str, Any] | None) -> str:
+    if not summary or not summary.get("n"):
+        return "-"
+    return "%s of %d" % (_fmt(summary["success_rate"], 2), summary["n"])
+
+
+def _limits(peg: dict[str, Any]) -> str:
+    """Which part limits the guided controller, judged on the targets the oracle also ran."""
+    guided, oracle = peg.get("guided") or {}, peg.get("oracle") or {}
+    g, o = guided.get("results") or [], oracle.get("results") or []
+    both = list(zip(g, o))
+    if not both:
+        return "-"
+    failed = [(a, b) for a, b in both if not a["success"]]
+    if not failed:
+        return "guided solved all %d" % len(both)
+    rescued = sum(b["success"] for _, b in failed)
+    return ("guided failed %d of %d: the oracle solved %d of them (there the learned prediction limits), %d "
+            "fail with the simulator's look-ahead too (there the reflex or the hand moves limit)"
+            % (len(failed), len(both), rescued, len(failed) - rescued))
+
+
+def _tasks_section(study: StudyFolder, tasks: dict[str, Any], authors: dict[str, Any]) -> list[str]:
+    """The report's peg-in-hole table (every controller, both target placements) and pull-toward table."""
+    lines = ["## Tasks", "", "Success: object within 0.1 of the target position and 0.1 rad of its angle "
+             "(angle ignored for the circle) within the action budget. Targets: displacement 3 r, r uniform in "
+             "[-d, d]^2 (the authors' rule); d = 0.4 is the authors' placement, d = 0.2 ours. Controllers "
+             "(`explauto_bimanual.controllers`): the paper's greedy inverse of the bimanual map through the delta "
+             "maps; the single arm (a two-SIP map); guided (model-predictive on the learned bimanual map, hands "
+             "by position control); scripted (both hands along the goal, no learned map); the oracle (the guided "
+             "candidates simulated: an upper bound that uses the simulator, on the first targets only).", "",
+             "| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS) + " | what limits guided |",
+             "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 1)]
+    for obj in study.objects:
+        for placement, peg in (("d = 0.4 (authors')", authors.get(obj)), ("d = 0.2 (ours)",
+                                                                          (tasks.get(obj) or {}).get("peg_in_hole"))):
+            if peg:
+                lines.append("| %s | %s | %s | %s |" % (obj, placement, " | ".join(
+                    _rate(peg.get(k)) for k, _ in _CONTROLLER_COLUMNS), _limits(peg)))
+    lines += ["", "| object | pull toward the body (0.5): paper's greedy | single arm | guided |", "|---|---|---|---|"]
+    for obj in study.objects:
+        pull = (tasks.get(obj) or {}).get("pull_toward")
+        if pull:
+            lines.append("| %s | %s |" % (obj, " | ".join(
+                "-" if pull.get(k) is None else ("success" if pull[k]["success"] else
+                                                 "error %.2f" % pull[k]["position_error"])
+                for k in ("bimanual", "single_arm", "guided"))))
+    return lines + [""]
+
+
+
 def _cap_peg_in_hole(study: StudyFolder) -> list[str]:
     obj, tasks = _first_object(study), study.metrics.get("tasks", {})
     bi = (tasks.get(obj) or {}).get("peg_in_hole", {}).get("bimanual", {})
@@ -275,12 +331,15 @@ def _cap_animation(study: StudyFolder) -> list[str]:
 
 
 def _cap_tasks(study: StudyFolder) -> list[str]:
-    tasks = study.metrics.get("tasks", {})
-    cells = ["%s %s / %s" % (o, _fmt(t["peg_in_hole"]["bimanual"]["success_rate"], 2),
-                             _fmt(t["peg_in_hole"]["single_arm"]["success_rate"], 2))
+    tasks, authors = study.metrics.get("tasks", {}), study.metrics.get("peg_in_hole_authors", {})
+    cells = ["%s %s / %s / %s" % (o, _fmt((authors.get(o, {}).get("bimanual") or {}).get("success_rate"), 2),
+                                  _fmt((authors.get(o, {}).get("guided") or {}).get("success_rate"), 2),
+                                  _fmt((t["peg_in_hole"].get("guided") or {}).get("success_rate"), 2))
              for o, t in tasks.items() if o in study.objects]
     return _caption("no success rate (the bimanual control of §3.3 is shown by example only).",
-                    "peg-in-hole success rates, bimanual / single arm (d = 0.2): %s." % ("; ".join(cells) or "-"))
+                    "peg-in-hole success rates of every controller on both placements; the paper's greedy "
+                    "controller / the guided one at d = 0.4, the guided one at d = 0.2: %s."
+                    % ("; ".join(cells) or "-"))
 
 
 def _cap_transfer(study: StudyFolder) -> list[str]:
@@ -378,29 +437,7 @@ def make_report(out: str | os.PathLike) -> str:
     lines.append("")
     tasks = m.get("tasks", {})
     if tasks:
-        lines += ["## Tasks", "", "Success: object within 0.1 of the target position and 0.1 rad of its angle "
-                  "(angle ignored for the circle) within the action budget.", "",
-                  "Targets: displacement 3 r, r uniform in [-d, d]^2 (the authors' rule); d = 0.2 is ours, "
-                  "d = 0.4 the authors'.", "",
-                  "| object | peg-in-hole bimanual, d = 0.2 | single arm, d = 0.2 | bimanual, d = 0.4 (authors') | "
-                  "single arm, d = 0.4 | pull toward body: bimanual | single arm |", "|---|---|---|---|---|---|---|"]
-        authors = m.get("peg_in_hole_authors", {})
-        for obj in study.objects:
-            t = tasks.get(obj)
-            if not t:
-                continue
-            bi, si = t["peg_in_hole"]["bimanual"], t["peg_in_hole"]["single_arm"]
-            pb, ps = t["pull_toward"]["bimanual"], t["pull_toward"]["single_arm"]
-            a = authors.get(obj)
-            rates = "%s of %d | %s of %d" % (_fmt(a["bimanual"]["success_rate"], 2), a["bimanual"]["n"],
-                                             _fmt(a["single_arm"]["success_rate"], 2),
-                                             a["single_arm"].get("n", 0)) if a else "- | -"
-            lines.append("| %s | %s of %d (mean position error %s) | %s of %d (%s) | %s | %s | %s |" % (
-                obj, _fmt(bi["success_rate"], 2), bi["n"], _fmt(bi.get("mean_position_error")),
-                _fmt(si["success_rate"], 2), si.get("n", 0), _fmt(si.get("mean_position_error")), rates,
-                "success" if pb["success"] else "error %.2f" % pb["position_error"],
-                "-" if ps is None else ("success" if ps["success"] else "error %.2f" % ps["position_error"])))
-        lines.append("")
+        lines += _tasks_section(study, tasks, m.get("peg_in_hole_authors", {}))
     aff = m.get("affordances", {})
     if aff:
         lines += ["## Affordance gradients against executed pushes", "",

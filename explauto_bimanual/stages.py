@@ -34,7 +34,7 @@ import functools
 import json
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -148,8 +148,8 @@ def part_cost(study: StageContext, name: str, part: str) -> float:
     per_object = {"events": 0.007 * c["ebl"].get(part, 0) if name == "events" else 0.0,
                   "pusher": 0.005 * c["pusher"],
                   "bimanual": 0.03 * c["bbb"].get(part, 0) + 0.004 * c["cgb_arm"] if name == "bimanual" else 0.0,
-                  "tasks": 0.02 * c["task_targets"] * c["task_actions"],
-                  "peg_in_hole_authors": 0.015 * c["task_targets"] * c["task_actions"]}
+                  "tasks": 0.04 * c["task_targets"] * c["task_actions"],
+                  "peg_in_hole_authors": 0.035 * c["task_targets"] * c["task_actions"]}
     if name in per_object:
         return per_object[name]
     return {"delta_maps": 0.006 * (c["cgb"] if part.startswith("both") else c["cgb_arm"]),
@@ -221,6 +221,12 @@ def _chunks(values: Sequence[float], n: int) -> list[float]:
 
 def _summary(result: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in result.items() if k != "results"}
+
+
+def _summaries(peg: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per controller, its task summary; the guided controller's and the oracle's keep every episode's result
+    (the report compares them target by target)."""
+    return {k: v if k in ("guided", "oracle") else _summary(v) for k, v in peg.items()}
 
 
 # ---------------------------------------------------------------------- motor maps
@@ -482,20 +488,23 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     rng = np.random.default_rng(study.seed)
     pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
     bbb, maps = _task_models(study, obj)
-    bi, single = _peg_in_hole(bbb, maps, pairs, budget)
+    peg = _peg_in_hole(bbb, maps, pairs, budget, [study.seed, 5], c["oracle_targets"])
     first = obj == study.objects[0]
     # the first object's pull is recorded for Fig. 8 (recording only reads what every command records)
     pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"], record=first)
     pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
                                      max_actions=c["task_actions"]) if maps else None
+    pull_guided = T.pull_toward_body(bbb, max_actions=c["task_actions"], controller="guided",
+                                     random_state=np.random.default_rng([study.seed, 6]))
     metrics: dict[str, Any] = {obj: {
-        "peg_in_hole": {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.2},
+        "peg_in_hole": dict(_summaries(peg), d=0.2),
         "pull_toward": {"bimanual": pull_bi.to_dict(),
-                        "single_arm": None if pull_single is None else pull_single.to_dict()}}}
+                        "single_arm": None if pull_single is None else pull_single.to_dict(),
+                        "guided": pull_guided.to_dict()}}}
     if first:
         save_episode(os.path.join(study.stage_dir("tasks"), "pull_episode.npz"), obj, pull_bi)
         # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
-        ok = [k for k, r in enumerate(bi["results"]) if r["success"]]
+        ok = [k for k, r in enumerate(peg["bimanual"]["results"]) if r["success"]]
         start, target = pairs[ok[0] if ok else 0]
         episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
         save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
@@ -511,15 +520,34 @@ def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, 
     return _trained_bbb(study, obj), {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
 
 
-def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int
-                 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Peg-in-hole on ``pairs`` by the paper's greedy bimanual controller and by the single-arm baseline."""
+#: The study's peg-in-hole controllers besides the paper's (``'bimanual'`` in the metrics) and the single arm.
+TASK_CONTROLLERS = ("guided", "scripted", "oracle")
+
+
+def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int,
+                 seed: list[int], oracle_targets: int) -> dict[str, dict[str, Any]]:
+    """Peg-in-hole on ``pairs`` by every controller: ``'bimanual'`` (the paper's greedy one), ``'single_arm'``
+    and :data:`TASK_CONTROLLERS`; the oracle on the first ``oracle_targets`` pairs only (it simulates every
+    candidate). The summaries keep each episode's result; target ``i`` of a seeded controller draws from
+    ``default_rng(seed + [i])``."""
     from explauto_bimanual import tasks as T
 
-    bi = T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs)
-    single = T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
-                             pairs) if maps else {"success_rate": float("nan"), "n": 0}
-    return bi, single
+    out = {"bimanual": T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs),
+           "single_arm": T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
+                                         pairs) if maps else {"success_rate": float("nan"), "n": 0}}
+    for name in TASK_CONTROLLERS:
+        subset = pairs[:oracle_targets] if name == "oracle" else pairs
+        rngs = iter([np.random.default_rng(seed + [i]) for i in range(len(subset))])
+        out[name] = T.evaluate_task(functools.partial(_seeded_episode, bbb, name, budget, rngs), subset)
+    return out
+
+
+def _seeded_episode(bbb: BehaviorBasedBabbling, controller: str, budget: int, rngs: Iterator[np.random.Generator],
+                    start: np.ndarray, target: np.ndarray) -> Any:
+    """One peg-in-hole episode of ``controller`` whose generator is the next of ``rngs``."""
+    from explauto_bimanual import tasks as T
+
+    return T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget, random_state=next(rngs))
 
 
 def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
@@ -530,8 +558,8 @@ def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
     c = study.cfg
     rng = np.random.default_rng([study.seed, 4])  # the objects' targets are consecutive draws of this generator
     pairs = [T.random_targets(c["task_targets"], rng, d=0.4) for _ in study.objects][study.objects.index(obj)]
-    bi, single = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"])
-    return {obj: {"bimanual": _summary(bi), "single_arm": _summary(single), "d": 0.4}}
+    peg = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"], [study.seed, 7], c["oracle_targets"])
+    return {obj: dict(_summaries(peg), d=0.4)}
 
 
 # ---------------------------------------------------------------------- body change

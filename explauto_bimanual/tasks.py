@@ -234,11 +234,14 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
 def pull_toward_body(bbb: BehaviorBasedBabbling, *, start: ArrayLike = (0.0, 1.6, 0.0), distance: float = 0.5,
                      max_actions: int = 30, pos_tol: float = 0.1,
                      method: Literal["bimanual", "single_arm"] = "bimanual",
-                     maps: Mapping[int, SensoryMap] | None = None, record: bool = False) -> TaskResult:
+                     maps: Mapping[int, SensoryMap] | None = None, record: bool = False,
+                     controller: str | Controller = "paper", random_state: RandomStateLike = None) -> TaskResult:
     """Pull the object ``distance`` toward the torso (the paper's "pull toward" affordance).
 
-    ``record=True`` (bimanual only) keeps the episode's sensing trajectory in the
-    result's ``trajectory``, as :func:`peg_in_hole` does; it does not change the episode.
+    ``method='bimanual'`` runs :func:`peg_in_hole` with ``controller`` (and
+    ``random_state``) and no angle tolerance; ``record=True`` (bimanual only)
+    keeps the episode's sensing trajectory in the result's ``trajectory``, as
+    :func:`peg_in_hole` does; it does not change the episode.
     """
     method = check_choice(method, "method", ("bimanual", "single_arm"), owner="pull_toward_body")
     distance = check_real(distance, "distance", low=0.0, low_inclusive=False, owner="pull_toward_body")
@@ -246,7 +249,7 @@ def pull_toward_body(bbb: BehaviorBasedBabbling, *, start: ArrayLike = (0.0, 1.6
     target = s - np.array([0.0, distance, 0.0])
     if method == "bimanual":
         return peg_in_hole(bbb, s, target, max_actions=max_actions, pos_tol=pos_tol, angle_tol=np.inf,
-                           record=bool(record))
+                           record=bool(record), controller=controller, random_state=random_state)
     if record:
         raise ValueError("pull_toward_body: record=True is available with method='bimanual' only; got "
                          "method='single_arm'")
