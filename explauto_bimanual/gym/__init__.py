@@ -2,13 +2,13 @@
 
 Importing this subpackage registers, in Gymnasium's registry:
 
-=====================================  =================  ===========================================
-id                                     max_episode_steps  environment
-=====================================  =================  ===========================================
-``explauto_bimanual/PegInHole-v0``     250                :class:`~.envs.PegInHoleEnv` (``obj=``)
-``explauto_bimanual/PullTowardBody-v0`` 200               :class:`~.envs.PullTowardBodyEnv` (``obj=``)
-``explauto_bimanual/Reach-v0``         40                 :class:`~.envs.ReachEnv`
-=====================================  =================  ===========================================
+=========================================  =================  ===========================================
+id                                         max_episode_steps  environment
+=========================================  =================  ===========================================
+``explauto_bimanual/PegInHole-v0``         250                :class:`~.envs.PegInHoleEnv` (``obj=``)
+``explauto_bimanual/PullTowardBody-v0``    200                :class:`~.envs.PullTowardBodyEnv` (``obj=``)
+``explauto_bimanual/Reach-v0``             40                 :class:`~.envs.ReachEnv`
+=========================================  =================  ===========================================
 
 ``import explauto_bimanual`` alone registers nothing and never imports Gymnasium. Without importing
 anything first, give :func:`gymnasium.make` the module to import before the id (Gymnasium's
@@ -20,21 +20,22 @@ anything first, give :func:`gymnasium.make` the module to import before the id (
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
-Gymnasium 1.x loads no plugin entry points any more (its ``gymnasium.envs`` entry-point group was read
-only by 0.26-0.29), so the ``"module:id"`` form is the one way that needs no import of ours. The package
-still declares that entry point (``setup.cfg``) for Gymnasium 0.26-0.29, which call :func:`register_envs`
-when Gymnasium is imported; the extra asks for ``gymnasium >= 1.0``, the version these environments are
-tested with.
+Gymnasium 1.x loads no plugin entry points any more (only 0.26-0.29 read the ``gymnasium.envs``
+entry-point group), so the ``"module:id"`` form is the one way that needs no import of ours. The package
+declares no such entry point for those older versions either: they would import this package, and with it
+explauto (patched by :mod:`explauto_bimanual.compat`), inside every ``import gymnasium`` of every
+program (2.3 s more, measured with 0.29.1), and an error in that import would make ``import gymnasium``
+itself fail (their loader calls it outside its ``try``). The extra asks for ``gymnasium >= 1.0``, the
+version these environments are tested with (they also pass ``check_env`` under 0.29.1).
 
-:class:`~.policies.ScriptedPolicy` solves every task without learning (a baseline and a test of the
-tasks): ``policy = ScriptedPolicy(env); action = policy(obs)``.
+:class:`~.policies.ScriptedPolicy` is a controller without learning for every task (a baseline and a
+test of the tasks; its success rates: ``python -m benchmarks.gym_policies``):
+``policy = ScriptedPolicy(env); action = policy(obs)``.
 """
 
 from __future__ import annotations
 
 try:
-    # submodules, not the package's names: under Gymnasium 0.26-0.29 this runs while `import gymnasium` is
-    # still running (its plugin loader calls register_envs), before those names exist
     from gymnasium.envs.registration import register, registry
 except ImportError:  # pragma: no cover - the extra is installed wherever the tests run
     raise ImportError("explauto_bimanual.gym needs Gymnasium: pip install 'explauto-bimanual[gym]' "
