@@ -42,11 +42,12 @@ except ImportError:  # pragma: no cover - the extra is installed wherever the te
                       "(or pip install 'gymnasium>=1.0').") from None
 
 from .envs import ACTION_TYPES, OBSERVATION_TYPES, PegInHoleEnv, PullTowardBodyEnv, ReachEnv, TorsoTaskEnv
-from .policies import Policy, ScriptedPolicy
+from .policies import JointTracking, Policy, ScriptedPolicy
 
 __all__ = [
     "ACTION_TYPES",
     "ENV_IDS",
+    "JointTracking",
     "OBSERVATION_TYPES",
     "PegInHoleEnv",
     "Policy",

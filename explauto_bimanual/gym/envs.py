@@ -126,15 +126,17 @@ class TorsoTaskEnv(Env[ObsType, np.ndarray]):
         boxes = OrderedDict((k, spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32))
                             for k, lo, hi in entries)
         self._dict_space = spaces.Dict(list(boxes.items()))  # a sequence: its order is kept
-        # the same bounds in float64, to clip against before casting (the cast then stays within them)
-        self._bounds = {k: (b.low.astype(float), b.high.astype(float)) for k, b in boxes.items()}
+        self._bounds = {k: (b.low.astype(float), b.high.astype(float)) for k, b in boxes.items()}  # in float64
         self._slices: dict[str, slice] = {}
         start = 0
         for k, b in boxes.items():
             self._slices[k] = slice(start, start + b.low.size)
             start += b.low.size
+        self._layout = {k: (self._slices[k], b.shape) for k, b in boxes.items()}
         self._flat_space = spaces.Box(np.concatenate([b.low.ravel() for b in boxes.values()]),
                                       np.concatenate([b.high.ravel() for b in boxes.values()]), dtype=np.float32)
+        # the float32 bounds in float64, to clip against before the cast (which then stays within them)
+        self._flat_lo, self._flat_hi = self._flat_space.low.astype(float), self._flat_space.high.astype(float)
         # (a Dict is typed as a space of dicts of spaces: cast to the dicts of arrays it holds)
         self.observation_space = cast("spaces.Space[ObsType]", self._dict_space if observation_type == "dict"
                                       else self._flat_space)
@@ -208,21 +210,20 @@ class TorsoTaskEnv(Env[ObsType, np.ndarray]):
 
     def _observation(self, robot: BimanualTorso) -> ObsType:
         sensed = robot.observe()
-        values: dict[str, Any] = {"positions": sensed.positions, "velocities": sensed.velocities,
-                                  "haptics": sensed.haptics, "joints": robot.joint_angles()}
+        parts = [sensed.positions.ravel(), sensed.velocities.ravel(), sensed.haptics, robot.joint_angles()]
         if sensed.object_pose is not None:
             pose = sensed.object_pose.copy()
             pose[2] = _wrap(float(pose[2]))
-            values["object_pose"] = pose
-        values["target"] = self._target
-        out: dict[str, np.ndarray] = {}
-        for k, (lo, hi) in self._bounds.items():
-            # clipped to the documented bounds (a safety net: the robot's joint limits and the walls keep
-            # every value inside them; see the class docstring) before the cast to float32
-            out[k] = np.clip(np.reshape(values[k], lo.shape), lo, hi).astype(np.float32)
+            parts.append(pose)
+        parts.append(self._target.ravel())
+        flat = np.concatenate(parts)
+        # clipped to the documented bounds (a safety net: the robot's joint limits and the walls keep every
+        # value inside them; see the class docstring) before the cast to float32
+        np.minimum(np.maximum(flat, self._flat_lo, out=flat), self._flat_hi, out=flat)
+        obs = flat.astype(np.float32)
         if self.observation_type == "dict":
-            return out
-        return np.concatenate([v.ravel() for v in out.values()])
+            return {k: obs[sl].reshape(shape) for k, (sl, shape) in self._layout.items()}
+        return obs
 
     def observation_dict(self, observation: ObsType) -> dict[str, np.ndarray]:
         """The named arrays (float64, their ``Dict`` shapes) of one observation of this environment, flat or dict.
@@ -368,7 +369,9 @@ class PegInHoleEnv(_ObjectTaskEnv):
     observation_type : {'box', 'dict'}, default='box'
     render_mode : {None, 'human', 'rgb_array'}, default=None
     target_range : float in [0, 0.4], default=0.2
-        Half-width ``d`` of the draw of ``r`` (0.2: this package's tasks; 0.4: the authors').
+        Half-width ``d`` of the draw of ``r`` (0.2: this package's tasks; 0.4: the authors', whose starts
+        reach down to y = 0.4, where the object may overlap the torso: the contact solver pushes it out
+        in the first steps, as in the study's episodes with that placement).
     pos_tol : float, default=0.1
         Success needs the object's centre within ``pos_tol`` of the target's (as :mod:`explauto_bimanual.tasks`).
     angle_tol : float, default=0.1

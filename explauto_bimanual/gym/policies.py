@@ -30,7 +30,7 @@ from explauto_bimanual._validation import check_real
 
 from .envs import ObsType, TorsoTaskEnv
 
-__all__ = ["Policy", "ScriptedPolicy", "arm_inverse_kinematics", "object_boundary"]
+__all__ = ["JointTracking", "Policy", "ScriptedPolicy", "arm_inverse_kinematics", "object_boundary"]
 
 
 @runtime_checkable
@@ -105,6 +105,43 @@ def object_boundary(spec: Any, n: int = 96) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(point_list), np.concatenate(normal_list)
 
 
+class JointTracking:
+    """The action of an environment that brings the joints to wanted angles in one step (proportional tracking).
+
+    ``tracking(wanted, joints)`` covers ``gain`` times the joint error ``wanted - joints`` in one command:
+    for ``action_type='delta'``, the joint speed command (a delta command turns a joint by at most
+    ``12 * 10 * dt`` rad, about 0.24); for ``'absolute'``, target angles beyond the wanted ones by the
+    factor ``1 / (1 - exp(-K T))`` that the position servo (gain ``K``, ``T`` the command's 0.05 s) falls
+    short by; clipped to the action box [-1, 1]. Controllers that think in joint angles (inverse
+    kinematics, the grasp reflex's targets) act through it on either action type.
+
+    Parameters
+    ----------
+    env : one of this package's environments, wrapped or not
+    gain : float in (0, 10], default=1.0
+    """
+
+    def __init__(self, env: Any, gain: float = 1.0) -> None:
+        base = _unwrapped(env, "JointTracking")
+        self.gain = check_real(gain, "gain", low=0.0, low_inclusive=False, high=10.0, owner="JointTracking")
+        self.action_type = base.action_type
+        robot = base.robot
+        world, control = robot.world, robot.control
+        self._lo, self._hi = robot.joint_mins, robot.joint_maxs
+        self._turn = control.delta_speed_gain * control.dm_limit * control.delta_hold_steps * world.dt
+        # the position servo closes 1 - exp(-K T) of a joint's error in one command of T = 25 steps
+        self._lead = 1.0 / (1.0 - np.exp(-world.p_gains * control.delta_total_steps * world.dt))
+
+    def __call__(self, wanted: ArrayLike, joints: ArrayLike) -> np.ndarray:
+        w, q = np.asarray(wanted, dtype=float), np.asarray(joints, dtype=float)
+        if self.action_type == "absolute":
+            command = q + self.gain * self._lead * (w - q)
+            a = 2.0 * (command - self._lo) / (self._hi - self._lo) - 1.0
+        else:
+            a = self.gain * (w - q) / self._turn
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
 class ScriptedPolicy:
     """A controller without learning: inverse kinematics and proportional tracking, as the environment's actions.
 
@@ -122,10 +159,7 @@ class ScriptedPolicy:
     is within reach. A hand more than ``regrasp`` from its point sends both back to the approach.
 
     The wanted hand points become joint angles by :func:`arm_inverse_kinematics` from the current ones,
-    then actions that cover ``gain`` times the joint error in one command: ``'delta'``, the joint speed
-    command (a command turns a joint by at most ``12 * 10 * dt`` rad, about 0.24); ``'absolute'``, target
-    angles beyond the wanted ones by the factor ``1 / (1 - exp(-K T))`` the position servo (gain ``K``,
-    ``T`` the command's 0.05 s) falls short by; both clipped to [-1, 1].
+    then the environment's actions by :class:`JointTracking` (``gain``), for either action type.
 
     Parameters
     ----------
@@ -160,16 +194,10 @@ class ScriptedPolicy:
                       for a, sl in zip(world.arms, world.arm_slices)]
         self._reach = [float(np.sum(a.lengths)) for a in world.arms]
         self._hands = [sl.start for sl in robot.arm_sip_slices]
-        self._q_lo, self._q_hi = robot.joint_mins, robot.joint_maxs
-        control = robot.control
-        self._turn = control.delta_speed_gain * control.dm_limit * control.delta_hold_steps * world.dt
-        # the position servo closes 1 - exp(-K T) of a joint's error in one command of T = 25 steps: an
-        # absolute command that far beyond the wanted angle covers all of it
-        self._lead = 1.0 / (1.0 - np.exp(-world.p_gains * control.delta_total_steps * world.dt))
+        self._tracking = JointTracking(base, self.gain)
         spec = world.object_spec
         if spec is not None:
             self._outline, self._normals = object_boundary(spec)
-            self._radius = float(np.max(np.hypot(*self._outline.T)))
         # the hands turn the object when its angle counts (box and triangle in peg-in-hole)
         self._turns = spec is not None and spec.kind != "circle" and bool(getattr(base, "rotation_visible", False))
         self._grasp: list[int] | None = None  # each hand's outline point, while pressing
@@ -192,12 +220,7 @@ class ScriptedPolicy:
             norm = float(np.hypot(*step))
             waypoint = goal if norm <= self.hand_step else hand + step * (self.hand_step / norm)
             wanted[sl] = arm_inverse_kinematics(base, lengths, lo, hi, q[sl], waypoint)
-        if self.env.action_type == "absolute":
-            command = q + self.gain * self._lead * (wanted - q)
-            a = 2.0 * (command - self._q_lo) / (self._q_hi - self._q_lo) - 1.0
-        else:
-            a = self.gain * (wanted - q) / self._turn
-        return np.clip(a, -1.0, 1.0).astype(np.float32)
+        return self._tracking(wanted, q)
 
     def _frame(self, angle: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The outline's points and normals in the world for the object at ``centre``, turned by ``angle``."""

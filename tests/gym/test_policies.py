@@ -8,7 +8,7 @@ from gymnasium.wrappers import FlattenObservation
 import explauto_bimanual.gym  # noqa: F401  (registers the ids)
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.environments.specs import make_object
-from explauto_bimanual.gym import Policy, ReachEnv, ScriptedPolicy
+from explauto_bimanual.gym import JointTracking, Policy, ReachEnv, ScriptedPolicy
 from explauto_bimanual.gym.policies import arm_inverse_kinematics, object_boundary
 
 
@@ -55,6 +55,17 @@ def test_the_policy_reads_flattened_dict_observations():
     assert play(env, ScriptedPolicy(env), 0)[0]
 
 
+@pytest.mark.parametrize("action_type, tolerance", [("delta", 1e-3), ("absolute", 0.01)])
+def test_joint_tracking_brings_the_joints_to_the_wanted_angles_in_one_step(action_type, tolerance):
+    env = ReachEnv(action_type=action_type)
+    q = env.observation_dict(env.reset(seed=0)[0])["joints"].astype(float)
+    wanted = q + np.array([-0.1, -0.15, -0.1, 0.1, 0.15, 0.1])  # from rest: inside the limits, free of contacts
+    obs = env.step(JointTracking(env)(wanted, q))[0]
+    np.testing.assert_allclose(env.observation_dict(obs)["joints"], wanted, atol=tolerance)
+    far = JointTracking(env)(q + 10.0, q)  # beyond one command: the action box's edge
+    assert far.dtype == np.float32 and np.all(far == 1.0)
+
+
 def test_inverse_kinematics_reaches_nearby_points_within_the_limits():
     """From a posture 0.3 rad from a solution per joint (the policy asks for short waypoints)."""
     robot = BimanualTorso()
@@ -96,3 +107,5 @@ def test_bad_policy_arguments_are_refused_by_name():
         ScriptedPolicy(ReachEnv(), hand_step=-1)
     with pytest.raises(ValueError, match="'observation' parameter of ReachEnv.observation_dict"):
         ScriptedPolicy(ReachEnv())(np.zeros(3))
+    with pytest.raises(ValueError, match=r"'gain' parameter of JointTracking .*0"):
+        JointTracking(ReachEnv(), gain=0)
