@@ -35,7 +35,7 @@ from gymnasium import spaces
 from gymnasium.core import Env
 from numpy.typing import ArrayLike
 
-from explauto_bimanual._validation import check_array, check_choice, check_real
+from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 from explauto_bimanual.environments.reach import PAD, torso_bounds
 from explauto_bimanual.environments.robots import BimanualTorso, RobotState
 from explauto_bimanual.environments.specs import ARENA, OBJECTS
@@ -86,7 +86,7 @@ class TorsoTaskEnv(Env[ObsType, np.ndarray]):
     """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
-    #: the task's name (reported in ``info`` by nothing; used by policies to pick their behaviour)
+    #: the task's name ('peg_in_hole', 'pull_toward_body', 'reach'), for policies serving several tasks
     task: ClassVar[str] = ""
 
     def __init__(self, obj: str | None, *, action_type: str = "delta", observation_type: str = "box",
@@ -96,10 +96,7 @@ class TorsoTaskEnv(Env[ObsType, np.ndarray]):
         self.observation_type = check_choice(observation_type, "observation_type", OBSERVATION_TYPES, owner=owner)
         self.render_mode = check_choice(render_mode, "render_mode", RENDER_MODES + (None,), owner=owner)
         self.success_bonus = check_real(success_bonus, "success_bonus", low=0.0, owner=owner)
-        if isinstance(render_size, bool) or not isinstance(render_size, int) or not 16 <= render_size <= 4096:
-            raise ValueError("The 'render_size' parameter of %s must be an int in [16, 4096]. Got %r instead."
-                             % (owner, render_size))
-        self.render_size = render_size
+        self.render_size = check_int(render_size, "render_size", low=16, high=4096, owner=owner)
         robot = BimanualTorso(obj=obj)
         self._robot: BimanualTorso | None = robot
         self._initial: RobotState = robot.snapshot()
