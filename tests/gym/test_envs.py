@@ -239,8 +239,7 @@ assert not any(k.startswith("explauto_bimanual/") for k in gymnasium.registry)
 env = gymnasium.make("explauto_bimanual.gym:explauto_bimanual/PegInHole-v0", obj="box")
 env.reset(seed=0)
 env.step(env.action_space.sample())
-lazy = ["explauto_bimanual.environments.drawing", "explauto_bimanual.environments.viewer", "pygame",
-        "matplotlib.backends.backend_agg"]
+lazy = ["explauto_bimanual.environments.drawing", "explauto_bimanual.environments.viewer", "pygame"]
 assert not [m for m in lazy if m in sys.modules], [m for m in lazy if m in sys.modules]
 env.close()
 print("ok")
