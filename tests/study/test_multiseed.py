@@ -76,6 +76,9 @@ def test_fig5_toward_body_metrics_read_the_affordances_stage(tmp_path):
     for obj in ("box", "circle", "triangle"):
         for j in range(3):
             assert "ag.%s.s%d.toward_body_fraction" % (obj, j) in multiseed.METRICS
+        for controller in ("guided", "paper", "single_arm", "scripted", "oracle"):  # the names of issue #17
+            assert multiseed.METRICS["peg_in_hole.%s.%s.success" % (obj, controller)][2] == "authors"
+            assert multiseed.METRICS["peg_in_hole_d02.%s.%s.success" % (obj, controller)][2] == "ours"
 
 
 def test_seeds_run_and_resume_independently(tmp_path):

@@ -61,6 +61,12 @@ def test_study_writes_everything(tiny_study):
     assert metrics["bimanual"]["box"]["authors_eval"]["attempted"] == 24 // 2
     assert metrics["peg_in_hole_authors"]["box"]["bimanual"]["n"] == 2
     assert metrics["peg_in_hole_authors"]["box"]["d"] == 0.4 and metrics["tasks"]["box"]["peg_in_hole"]["d"] == 0.2
+    # every controller on both placements; the oracle on the first oracle_targets (1 at tiny scale) only
+    for peg in (metrics["peg_in_hole_authors"]["box"], metrics["tasks"]["box"]["peg_in_hole"]):
+        assert {k: peg[k]["n"] for k in ("bimanual", "single_arm", "guided", "scripted", "oracle")} == {
+            "bimanual": 2, "single_arm": 2, "guided": 2, "scripted": 2, "oracle": 1}
+        assert len(peg["guided"]["results"]) == 2 and "results" not in peg["bimanual"]
+    assert set(metrics["tasks"]["box"]["pull_toward"]) == {"bimanual", "single_arm", "guided"}
     assert set(metrics["stage_seconds"]) == set(STAGES)
     toward = metrics["affordances"]["toward_body"]["box"]
     assert set(toward) == {"s0", "s1", "s2"}

@@ -1,0 +1,134 @@
+"""The study's task stages (:mod:`explauto_bimanual.stages`): peg-in-hole and the pull toward the body.
+
+``tasks`` runs every controller of :mod:`explauto_bimanual.controllers` (and the
+single arm) on this package's target placement (d = 0.2), pulls the object
+toward the body and saves the first object's episodes for Fig. 8;
+``peg_in_hole_authors`` runs the same controllers on the authors' placement
+(d = 0.4). Both read the maps the ``bimanual`` and ``events`` stages saved.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from explauto_bimanual.artefacts import save_episode
+
+if TYPE_CHECKING:
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+    from explauto_bimanual.stages import StageContext
+
+__all__ = ["TASK_CONTROLLERS", "peg_in_hole_authors", "tasks"]
+
+
+def _summary(result: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in result.items() if k != "results"}
+
+
+def _summaries(peg: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per controller, its task summary; the guided controller's and the oracle's keep every episode's result
+    (the report compares them target by target)."""
+    return {k: v if k in ("guided", "oracle") else _summary(v) for k, v in peg.items()}
+
+
+def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
+    """A BehaviorBasedBabbling holding the bimanual and delta maps stage ``bimanual`` saved for ``obj``."""
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+    from explauto_bimanual.sensorimotor_models import SensoryMap
+
+    d = study.path("stages", "bimanual")
+    delta = {arm: os.path.join(d, "delta_%s_%s.npz" % (obj, arm)) for arm in ("left", "right")}
+    bbb = BehaviorBasedBabbling(obj, delta_maps=delta, random_state=study.seed, eval_every=0,
+                                reacher_samples=study.cfg["reacher_samples"], progress=False)
+    trained = SensoryMap.load(os.path.join(d, "bimanual_%s.npz" % obj))
+    bbb.bimanual.set_state(*trained.get_state())
+    return bbb
+
+
+def tasks(study: StageContext, obj: str) -> dict[str, Any]:
+    """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episodes for Fig. 8
+    (``episode.npz``: a peg-in-hole episode; ``pull_episode.npz``: the bimanual pull toward the body)."""
+    from explauto_bimanual import tasks as T
+
+    c = study.cfg
+    budget = c["task_actions"]
+    # the objects' targets are consecutive draws of one generator
+    rng = np.random.default_rng(study.seed)
+    pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
+    bbb, maps = _task_models(study, obj)
+    peg = _peg_in_hole(bbb, maps, pairs, budget, [study.seed, 5], c["oracle_targets"])
+    first = obj == study.objects[0]
+    # the first object's pull is recorded for Fig. 8 (recording only reads what every command records)
+    pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"], record=first)
+    pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
+                                     max_actions=c["task_actions"]) if maps else None
+    pull_guided = T.pull_toward_body(bbb, max_actions=c["task_actions"], controller="guided",
+                                     random_state=np.random.default_rng([study.seed, 6]))
+    metrics: dict[str, Any] = {obj: {
+        "peg_in_hole": dict(_summaries(peg), d=0.2),
+        "pull_toward": {"bimanual": pull_bi.to_dict(),
+                        "single_arm": None if pull_single is None else pull_single.to_dict(),
+                        "guided": pull_guided.to_dict()}}}
+    if first:
+        save_episode(os.path.join(study.stage_dir("tasks"), "pull_episode.npz"), obj, pull_bi)
+        # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
+        ok = [k for k, r in enumerate(peg["bimanual"]["results"]) if r["success"]]
+        start, target = pairs[ok[0] if ok else 0]
+        episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
+        save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
+        metrics["animation_episode"] = episode.to_dict()
+    return metrics
+
+
+def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, dict[int, Any]]:
+    """The trained bimanual experiment of ``obj`` and its hand maps f_6,0 / f_6,3 (for the single-arm pushes)."""
+    from explauto_bimanual.experiments import EventLearner
+
+    learner = EventLearner.load(study.path("stages", "events", "learner_%s.npz" % obj))
+    return _trained_bbb(study, obj), {j: learner.pairs[(6, j)] for j in (0, 3) if (6, j) in learner.pairs}
+
+
+#: The study's peg-in-hole controllers besides the paper's (``'bimanual'`` in the metrics) and the single arm.
+TASK_CONTROLLERS = ("guided", "scripted", "oracle")
+
+
+def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int,
+                 seed: list[int], oracle_targets: int) -> dict[str, dict[str, Any]]:
+    """Peg-in-hole on ``pairs`` by every controller: ``'bimanual'`` (the paper's greedy one), ``'single_arm'``
+    and :data:`TASK_CONTROLLERS`; the oracle on the first ``oracle_targets`` pairs only (it simulates every
+    candidate). The summaries keep each episode's result; target ``i`` of a seeded controller draws from
+    ``default_rng(seed + [i])``."""
+    from explauto_bimanual import tasks as T
+
+    out = {"bimanual": T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs),
+           "single_arm": T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
+                                         pairs) if maps else {"success_rate": float("nan"), "n": 0}}
+    for name in TASK_CONTROLLERS:
+        subset = pairs[:oracle_targets] if name == "oracle" else pairs
+        rngs = iter([np.random.default_rng(seed + [i]) for i in range(len(subset))])
+        out[name] = T.evaluate_task(functools.partial(_seeded_episode, bbb, name, budget, rngs), subset)
+    return out
+
+
+def _seeded_episode(bbb: BehaviorBasedBabbling, controller: str, budget: int, rngs: Iterator[np.random.Generator],
+                    start: np.ndarray, target: np.ndarray) -> Any:
+    """One peg-in-hole episode of ``controller`` whose generator is the next of ``rngs``."""
+    from explauto_bimanual import tasks as T
+
+    return T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget, random_state=next(rngs))
+
+
+def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
+    """Peg-in-hole of ``obj`` on the authors' target placement (``d = 0.4``: object-to-target displacements
+    up to 1.2 per axis; stage ``tasks`` uses this package's d = 0.2), same controllers and success criterion."""
+    from explauto_bimanual import tasks as T
+
+    c = study.cfg
+    rng = np.random.default_rng([study.seed, 4])  # the objects' targets are consecutive draws of this generator
+    pairs = [T.random_targets(c["task_targets"], rng, d=0.4) for _ in study.objects][study.objects.index(obj)]
+    peg = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"], [study.seed, 7], c["oracle_targets"])
+    return {obj: dict(_summaries(peg), d=0.4)}
