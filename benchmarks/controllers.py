@@ -65,10 +65,9 @@ def main(argv: list[str] | None = None) -> int:
             rates: dict[str, Any] = {k: (stored.get(k) or {}).get("success_rate") for k in ("bimanual", "single_arm")}
             for c in controllers:
                 subset = pairs[: ctx.cfg["oracle_targets"]] if c == "oracle" else pairs
-                rngs = iter([np.random.default_rng([ctx.seed, tag, i]) for i in range(len(subset))])
                 t0 = time.perf_counter()
-                summary = T.evaluate_task(lambda s, t, c=c, rngs=rngs: task_stages._seeded_episode(
-                    bbb, c, ctx.cfg["task_actions"], rngs, s, t), subset)
+                summary = T.summarize_results(task_stages.seeded_episodes(bbb, c, ctx.cfg["task_actions"],
+                                                                          [ctx.seed, tag], subset))
                 rates[c] = summary["success_rate"]
                 rates[c + "_n"] = summary["n"]
                 rates[c + "_seconds"] = time.perf_counter() - t0

@@ -14,9 +14,9 @@ name            chooses the hands' displacements               executes them
 ``'guided'``    model-predictive: candidates scored by a        position control (default) or g^Δm
                 k-NN forward model of the bimanual map
 ``'scripted'``  both hands along the goal (no learned map)      position control
-``'oracle'``    the guided controller's candidates, scored by   position control
-                simulating each (an upper bound: it uses the
-                simulator, not the maps)
+``'oracle'``    a one-step look-ahead in the simulator over     position control
+                32 candidates (along the goal and random): it
+                uses the simulator, not the maps
 ==============  =============================================  ============================================
 
 Position control moves each hand toward ``its position + gain * Δs`` through
@@ -35,7 +35,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from explauto_bimanual._validation import RandomStateLike, check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    RandomStateLike,
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+)
 
 if TYPE_CHECKING:
     from explauto_bimanual.environments.robots import BimanualTorso
@@ -79,7 +86,12 @@ def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLi
     experiment's delta motor maps turn the displacements into one Δm command
     (the paper's execution).
     """
-    execution = check_choice(execution, "execution", ("position", "delta"), owner="move_hands")
+    owner = "move_hands"
+    execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
+    ds_left = check_array(ds_left, "ds_left", shape=(2,), owner=owner)
+    ds_right = check_array(ds_right, "ds_right", shape=(2,), owner=owner)
+    gain = check_real(gain, "gain", low=0.0, owner=owner)
+    frames = check_int(frames, "frames", low=0, high=10**5, owner=owner)
     robot = bbb.robot
     if execution == "delta":
         robot.delta(bbb._delta_command(ds_left, ds_right))
@@ -97,9 +109,12 @@ class BimanualForwardModel:
     """k-nearest-neighbour forward model of a bimanual map: (Δs_left, Δs_right, s_obj) -> (Δs_obj, α).
 
     Built once from the map's tuples (a copy: the map is not changed). Inputs
-    are scaled by the map's bounds (velocities by ``v_limit``, positions by the
-    extent of ``position_bounds``); the prediction is the mean outcome of the
-    ``n_neighbors`` nearest tuples and its uncertainty their mean scaled distance.
+    are scaled by the map's bounds (hand moves by ``v_limit``, the object's
+    position by the extent of ``position_bounds``, 4 and 3 by default: a hand
+    move differing by 0.1 weighs as much as the object displaced by about 1.3,
+    so the neighbours are chosen by the hand moves first); the prediction is the
+    mean outcome of the ``n_neighbors`` nearest tuples and its uncertainty their
+    mean scaled distance.
     """
 
     def __init__(self, bimanual: Any, n_neighbors: int = 5) -> None:
@@ -119,8 +134,13 @@ class BimanualForwardModel:
     def predict(self, hands: ArrayLike, context: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(Δs_obj (n, 2), α (n,), uncertainty (n,))`` of hand moves ``hands`` (n, 4) at object position
         ``context``."""
-        h = np.atleast_2d(np.asarray(hands, dtype=float))
-        x = np.hstack([h, np.broadcast_to(np.asarray(context, dtype=float), (len(h), 2))]) / self.scale
+        owner = "BimanualForwardModel.predict"
+        h = np.atleast_2d(check_array(hands, "hands", owner=owner))
+        if h.ndim != 2 or h.shape[1] != 4:
+            raise ValueError("The 'hands' parameter of %s must be of shape (4,) or (n, 4) (Δs_left, Δs_right). "
+                             "Got shape %s instead." % (owner, np.shape(hands)))
+        c = check_array(context, "context", shape=(2,), owner=owner)
+        x = np.hstack([h, np.broadcast_to(c, (len(h), 2))]) / self.scale
         dist, idx = self._tree.query(x, k=self.n_neighbors)
         dist, idx = dist.reshape(len(h), -1), idx.reshape(len(h), -1)
         return self.motion[idx].mean(1), self.alpha[idx].mean(1), dist.mean(1)
@@ -143,7 +163,7 @@ class Controller:
         raise NotImplementedError
 
     def get_params(self) -> dict[str, Any]:
-        """The constructor's parameters (what the report records of a controller)."""
+        """The constructor's parameters (but ``random_state``)."""
         return {}
 
 
@@ -266,8 +286,9 @@ class GuidedController(Controller):
         self.execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
         self.regrasp = check_choice(regrasp, "regrasp", ("always", "when_lost"), owner=owner)
         self.contact_haptic = check_real(contact_haptic, "contact_haptic", low=0.0, high=1.0, owner=owner)
-        if not self.along and not self.n_random and self.context_radius == 0:
-            raise ValueError("%s: no candidates (along, n_random and context_radius are all empty)" % owner)
+        if not self.along and not self.n_random:
+            raise ValueError("%s: 'along' and 'n_random' are both empty; the stored moves near the object alone "
+                             "may be none: give along-goal scales or random candidates" % owner)
         self.random_state = random_state
         self.rng = check_random_state(random_state, owner=owner)
         self._model: BimanualForwardModel | None = None
@@ -317,6 +338,9 @@ class GuidedController(Controller):
         assert self._model is not None
         goal, _ = wanted_motion(pose, target, self.step, 0.0, False)
         cand = self.candidates(bbb, pose, goal)
+        if not len(cand):
+            raise ValueError("GuidedController: no candidate hand move at %s (no stored move within "
+                             "context_radius=%g, and along and n_random are empty)" % (pose[:2], self.context_radius))
         motion, alpha, uncertainty = self._model.predict(cand, pose[:2])
         cost = self.cost(pose, target, motion, alpha, rotation_visible) + self.uncertainty_weight * uncertainty
         return np.asarray(cand[int(np.argmin(cost))])
@@ -331,12 +355,15 @@ class GuidedController(Controller):
 
 
 class OracleController(GuidedController):
-    """An upper bound: the guided controller's candidates, each scored by simulating it (snapshot, run, restore).
+    """A one-step look-ahead in the simulator: each candidate is simulated (snapshot, run, restore), the best run.
 
-    It uses the simulator, not the learned maps, to predict; it tells how much
-    of the guided controller's failures come from its predictions rather than
-    from its candidates, execution or reflex. ``n_candidates`` of the guided
-    candidates (the along-goal ones first, then random ones) are simulated.
+    It predicts with the simulator, not the learned maps: a baseline of what
+    choosing among such moves can do with perfect one-action predictions and
+    the same reflex and hand execution. The candidates are the along-goal
+    moves of :class:`GuidedController` and random moves from the controller's
+    own generator, ``n_candidates`` in all (not the guided controller's stored
+    moves, and one action ahead only, so it is not a bound on every policy).
+    Listeners of the robot (a recording) do not see the simulated moves.
     """
 
     name = "oracle"
@@ -365,13 +392,14 @@ class OracleController(GuidedController):
         cand = self.candidates(bbb, pose, goal)
         saved = robot.snapshot()
         outcomes = []
-        try:
-            for hands in cand:
-                move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
-                outcomes.append(object_pose(robot) - pose)
+        with robot.listeners_paused():
+            try:
+                for hands in cand:
+                    move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+                    outcomes.append(object_pose(robot) - pose)
+                    robot.restore(saved)
+            finally:
                 robot.restore(saved)
-        finally:
-            robot.restore(saved)
         out = np.array(outcomes)
         cost = self.cost(pose, target, out[:, :2], out[:, 2], rotation_visible)
         return np.asarray(cand[int(np.argmin(cost))])

@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 
 from explauto_bimanual import episode_figures as E
 from explauto_bimanual._study_folder import StudyFolder
+from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
 __all__ = ["FIGURES", "make_figures", "plot_curve_band", "plot_sweep"]
 
@@ -217,16 +218,13 @@ def _fig_bimanual(study: StudyFolder) -> str | None:
     return study.save(fig, "fig7_bimanual.png")
 
 
-#: The controllers drawn in the task figure: (metrics key, legend).
-_TASK_BARS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
-              ("scripted", "scripted (no map)"), ("oracle", "oracle (simulator, first targets)"))
-
-
 def _fig_tasks(study: StudyFolder) -> str | None:
     t = study.metrics.get("tasks")
     if not t:
         return None
     objs = [o for o in study.objects if o in t]
+    if not objs:
+        return None
     authors = study.metrics.get("peg_in_hole_authors", {})
     panels = [("d = 0.2 (ours)", {o: t[o]["peg_in_hole"] for o in objs})]
     if all(o in authors for o in objs):
@@ -236,7 +234,7 @@ def _fig_tasks(study: StudyFolder) -> str | None:
     x = np.arange(len(objs))
     for ax, (title, pegs) in zip(axes, panels):
         bars = [(label, [(pegs[o].get(key) or {}).get("success_rate", np.nan) for o in objs])
-                for key, label in _TASK_BARS if any(key in pegs[o] for o in objs)]
+                for key, label in CONTROLLER_LABELS if any(key in pegs[o] for o in objs)]
         width = 0.8 / len(bars)
         for k, (label, values) in enumerate(bars):
             ax.bar(x - 0.4 + width * (k + 0.5), values, width, label=label)

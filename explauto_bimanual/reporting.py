@@ -23,6 +23,7 @@ import numpy as np
 from explauto_bimanual._io import atomic_write_text
 from explauto_bimanual._study_folder import StudyFolder
 from explauto_bimanual.figures import make_figures, plot_curve_band, plot_sweep
+from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
 __all__ = ["PAPER", "REPORT_FIGURES", "make_figures", "make_report", "plot_curve_band", "plot_sweep",
            "write_report"]
@@ -248,11 +249,6 @@ def _outcome(episode: dict[str, Any] | None) -> str:
     return "ended %.2f from its target after %d actions" % (episode["position_error"], episode["actions"])
 
 
-#: The peg-in-hole controllers of the report's table: (metrics key, column title).
-_CONTROLLER_COLUMNS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
-                       ("scripted", "scripted (no map)"), ("oracle", "oracle (simulator)"))
-
-
 def _rate(summary: dict[str, Any] | None) -> str:
     if not summary or not summary.get("n"):
         return "-"
@@ -260,19 +256,17 @@ def _rate(summary: dict[str, Any] | None) -> str:
 
 
 def _limits(peg: dict[str, Any]) -> str:
-    """Which part limits the guided controller, judged on the targets the oracle also ran."""
+    """The guided controller against the oracle's one-step look-ahead, target by target (the oracle's targets)."""
     guided, oracle = peg.get("guided") or {}, peg.get("oracle") or {}
-    g, o = guided.get("results") or [], oracle.get("results") or []
-    both = list(zip(g, o))
+    both = list(zip(guided.get("results") or [], oracle.get("results") or []))
     if not both:
         return "-"
-    failed = [(a, b) for a, b in both if not a["success"]]
-    if not failed:
-        return "guided solved all %d" % len(both)
-    rescued = sum(b["success"] for _, b in failed)
-    return ("guided failed %d of %d: the oracle solved %d of them (there the learned prediction limits), %d "
-            "fail with the simulator's look-ahead too (there the reflex or the hand moves limit)"
-            % (len(failed), len(both), rescued, len(failed) - rescued))
+    only_oracle = sum(b["success"] and not a["success"] for a, b in both)
+    only_guided = sum(a["success"] and not b["success"] for a, b in both)
+    neither = sum(not a["success"] and not b["success"] for a, b in both)
+    return ("of %d targets: %d solved by the look-ahead only (the learned prediction failed), %d by neither "
+            "(the reflex, the hand moves or the one-step horizon), %d by guided only"
+            % (len(both), only_oracle, neither, only_guided))
 
 
 def _tasks_section(study: StudyFolder, tasks: dict[str, Any], authors: dict[str, Any]) -> list[str]:
@@ -282,16 +276,17 @@ def _tasks_section(study: StudyFolder, tasks: dict[str, Any], authors: dict[str,
              "[-d, d]^2 (the authors' rule); d = 0.4 is the authors' placement, d = 0.2 ours. Controllers "
              "(`explauto_bimanual.controllers`): the paper's greedy inverse of the bimanual map through the delta "
              "maps; the single arm (a two-SIP map); guided (model-predictive on the learned bimanual map, hands "
-             "by position control); scripted (both hands along the goal, no learned map); the oracle (the guided "
-             "candidates simulated: an upper bound that uses the simulator, on the first targets only).", "",
-             "| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS) + " | what limits guided |",
-             "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 1)]
+             "by position control); scripted (both hands along the goal, no learned map); the oracle (a one-step "
+             "look-ahead in the simulator over 32 candidate moves: it uses the simulator, not the maps; on the "
+             "first targets only).", "",
+             "| object | placement | " + " | ".join(t for _, t in CONTROLLER_LABELS) + " | guided vs the oracle |",
+             "|---|---|" + "---|" * (len(CONTROLLER_LABELS) + 1)]
     for obj in study.objects:
         for placement, peg in (("d = 0.4 (authors')", authors.get(obj)), ("d = 0.2 (ours)",
                                                                           (tasks.get(obj) or {}).get("peg_in_hole"))):
             if peg:
                 lines.append("| %s | %s | %s | %s |" % (obj, placement, " | ".join(
-                    _rate(peg.get(k)) for k, _ in _CONTROLLER_COLUMNS), _limits(peg)))
+                    _rate(peg.get(k)) for k, _ in CONTROLLER_LABELS), _limits(peg)))
     lines += ["", "| object | pull toward the body (0.5): paper's greedy | single arm | guided |", "|---|---|---|---|"]
     for obj in study.objects:
         pull = (tasks.get(obj) or {}).get("pull_toward")
@@ -301,7 +296,6 @@ def _tasks_section(study: StudyFolder, tasks: dict[str, Any], authors: dict[str,
                                                  "error %.2f" % pull[k]["position_error"])
                 for k in ("bimanual", "single_arm", "guided"))))
     return lines + [""]
-
 
 
 def _cap_peg_in_hole(study: StudyFolder) -> list[str]:

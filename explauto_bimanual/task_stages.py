@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,7 +21,7 @@ if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling
     from explauto_bimanual.stages import StageContext
 
-__all__ = ["TASK_CONTROLLERS", "peg_in_hole_authors", "tasks"]
+__all__ = ["CONTROLLER_LABELS", "TASK_CONTROLLERS", "peg_in_hole_authors", "seeded_episodes", "tasks"]
 
 
 def _summary(result: dict[str, Any]) -> dict[str, Any]:
@@ -50,8 +49,9 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
 
 
 def tasks(study: StageContext, obj: str) -> dict[str, Any]:
-    """Peg-in-hole (bimanual and single arm) and pull-toward of ``obj``; the first object's episodes for Fig. 8
-    (``episode.npz``: a peg-in-hole episode; ``pull_episode.npz``: the bimanual pull toward the body)."""
+    """Peg-in-hole of ``obj`` by every controller (see :func:`_peg_in_hole`) and the pull toward the body (the
+    paper's controller, the single arm, the guided one); the first object's episodes for Fig. 8 (``episode.npz``:
+    a peg-in-hole episode of the paper's controller; ``pull_episode.npz``: its pull toward the body)."""
     from explauto_bimanual import tasks as T
 
     c = study.cfg
@@ -62,7 +62,7 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     bbb, maps = _task_models(study, obj)
     peg = _peg_in_hole(bbb, maps, pairs, budget, [study.seed, 5], c["oracle_targets"])
     first = obj == study.objects[0]
-    # the first object's pull is recorded for Fig. 8 (recording only reads what every command records)
+    # the first object's pull is recorded for Fig. 8 (recording does not change an episode)
     pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"], record=first)
     pull_single = T.pull_toward_body(bbb, method="single_arm", maps=maps,
                                      max_actions=c["task_actions"]) if maps else None
@@ -95,6 +95,11 @@ def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, 
 #: The study's peg-in-hole controllers besides the paper's (``'bimanual'`` in the metrics) and the single arm.
 TASK_CONTROLLERS = ("guided", "scripted", "oracle")
 
+#: Every controller of the task stages' metrics with its name in the report and figures (``summary.json``
+#: calls ``'bimanual'`` ``'paper'``).
+CONTROLLER_LABELS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
+                     ("scripted", "scripted (no map)"), ("oracle", "oracle (look-ahead in the simulator)"))
+
 
 def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int,
                  seed: list[int], oracle_targets: int) -> dict[str, dict[str, Any]]:
@@ -109,17 +114,17 @@ def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[A
                                          pairs) if maps else {"success_rate": float("nan"), "n": 0}}
     for name in TASK_CONTROLLERS:
         subset = pairs[:oracle_targets] if name == "oracle" else pairs
-        rngs = iter([np.random.default_rng(seed + [i]) for i in range(len(subset))])
-        out[name] = T.evaluate_task(functools.partial(_seeded_episode, bbb, name, budget, rngs), subset)
+        out[name] = T.summarize_results(seeded_episodes(bbb, name, budget, seed, subset))
     return out
 
 
-def _seeded_episode(bbb: BehaviorBasedBabbling, controller: str, budget: int, rngs: Iterator[np.random.Generator],
-                    start: np.ndarray, target: np.ndarray) -> Any:
-    """One peg-in-hole episode of ``controller`` whose generator is the next of ``rngs``."""
+def seeded_episodes(bbb: BehaviorBasedBabbling, controller: str, budget: int, seed: list[int],
+                    pairs: list[Any]) -> list[Any]:
+    """The peg-in-hole episodes of ``controller`` on ``pairs``, pair ``i`` drawing from ``default_rng(seed + [i])``."""
     from explauto_bimanual import tasks as T
 
-    return T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget, random_state=next(rngs))
+    return [T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget,
+                          random_state=np.random.default_rng(seed + [i])) for i, (start, target) in enumerate(pairs)]
 
 
 def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:

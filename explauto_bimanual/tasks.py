@@ -25,7 +25,14 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from explauto_bimanual._validation import RandomStateLike, check_array, check_choice, check_int, check_real
+from explauto_bimanual._validation import (
+    RandomStateLike,
+    check_array,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+)
 
 if TYPE_CHECKING:
     from explauto_bimanual.controllers import Controller
@@ -34,7 +41,8 @@ if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling, GraspReflex
     from explauto_bimanual.sensorimotor_models import SensoryMap
 
-__all__ = ["TaskResult", "evaluate_task", "peg_in_hole", "pull_toward_body", "random_targets", "single_arm_push"]
+__all__ = ["TaskResult", "evaluate_task", "peg_in_hole", "pull_toward_body", "random_targets", "single_arm_push",
+           "summarize_results"]
 
 
 @dataclasses.dataclass
@@ -147,8 +155,13 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
         params: dict[str, Any] = {"step": step}
         if controller == "paper":
             params["alpha_step"] = alpha_step
+        if random_state is not None:
+            check_random_state(random_state, owner=owner)  # refused here even for a controller that draws nothing
         ctrl = make_controller(controller, random_state, **params)
     else:
+        if random_state is not None or step != 0.1 or alpha_step != 0.2:
+            raise ValueError("peg_in_hole: random_state, step and alpha_step are for a controller given by name; "
+                             "a Controller instance (%r) has its own" % (type(controller).__name__,))
         ctrl = make_controller(controller)
     if bbb.bimanual.size() == 0 and ctrl.name != "scripted":
         raise ValueError("peg_in_hole: the bimanual map is empty; train the BehaviorBasedBabbling first")
@@ -261,7 +274,12 @@ def pull_toward_body(bbb: BehaviorBasedBabbling, *, start: ArrayLike = (0.0, 1.6
 def evaluate_task(run_episode: Callable[[np.ndarray, np.ndarray], TaskResult],
                   pairs: Iterable[tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
     """Run ``run_episode(start, target) -> TaskResult`` on every pair; summary dict with the success rate."""
-    results = [run_episode(s, t) for s, t in pairs]
+    return summarize_results([run_episode(s, t) for s, t in pairs])
+
+
+def summarize_results(results: Sequence[TaskResult]) -> dict[str, Any]:
+    """The summary :func:`evaluate_task` returns, of episodes already run: ``n``, ``success_rate``,
+    ``mean_actions``, ``mean_position_error`` and every episode's ``results`` (their :meth:`TaskResult.to_dict`)."""
     ok = [r.success for r in results]
     return {"n": len(results), "success_rate": float(np.mean(ok)) if results else float("nan"),
             "mean_actions": float(np.mean([r.actions for r in results])) if results else float("nan"),

@@ -72,6 +72,22 @@ def _bbb(random_state):
     return _digest(xp)
 
 
+def _guided(random_state):
+    from types import SimpleNamespace
+
+    from explauto_bimanual.controllers import GuidedController
+    from explauto_bimanual.sensorimotor_models import BimanualMap
+
+    bimanual = BimanualMap(random_state=0)
+    for i in range(6):
+        bimanual.update(actuator_vel=[[0.05 * i, 0.0], [0.0, 0.05]], target_pos=[0.0, 1.2], target_vel=[0.01 * i, 0.0],
+                        alpha=0.0)
+    controller = GuidedController(n_random=4, random_state=random_state)
+    bbb = SimpleNamespace(bimanual=bimanual)  # the candidates read only the bimanual map
+    controller.start(bbb)
+    return controller.candidates(bbb, np.array([0.0, 1.2, 0.0]), np.array([0.1, 0.0]))
+
+
 @pytest.fixture(autouse=True)
 def _keep_numpys_global_state():
     state = np.random.get_state()
@@ -80,7 +96,7 @@ def _keep_numpys_global_state():
 
 
 FACTORIES = {"context_nn": _nn, "context_progress": _progress, "reachability": _reach, "torso_env": _torso_env,
-             "pusher_env": _pusher_env, "cgb": _cgb, "ebl": _ebl, "bbb": _bbb}
+             "pusher_env": _pusher_env, "cgb": _cgb, "ebl": _ebl, "bbb": _bbb, "guided_controller": _guided}
 
 
 @pytest.mark.parametrize("name", sorted(FACTORIES))

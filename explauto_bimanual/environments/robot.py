@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -129,6 +130,18 @@ class Robot:
     def remove_listener(self, listener: Callable[[Trajectory], Any]) -> None:
         self._sync()
         self._listeners.remove(listener)
+
+    @contextlib.contextmanager
+    def listeners_paused(self) -> Iterator[None]:
+        """Within the block, no listener receives sensing (e.g. a look-ahead simulated and undone by
+        :meth:`restore`); what was sensed before it is handed to them first."""
+        self._sync()
+        listeners, self._listeners = self._listeners, []
+        try:
+            yield
+        finally:
+            self._sync()
+            self._listeners = listeners
 
     @property
     def last_trajectory(self) -> Trajectory | None:

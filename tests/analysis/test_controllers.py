@@ -33,8 +33,8 @@ def test_each_controller_reaches_near_targets_and_changes_no_map(trained_bbb, na
 @pytest.mark.parametrize("name", ["guided", "oracle"])
 def test_same_seed_same_episode(trained_bbb, name):
     start, target = np.array([0.15, 1.05, 0.0]), np.array([-0.05, 1.3, 0.0])
-    runs = [tasks.peg_in_hole(trained_bbb, start, target, controller=name, max_actions=4, random_state=seed)
-            for seed in (5, 5, 6)]
+    runs = [tasks.peg_in_hole(trained_bbb, start, target, controller=name, max_actions=4, random_state=5)
+            for _ in range(2)]
     assert np.array_equal(runs[0].path, runs[1].path)
     # the seed matters: its random candidates differ (the chosen moves may still coincide)
     a = C.make_controller(name, random_state=5)
@@ -53,10 +53,12 @@ def test_the_paper_controller_is_the_default(trained_bbb):
     assert np.array_equal(default.path, paper.path)
 
 
-def test_record_keeps_every_command_of_the_episode(trained_bbb):
+@pytest.mark.parametrize("name", ["guided", "oracle"])
+def test_record_keeps_every_command_of_the_episode(trained_bbb, name):
+    """Every command the episode executed, the reflex's included; not the oracle's simulated look-ahead."""
     start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
-    res = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, record=True, random_state=0)
-    plain = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, random_state=0)
+    res = tasks.peg_in_hole(trained_bbb, start, target, controller=name, max_actions=3, record=True, random_state=0)
+    plain = tasks.peg_in_hole(trained_bbb, start, target, controller=name, max_actions=3, random_state=0)
     assert np.array_equal(res.path, plain.path)  # recording does not change the episode
     steps = res.trajectory.steps
     assert np.all(np.diff(steps) == 1), "the recorded steps have gaps"  # the reflex's commands included
@@ -83,7 +85,20 @@ def test_an_empty_map_is_refused(trained_bbb):
         C.BimanualForwardModel(BimanualMap())
 
 
-def test_bad_parameters_are_named():
+def test_bad_parameters_are_named(trained_bbb):
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.2, 0.0])
+    with pytest.raises(ValueError, match="controller given by name"):
+        tasks.peg_in_hole(trained_bbb, start, target, controller=C.GuidedController(), random_state=1)
+    with pytest.raises(TypeError, match="'random_state'"):
+        tasks.peg_in_hole(trained_bbb, start, target, controller="paper", random_state="seven")
+    with pytest.raises(ValueError, match="'ds_left'"):
+        C.move_hands(trained_bbb, [0.1, 0.0, 0.0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="'gain'"):
+        C.move_hands(trained_bbb, [0.1, 0.0], [0.0, 0.0], gain=-1.0)
+    with pytest.raises(ValueError, match="'hands'"):
+        C.BimanualForwardModel(trained_bbb.bimanual).predict(np.zeros((2, 3)), [0.0, 1.2])
+    with pytest.raises(ValueError, match="'along' and 'n_random'"):
+        C.GuidedController(along=(), n_random=0)
     with pytest.raises(ValueError, match="'controller'"):
         C.make_controller("greedy")
     with pytest.raises(ValueError, match="'n_neighbors'"):

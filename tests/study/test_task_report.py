@@ -1,0 +1,41 @@
+"""The report's task table: every controller where the metrics have it, older metrics without them still read."""
+
+from types import SimpleNamespace
+
+from explauto_bimanual.reporting import _limits, _tasks_section
+
+
+def _episode(success):
+    return {"success": success, "actions": 3, "position_error": 0.05 if success else 0.5, "angle_error": 0.0}
+
+
+def _peg(with_controllers):
+    peg = {"bimanual": {"success_rate": 0.5, "n": 2}, "single_arm": {"success_rate": 0.0, "n": 2}, "d": 0.2}
+    if with_controllers:
+        peg["guided"] = {"success_rate": 0.5, "n": 4,
+                         "results": [_episode(s) for s in (True, False, False, True)]}
+        peg["scripted"] = {"success_rate": 0.25, "n": 4}
+        peg["oracle"] = {"success_rate": 0.67, "n": 3, "results": [_episode(s) for s in (False, True, False)]}
+    return peg
+
+
+def test_guided_is_compared_with_the_oracle_target_by_target():
+    # targets 1-3 (the oracle's): guided solved, failed, failed; the oracle failed, solved, failed
+    assert _limits(_peg(True)) == ("of 3 targets: 1 solved by the look-ahead only (the learned prediction failed), "
+                                   "1 by neither (the reflex, the hand moves or the one-step horizon), 1 by guided "
+                                   "only")
+    assert _limits(_peg(False)) == "-"
+
+
+def test_the_table_reads_old_and_new_metrics():
+    study = SimpleNamespace(objects=("box", "circle"))
+    tasks = {"box": {"peg_in_hole": _peg(True), "pull_toward": {"bimanual": _episode(True), "single_arm": None,
+                                                                  "guided": _episode(False)}},
+             "circle": {"peg_in_hole": _peg(False), "pull_toward": {"bimanual": _episode(False),
+                                                                     "single_arm": _episode(False)}}}
+    authors = {"box": dict(_peg(True), d=0.4)}
+    text = "\n".join(_tasks_section(study, tasks, authors))
+    assert ("| box | d = 0.4 (authors') | 0.50 of 2 | 0.00 of 2 | 0.50 of 4 | 0.25 of 4 | 0.67 of 3 | of 3 targets"
+            in text)
+    assert "| circle | d = 0.2 (ours) | 0.50 of 2 | 0.00 of 2 | - | - | - | - |" in text
+    assert "| box | success | - | error 0.50 |" in text and "| circle | error 0.50 | error 0.50 | - |" in text
