@@ -1,0 +1,290 @@
+"""The learned task controllers as Gymnasium policies: a grasp phase and an act phase, from observations only.
+
+:class:`LearnedPolicy` plays :class:`~.envs.PegInHoleEnv` and :class:`~.envs.PullTowardBodyEnv` with the maps
+of a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling` (``bbb``)::
+
+    policy = LearnedPolicy(env, bbb, controller="guided", random_state=0)
+    obs, info = env.reset(seed=0)
+    policy.reset()
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        if terminated or truncated:
+            break
+
+It reads only the observation and the bbb's learned parts (its reachers g^abs, bimanual map, delta motor
+maps and the grasp reflex's parameters); it never reads or commands the bbb's robot (the environment has
+its own) and never changes a map: queries run in ``'exploit'`` mode (no exploration noise, no draw from a
+map's generator), the maps' modes are put back after each query.
+
+How it differs from :func:`explauto_bimanual.tasks.peg_in_hole` (the controllers' own episodes):
+
+* **Time.** One action of the environment is one motor command of 25 world steps; the reflex of
+  :class:`~explauto_bimanual.experiments.GraspReflex` updates its targets every ``control_period`` (2)
+  world steps. Here the reflex's target rule is applied once per environment step and tracked for its
+  25 steps (:class:`~.policies.JointTracking`), so the grasp is a coarser loop than the reflex's.
+* **Budgets.** The reflex's frame budgets become step budgets: ``initial_grasp_steps`` (20 steps, 500
+  world steps; the task's initial grasp is 240 frames, 480 steps) and ``grasp_steps`` before each action
+  (5 steps, 125 world steps; the controllers' 60 frames, 120 steps). The environment's ``TimeLimit``
+  counts every step, grasp and act alike, where ``tasks.peg_in_hole`` counts actions (40).
+* **Execution.** ``execution='position'``: each arm is driven to ``reacher.inverse(hand + gain * Δs)`` for
+  ``act_steps`` steps (2, 50 world steps; :func:`~explauto_bimanual.controllers.move_hands` tracks 36) on
+  either action type. ``execution='delta'`` (delta action type only): the bbb's delta motor maps turn the
+  hand moves into one Δm command, computed from the observation's joints and hands (what
+  ``bbb._delta_command`` computes from the bbb's robot), executed as one step.
+* **Start.** The environment starts the robot at rest with the object placed, as the task does; the
+  object may still move during the first steps (the contact solver settles it) before the grasp.
+
+Controllers:
+
+* ``'guided'``: :meth:`~explauto_bimanual.controllers.GuidedController.choose` on the observed object pose
+  (its forward model of the bimanual map, its candidates drawn from the policy's generator); its
+  ``regrasp`` option (``'always'`` or ``'when_lost'``) sets when the grasp phase runs.
+* ``'paper'``: the bimanual map's 1-NN inverse for the wanted motion (the error clipped to ``step``, the
+  angle to ``alpha_step`` where the rotation counts), a grasp phase before every action.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from explauto_bimanual._validation import RandomStateLike, check_choice, check_int, check_random_state, check_real
+from explauto_bimanual.controllers import GuidedController, wanted_motion
+
+from .envs import ObsType
+from .policies import JointTracking, _unwrapped
+
+__all__ = ["LEARNED_CONTROLLERS", "LearnedPolicy"]
+
+#: the controllers :class:`LearnedPolicy` plays
+LEARNED_CONTROLLERS = ("guided", "paper")
+
+
+class LearnedPolicy:
+    """A learned task controller of a trained bbb as a policy of an object-task environment (see the module).
+
+    Each action of the controller is a grasp phase then an act phase. **Grasp**: every step, each hand's
+    target is the grasp reflex's (:meth:`~explauto_bimanual.experiments.GraspReflex.targets`, applied to
+    the observed object centre, hands and haptics with the reflex's ``ini_far`` and ``backoff_haptic``),
+    turned into joint angles by the bbb's reachers and into the action by :class:`~.policies.JointTracking`;
+    it ends when both end-effector haptics reach the reflex's ``grasp_haptic`` (after at least
+    ``min_grasp_steps`` steps) or after its step budget. **Act**: the controller chooses the hand moves
+    (Δs_left, Δs_right) from the observed object pose and the target, executed by ``execution``.
+
+    Parameters
+    ----------
+    env : PegInHoleEnv or PullTowardBodyEnv, wrapped or not
+        Read once: its task, object, action type, arms and observation layout.
+    bbb : BehaviorBasedBabbling
+        Trained (a non-empty bimanual map) on the environment's object. Not changed.
+    controller : {'guided', 'paper'}, default='guided'
+    execution : {'position', 'delta'}, optional
+        How the hand moves are executed; default ``'position'`` for ``'guided'`` (its default) and, for
+        ``'paper'``, the bbb's ``hand_control`` (``'delta'`` by default: the paper's execution) on a
+        delta environment and ``'position'`` on an absolute one. ``'delta'`` needs ``action_type='delta'``.
+    hand_gain : float, optional
+        Position execution's target ``hand + hand_gain * Δs``; default 1 for ``'guided'``
+        (:func:`~explauto_bimanual.controllers.move_hands`) and 3 for ``'paper'`` (the bbb's own position
+        execution).
+    step : float, default=0.1
+        Wanted object displacement per action at most.
+    alpha_step : float, default=0.2
+        Wanted rotation per action at most (``'paper'``).
+    regrasp : {'always', 'when_lost'}, default='always'
+        Grasp before every action, or only when a hand's haptic is below ``contact_haptic`` (``'guided'``).
+    contact_haptic : float, default=0.2
+    initial_grasp_steps : int, default=20
+    grasp_steps : int, default=5
+    min_grasp_steps : int, default=1
+    act_steps : int, default=2
+        Steps of a position execution (a delta execution is one step).
+    gain : float, default=1.0
+        :class:`~.policies.JointTracking`'s gain.
+    guided_params : dict, optional
+        Further parameters of the :class:`~explauto_bimanual.controllers.GuidedController` (``n_random``,
+        ``along``, ``angle_weight``...).
+    random_state : None, int or numpy.random.Generator
+        The guided controller's candidates are drawn from it; ``reset(seed=...)`` reseeds it.
+    """
+
+    def __init__(self, env: Any, bbb: Any, controller: str = "guided", *, execution: str | None = None,
+                 hand_gain: float | None = None, step: float = 0.1, alpha_step: float = 0.2,
+                 regrasp: str = "always", contact_haptic: float = 0.2, initial_grasp_steps: int = 20,
+                 grasp_steps: int = 5, min_grasp_steps: int = 1, act_steps: int = 2, gain: float = 1.0,
+                 guided_params: dict[str, Any] | None = None, random_state: RandomStateLike = None) -> None:
+        from explauto_bimanual.experiments import BehaviorBasedBabbling
+
+        owner = "LearnedPolicy"
+        base = _unwrapped(env, owner)
+        if base.task not in ("peg_in_hole", "pull_toward_body"):
+            raise ValueError("The 'env' parameter of %s must be a PegInHole or PullTowardBody environment (an "
+                             "object task). Got %s instead." % (owner, type(base).__name__))
+        if not isinstance(bbb, BehaviorBasedBabbling):
+            raise TypeError("The 'bbb' parameter of %s must be a trained BehaviorBasedBabbling. Got %r instead."
+                            % (owner, bbb))
+        if bbb.obj != getattr(base, "obj", None):
+            raise ValueError("The 'bbb' parameter of %s must have learned on the environment's object %r. Got a "
+                             "BehaviorBasedBabbling of %r instead." % (owner, getattr(base, "obj", None), bbb.obj))
+        if bbb.bimanual.size() == 0:
+            raise ValueError("The 'bbb' parameter of %s must be trained (its bimanual map is empty): run it first, "
+                             "e.g. bbb.run(250)." % owner)
+        self.env = base
+        self.bbb = bbb
+        self.controller = check_choice(controller, "controller", LEARNED_CONTROLLERS, owner=owner)
+        default_execution = "position" if controller == "guided" else bbb.hand_control
+        if default_execution == "absolute" or base.action_type != "delta":
+            default_execution = "position"  # (a Δm command is a delta action: absolute actions track positions)
+        self.execution = check_choice(default_execution if execution is None else execution, "execution",
+                                      ("position", "delta"), owner=owner)
+        if self.execution == "delta" and base.action_type != "delta":
+            raise ValueError("The 'execution' parameter of %s is 'delta' (one Δm command per action), which needs "
+                             "an environment with action_type='delta'. Got action_type=%r." % (owner, base.action_type))
+        self.hand_gain = (1.0 if controller == "guided" else 3.0) if hand_gain is None else check_real(
+            hand_gain, "hand_gain", low=0.0, low_inclusive=False, owner=owner)
+        self.step = check_real(step, "step", low=0.0, low_inclusive=False, owner=owner)
+        self.alpha_step = check_real(alpha_step, "alpha_step", low=0.0, owner=owner)
+        self.regrasp = check_choice(regrasp, "regrasp", ("always", "when_lost"), owner=owner)
+        self.contact_haptic = check_real(contact_haptic, "contact_haptic", low=0.0, high=1.0, owner=owner)
+        self.initial_grasp_steps = check_int(initial_grasp_steps, "initial_grasp_steps", low=0, high=10**5,
+                                             owner=owner)
+        self.grasp_steps = check_int(grasp_steps, "grasp_steps", low=0, high=10**5, owner=owner)
+        self.min_grasp_steps = check_int(min_grasp_steps, "min_grasp_steps", low=0, high=10**5, owner=owner)
+        self.act_steps = check_int(act_steps, "act_steps", low=1, high=10**5, owner=owner)
+        self.gain = check_real(gain, "gain", low=0.0, low_inclusive=False, high=10.0, owner=owner)
+        if guided_params is not None and not isinstance(guided_params, dict):
+            raise TypeError("The 'guided_params' parameter of %s must be a dict or None. Got %r instead."
+                            % (owner, guided_params))
+        self.rng = check_random_state(random_state, owner=owner)
+        self._guided: GuidedController | None = None
+        if self.controller == "guided":
+            self._guided = GuidedController(step=self.step, random_state=self.rng, **(guided_params or {}))
+            self._guided.start(bbb)  # its forward model: built from a copy of the bimanual map's tuples
+        reflex = bbb.reflex
+        self._ini_far, self._backoff, self._grasp_haptic = reflex.ini_far, reflex.backoff_haptic, reflex.grasp_haptic
+        robot = base.robot
+        self._hands = [sl.start for sl in robot.arm_sip_slices]
+        self._arm_slices = list(robot.world.arm_slices)
+        self._tracking = JointTracking(base, self.gain)
+        self._dm_limit = robot.control.dm_limit
+        self._rotation_visible = bool(getattr(base, "rotation_visible", False))
+        self.reset()
+
+    # ------------------------------------------------------------------ the episode's state
+    def reset(self, seed: int | None = None) -> None:
+        """Start an episode (an initial grasp next); ``seed`` reseeds the policy's generator."""
+        if seed is not None:
+            fresh = check_random_state(seed, "seed", owner="LearnedPolicy.reset")
+            self.rng.bit_generator.state = fresh.bit_generator.state
+        self._phase = "grasp"
+        self._left = self.initial_grasp_steps
+        self._done = 0  # steps of the current phase so far
+        self._wanted: np.ndarray | None = None  # the act phase's joint targets (position execution)
+
+    def __call__(self, observation: ObsType) -> np.ndarray:
+        obs = self.env.observation_dict(observation)
+        if self._phase == "grasp":
+            grasped = self._grasped(obs)
+            if (self._done >= self.min_grasp_steps and grasped) or self._done >= self._left:
+                self._start_act(obs)
+            else:
+                self._done += 1
+                return self._tracking(self.grasp_targets(obs), obs["joints"])
+        return self._act_step(obs)
+
+    # ------------------------------------------------------------------ grasp
+    def grasp_targets(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The grasp reflex's joint targets (6,) for an observation (:meth:`GraspReflex.targets`'s rule)."""
+        c = obs["object_pose"][:2]
+        q = obs["joints"].copy()
+        for k, (ee, sign) in enumerate(zip(self._hands, (-1.0, 1.0))):
+            p, h = obs["positions"][ee], float(obs["haptics"][ee])
+            g = c + np.array([sign * self._ini_far, 0.0])
+            d = min(float(np.linalg.norm(p - g)), 2.0) / 1.9
+            ini = self._ini_far
+            if h > self._backoff:
+                ini *= 2.5  # strong contact: back off
+            if d < 0.1 and h < 0.05:
+                ini -= 2 * d  # close but not touching: squeeze
+            q[self._arm_slices[k]] = self.bbb.reachers[k].inverse(np.array([c[0] + sign * (ini + d), c[1]]))
+        return q
+
+    def _grasped(self, obs: dict[str, np.ndarray]) -> bool:
+        h = obs["haptics"]
+        return bool(min(h[self._hands[0]], h[self._hands[1]]) >= self._grasp_haptic)
+
+    def _next_grasp(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """After an act phase: a grasp phase, unless ``regrasp='when_lost'`` and both hands still touch."""
+        h = obs["haptics"]
+        if self.regrasp == "when_lost" and min(h[self._hands[0]], h[self._hands[1]]) >= self.contact_haptic:
+            self._start_act(obs)
+            return self._act_step(obs)
+        self._phase, self._left, self._done = "grasp", self.grasp_steps, 0
+        return self(obs)
+
+    # ------------------------------------------------------------------ act
+    def choose(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The controller's hand moves (4,): (Δs_left, Δs_right) at the observed object pose."""
+        pose, target = obs["object_pose"], obs["target"]
+        with _exploit(self.bbb.bimanual):
+            if self._guided is not None:
+                return self._guided.choose(self.bbb, pose, target, self._rotation_visible)
+            goal, alpha = wanted_motion(pose, target, self.step, self.alpha_step, self._rotation_visible)
+            _, hands = self.bbb.bimanual.inverse(target_pos=pose[:2], target_vel=goal, alpha=alpha)
+        return np.asarray(hands, dtype=float).reshape(4)
+
+    def _start_act(self, obs: dict[str, np.ndarray]) -> None:
+        moves = self.choose(obs)
+        self._phase, self._done = "act", 0
+        if self.execution == "delta":
+            self._wanted = self.delta_command(obs, moves[:2], moves[2:])
+            return
+        q = obs["joints"].copy()
+        for k, ee in enumerate(self._hands):
+            goal = obs["positions"][ee] + self.hand_gain * moves[2 * k:2 * k + 2]
+            q[self._arm_slices[k]] = self.bbb.reachers[k].inverse(goal)
+        self._wanted = q
+
+    def _act_step(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        budget = 1 if self.execution == "delta" else self.act_steps
+        if self._done >= budget:
+            return self._next_grasp(obs)
+        self._done += 1
+        assert self._wanted is not None
+        if self.execution == "delta":
+            return np.clip(self._wanted / self._dm_limit, -1.0, 1.0).astype(np.float32)
+        return self._tracking(self._wanted, obs["joints"])
+
+    def delta_command(self, obs: dict[str, np.ndarray], ds_left: np.ndarray, ds_right: np.ndarray) -> np.ndarray:
+        """Δm (6,) of the bbb's delta motor maps for the hand moves, at the observed joints and hands."""
+        bbb = self.bbb
+        q = obs["joints"]
+        s_l, s_r = obs["positions"][self._hands[0]], obs["positions"][self._hands[1]]
+        if bbb.arm_mode == "individual":
+            dm = []
+            for k, (name, s, ds) in enumerate((("left", s_l, ds_left), ("right", s_r, ds_right))):
+                sm = bbb.delta_models[name]
+                sl = self._arm_slices[k]
+                n = sl.stop - sl.start
+                in_dims = list(range(n)) + list(range(2 * n, 2 * n + 4))
+                with _exploit(sm):
+                    dm.append(sm.infer(in_dims, list(range(n, 2 * n)), np.concatenate([q[sl], s, ds])))
+            return np.clip(np.concatenate(dm), -1.0, 1.0)
+        sm = bbb.delta_models["both"]
+        in_dims = list(range(6)) + list(range(12, 20))
+        with _exploit(sm):
+            out = sm.infer(in_dims, list(range(6, 12)), np.concatenate([q, s_l, s_r, ds_left, ds_right]))
+        return np.clip(out, -1.0, 1.0)
+
+
+@contextlib.contextmanager
+def _exploit(model: Any) -> Iterator[None]:
+    """A block with ``model.mode = 'exploit'`` (no exploration noise, no draw), its mode put back after."""
+    mode = model.mode
+    model.mode = "exploit"
+    try:
+        yield
+    finally:
+        model.mode = mode
