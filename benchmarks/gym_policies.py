@@ -1,12 +1,19 @@
 """Success rate, mean return and mean episode length of policies on the Gymnasium environments, on the same seeds.
 
     python -m benchmarks.gym_policies [--seeds 20] [--policy scripted] [--action-type delta --action-type absolute]
+                                      [--bbb-iterations 250]
 
 Every policy plays one episode per seed (seeds 0 .. n-1, so every policy meets the same tasks) on every
 id and object, through ``gymnasium.make`` (its ``TimeLimit``: the registered budget). A policy is a
 factory ``make(env) -> policy`` in :data:`POLICIES`; a policy is called as ``policy(obs) -> action``
 and ``policy.reset()`` starts each episode (:class:`explauto_bimanual.gym.Policy`). The table is the
 numbers an RL agent has to beat; results go to ``benchmarks/results/gym_policies.json``.
+
+The learned policies (``guided``, ``paper``: :class:`explauto_bimanual.gym.learned.LearnedPolicy`) need a
+trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`: with ``--bbb-iterations N`` (N > 0)
+one is trained per object, once, ``BehaviorBasedBabbling(obj, pretrain_iterations=1200, random_state=0)``
+then ``run(N)`` (about 20-60 s each for N = 250: a small bbb, far from the study's); they play the object
+tasks only (not Reach). Without it (the default) they are skipped.
 """
 
 from __future__ import annotations
@@ -23,11 +30,34 @@ import numpy as np
 
 import explauto_bimanual.gym  # noqa: F401  (registers the ids)
 from explauto_bimanual.gym import Policy, ScriptedPolicy
+from explauto_bimanual.gym.learned import LearnedPolicy
+
+#: the babbling iterations of the learned policies' bbb (``--bbb-iterations``; 0: no learned policies)
+BBB_ITERATIONS = 0
+_BBBS: dict[str, Any] = {}
+
+
+def trained_bbb(obj: str) -> Any:
+    """The small bbb of ``obj`` the learned policies use, trained at its first use (see the module)."""
+    if BBB_ITERATIONS <= 0:
+        raise ValueError("the learned policies need --bbb-iterations N with N > 0 (the bbb's training)")
+    if obj not in _BBBS:
+        from explauto_bimanual.experiments import BehaviorBasedBabbling
+
+        bbb = BehaviorBasedBabbling(obj, pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
+        bbb.run(BBB_ITERATIONS)
+        _BBBS[obj] = bbb
+    return _BBBS[obj]
+
 
 #: name -> factory(env) -> policy
 POLICIES: dict[str, Callable[[Any], Policy]] = {
     "scripted": lambda env: ScriptedPolicy(env),
+    "guided": lambda env: LearnedPolicy(env, trained_bbb(env.unwrapped.obj), "guided", random_state=0),
+    "paper": lambda env: LearnedPolicy(env, trained_bbb(env.unwrapped.obj), "paper", random_state=0),
 }
+#: the policies that need a trained bbb, and play the object tasks only
+LEARNED = ("guided", "paper")
 
 #: every id and object with its defaults; peg-in-hole with the authors' placement too, and the pull from
 #: starts moved by up to 0.3 (by default it starts from one pose: its seeds are one episode)
@@ -69,13 +99,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--policy", action="append", choices=sorted(POLICIES))
     parser.add_argument("--action-type", action="append", choices=["delta", "absolute"])
+    parser.add_argument("--bbb-iterations", type=int, default=0,
+                        help="train a small bbb per object with this many iterations for the learned policies")
     args = parser.parse_args(argv)
+    global BBB_ITERATIONS
+    BBB_ITERATIONS = args.bbb_iterations
+    if args.policy and BBB_ITERATIONS <= 0 and set(args.policy) & set(LEARNED):
+        parser.error("--policy %s needs --bbb-iterations N (N > 0)" % "/".join(sorted(set(args.policy) & set(LEARNED))))
+    names = args.policy or [n for n in sorted(POLICIES) if BBB_ITERATIONS > 0 or n not in LEARNED]
     rows = []
     print("%-10s %-20s %-9s %-18s %-9s %8s %12s %8s" % ("policy", "id", "object", "option", "actions", "success",
                                                        "mean return", "length"))
-    for name in args.policy or sorted(POLICIES):
+    for name in names:
         for action_type in args.action_type or ["delta"]:
             for env_id, kwargs in CONFIGS:
+                if name in LEARNED and env_id == "explauto_bimanual/Reach-v0":
+                    continue
                 row = evaluate(name, env_id, dict(kwargs, action_type=action_type), range(args.seeds))
                 rows.append(row)
                 option = ", ".join("%s=%s" % kv for kv in kwargs.items() if kv[0] != "obj") or "-"

@@ -98,11 +98,17 @@ class LearnedPolicy:
     contact_haptic : float, default=0.2
     initial_grasp_steps : int, default=20
     grasp_steps : int, default=5
-    min_grasp_steps : int, default=1
+    min_grasp_steps : int, default=0
+        Grasp steps before the haptics may end a grasp phase (0: a phase starting with both hands in contact
+        acts at once; the reflex's ``min_frames`` would make it a step of the reflex's rule, whose back-off
+        above ``backoff_haptic`` then lasts a whole 25-step command and loses the grasp).
     act_steps : int, default=2
         Steps of a position execution (a delta execution is one step).
-    gain : float, default=1.0
-        :class:`~.policies.JointTracking`'s gain.
+    gain : float, default=0.5
+        :class:`~.policies.JointTracking`'s gain, in both phases. Below 1 because one command covering the
+        whole joint error overshoots with delta actions (the joints coast while braking) and makes the
+        reflex's back-off a leap away from the object: with gain 1 on the delta action type, the guided
+        controller solved 1 of 4 peg-in-hole box episodes (seeds 3-6) where 0.5 solved 4.
     guided_params : dict, optional
         Further parameters of the :class:`~explauto_bimanual.controllers.GuidedController` (``n_random``,
         ``along``, ``angle_weight``...).
@@ -113,7 +119,7 @@ class LearnedPolicy:
     def __init__(self, env: Any, bbb: Any, controller: str = "guided", *, execution: str | None = None,
                  hand_gain: float | None = None, step: float = 0.1, alpha_step: float = 0.2,
                  regrasp: str = "always", contact_haptic: float = 0.2, initial_grasp_steps: int = 20,
-                 grasp_steps: int = 5, min_grasp_steps: int = 1, act_steps: int = 2, gain: float = 1.0,
+                 grasp_steps: int = 5, min_grasp_steps: int = 0, act_steps: int = 2, gain: float = 0.5,
                  guided_params: dict[str, Any] | None = None, random_state: RandomStateLike = None) -> None:
         from explauto_bimanual.experiments import BehaviorBasedBabbling
 

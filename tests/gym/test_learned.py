@@ -37,7 +37,7 @@ def play(env, policy, seed):
 
 
 def map_state(bbb):
-    """Every learned map's tuples and mode, and the generators of the bimanual map's model."""
+    """Every learned map's tuples, modes, the bimanual map's size and the maps' generators' states."""
     maps = [bbb.bimanual] + list(bbb.delta_models.values())
     models = [getattr(m, "model", m) for m in maps]
     data = [np.array(m.store.data, copy=True) for m in models]
@@ -48,6 +48,8 @@ def map_state(bbb):
     (PEG, {"obj": "box", "target_range": 0.1, "action_type": "absolute"}, 0),
     (PEG, {"obj": "box", "action_type": "absolute"}, 0),
     (PULL, {"obj": "box", "action_type": "absolute"}, 0),
+    (PEG, {"obj": "box"}, 3),
+    (PULL, {"obj": "box", "observation_type": "dict"}, 0),
 ])
 def test_guided_plays_to_success(bbb, env_id, kwargs, seed):
     env = gymnasium.make(env_id, **kwargs)
@@ -59,6 +61,7 @@ def test_guided_plays_to_success(bbb, env_id, kwargs, seed):
 
 def test_same_seed_same_actions_and_maps_unchanged(bbb):
     before = map_state(bbb)
+    robot_before = (bbb.robot.joint_angles().copy(), bbb.robot.object_pose().copy())
     env = gymnasium.make(PEG, obj="box", target_range=0.1, action_type="absolute")
     runs = [play(env, LearnedPolicy(env, bbb, "guided", random_state=3), 1)[2] for _ in range(2)]
     assert runs[0].shape == runs[1].shape and np.array_equal(runs[0], runs[1])
@@ -79,6 +82,9 @@ def test_same_seed_same_actions_and_maps_unchanged(bbb):
     after = map_state(bbb)
     assert after[1:] == before[1:]
     assert all(np.array_equal(a, b) for a, b in zip(after[0], before[0]))
+    # the bbb's own robot is neither read for the actions nor moved: the environments have their own
+    assert np.array_equal(bbb.robot.joint_angles(), robot_before[0])
+    assert np.array_equal(bbb.robot.object_pose(), robot_before[1])
 
 
 def test_grasp_targets_are_the_reflex_rule(bbb):
