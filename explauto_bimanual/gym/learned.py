@@ -94,7 +94,8 @@ class LearnedPolicy:
     alpha_step : float, default=0.2
         Wanted rotation per action at most (``'paper'``).
     regrasp : {'always', 'when_lost'}, default='always'
-        Grasp before every action, or only when a hand's haptic is below ``contact_haptic`` (``'guided'``).
+        Grasp before every action (the paper's loop), or only when a hand's haptic is below
+        ``contact_haptic`` (the guided controller's option); for either controller.
     contact_haptic : float, default=0.2
     initial_grasp_steps : int, default=20
     grasp_steps : int, default=5
@@ -163,6 +164,10 @@ class LearnedPolicy:
         if guided_params is not None and not isinstance(guided_params, dict):
             raise TypeError("The 'guided_params' parameter of %s must be a dict or None. Got %r instead."
                             % (owner, guided_params))
+        taken = sorted({"step", "random_state"} & set(guided_params or {}))
+        if taken:
+            raise ValueError("The 'guided_params' parameter of %s must not hold %s: they are LearnedPolicy's own "
+                             "parameters. Got %r." % (owner, taken, guided_params))
         self.rng = check_random_state(random_state, owner=owner)
         self._guided: GuidedController | None = None
         if self.controller == "guided":

@@ -114,6 +114,10 @@ def test_bad_input(bbb):
         LearnedPolicy(env, bbb, "oracle")
     with pytest.raises(ValueError, match="'execution'.*action_type='delta'"):
         LearnedPolicy(gymnasium.make(PEG, obj="box", action_type="absolute"), bbb, "paper", execution="delta")
+    with pytest.raises(ValueError, match="'guided_params'.*'step'"):
+        LearnedPolicy(env, bbb, guided_params={"step": 0.2})
+    with pytest.raises(ValueError, match="'n_random'"):
+        LearnedPolicy(env, bbb, guided_params={"n_random": -1})
     with pytest.raises(ValueError, match="'grasp_steps'"):
         LearnedPolicy(env, bbb, grasp_steps=-1)
     untrained = BehaviorBasedBabbling("box", pretrain_iterations=50, random_state=0, eval_every=0, progress=False)
