@@ -41,15 +41,18 @@ __all__ = ["OBJECTS", "SCALES", "STAGES", "Study", "StudyDirectoryError", "code_
 SCALES: dict[str, dict[str, Any]] = {
     "tiny": dict(cgb=40, cgb_arm=120, agb=30, ebl={"box": 60, "circle": 30, "triangle": 30}, pusher=50,
                  bbb={"box": 24, "circle": 12, "triangle": 12}, task_targets=2, task_actions=8, oracle_targets=1,
+                 task_controllers=("guided", "scripted", "oracle"),
                  transfer_cgb=40, transfer_ebl=30, eval_every=10, n_tests=5, ebl_tests=60, probes=8,
                  reacher_samples=2000, checkpoint_every=20),
     "quick": dict(cgb=500, cgb_arm=1200, agb=300, ebl={"box": 500, "circle": 250, "triangle": 250}, pusher=300,
                   bbb={"box": 250, "circle": 250, "triangle": 250}, task_targets=20, task_actions=40,
-                  oracle_targets=5, transfer_cgb=400, transfer_ebl=200, eval_every=25, n_tests=20, ebl_tests=300,
+                  oracle_targets=5, task_controllers=("guided",), transfer_cgb=400, transfer_ebl=200, eval_every=25,
+                  n_tests=20, ebl_tests=300,
                   probes=20, reacher_samples=6000, checkpoint_every=100),
     "paper": dict(cgb=2500, cgb_arm=2500, agb=2500, ebl={"box": 6500, "circle": 1500, "triangle": 1500},
                   pusher=1000, bbb={"box": 5700, "circle": 1500, "triangle": 1500}, task_targets=50,
-                  task_actions=40, oracle_targets=10, transfer_cgb=2500, transfer_ebl=1000, eval_every=5, n_tests=5,
+                  task_actions=40, oracle_targets=10, task_controllers=("guided", "scripted", "oracle"),
+                  transfer_cgb=2500, transfer_ebl=1000, eval_every=5, n_tests=5,
                   ebl_tests=500, probes=20, reacher_samples=6000, checkpoint_every=250),
 }
 

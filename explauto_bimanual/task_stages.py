@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import os
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -60,7 +61,7 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     rng = np.random.default_rng(study.seed)
     pairs = [T.random_targets(c["task_targets"], rng) for _ in study.objects][study.objects.index(obj)]
     bbb, maps = _task_models(study, obj)
-    peg = _peg_in_hole(bbb, maps, pairs, budget, [study.seed, 5], c["oracle_targets"])
+    peg = _peg_in_hole(bbb, maps, pairs, budget, [study.seed, 5], c["oracle_targets"], c["task_controllers"])
     first = obj == study.objects[0]
     # the first object's pull is recorded for Fig. 8 (recording does not change an episode)
     pull_bi = T.pull_toward_body(bbb, max_actions=c["task_actions"], record=first)
@@ -102,17 +103,18 @@ CONTROLLER_LABELS = (("bimanual", "paper's greedy"), ("single_arm", "single arm"
 
 
 def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[Any], budget: int,
-                 seed: list[int], oracle_targets: int) -> dict[str, dict[str, Any]]:
-    """Peg-in-hole on ``pairs`` by every controller: ``'bimanual'`` (the paper's greedy one), ``'single_arm'``
-    and :data:`TASK_CONTROLLERS`; the oracle on the first ``oracle_targets`` pairs only (it simulates every
-    candidate). The summaries keep each episode's result; target ``i`` of a seeded controller draws from
-    ``default_rng(seed + [i])``."""
+                 seed: list[int], oracle_targets: int, controllers: Sequence[str] = TASK_CONTROLLERS
+                 ) -> dict[str, dict[str, Any]]:
+    """Peg-in-hole on ``pairs`` by ``'bimanual'`` (the paper's greedy controller), ``'single_arm'`` and
+    ``controllers`` (of :data:`TASK_CONTROLLERS`; the scale's ``task_controllers``); the oracle on the first
+    ``oracle_targets`` pairs only (it simulates every candidate). The summaries keep each episode's result;
+    target ``i`` of a seeded controller draws from ``default_rng(seed + [i])``."""
     from explauto_bimanual import tasks as T
 
     out = {"bimanual": T.evaluate_task(functools.partial(T.peg_in_hole, bbb, max_actions=budget), pairs),
            "single_arm": T.evaluate_task(functools.partial(T.single_arm_push, bbb, maps, max_actions=budget),
                                          pairs) if maps else {"success_rate": float("nan"), "n": 0}}
-    for name in TASK_CONTROLLERS:
+    for name in controllers:
         subset = pairs[:oracle_targets] if name == "oracle" else pairs
         out[name] = T.summarize_results(seeded_episodes(bbb, name, budget, seed, subset))
     return out
@@ -135,5 +137,6 @@ def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:
     c = study.cfg
     rng = np.random.default_rng([study.seed, 4])  # the objects' targets are consecutive draws of this generator
     pairs = [T.random_targets(c["task_targets"], rng, d=0.4) for _ in study.objects][study.objects.index(obj)]
-    peg = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"], [study.seed, 7], c["oracle_targets"])
+    peg = _peg_in_hole(*_task_models(study, obj), pairs, c["task_actions"], [study.seed, 7], c["oracle_targets"],
+                       c["task_controllers"])
     return {obj: dict(_summaries(peg), d=0.4)}
