@@ -141,6 +141,7 @@ class LiveViewer:
                 pg.display.init()
                 self._screen = pg.display.set_mode(self.size)
             except pg.error as exc:
+                pg.display.quit()  # not left initialized with whatever driver SDL chose: a later viewer starts afresh
                 raise ViewerUnavailableError("LiveViewer could not open a window (%s); without a display use "
                                              "headless=True (or the CLI's --headless)." % exc) from None
             driver = pg.display.get_driver()

@@ -112,4 +112,5 @@ def test_no_display_is_a_clear_error(monkeypatch):
     with pytest.raises(ViewerUnavailableError, match="headless=True"):
         LiveViewer(robot)
     assert robot._listeners == []
+    assert not pygame.display.get_init()  # a failed viewer leaves the display as it found it
     assert main(["view", "--commands", "1"]) == 2  # the CLI prints the message, status 2
