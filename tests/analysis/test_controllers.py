@@ -6,6 +6,9 @@ import pytest
 from explauto_bimanual import controllers as C
 from explauto_bimanual import tasks
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 #: Near targets (displacements of at most 3 x 0.05). On the 250-tuple run of ``trained_bbb`` the guided,
 #: scripted and oracle controllers solved 10 of 10 such targets within 20 actions, the paper's 5 of 10.
 NEAR = tasks.random_targets(3, np.random.default_rng(0), d=0.05)

@@ -6,6 +6,9 @@ import pytest
 from explauto_bimanual import tasks
 from explauto_bimanual.experiments import EventBasedLearning
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 #: Peg-in-hole success floor on near targets (box, seed 0, 20 targets with displacements of at most
 #: 3 x 0.05: 8/20 measured). At the authors' d = 0.2 the greedy controller solves 0-3 of 10 at this scale.
 FLOOR = 0.2

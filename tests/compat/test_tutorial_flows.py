@@ -99,6 +99,7 @@ def test_delta_configuration_with_explauto_context_mode_is_refused(target):
 
 
 # ---------------------------------------------------------------- running_experiment_pool
+@pytest.mark.slow
 def test_experiment_pool_learning_curves_over_every_runnable_configuration():
     pool = ExperimentPool.from_settings_product(environments=RUNNABLE, babblings=["goal", "motor"],
                                                 interest_models=[("random", "default")],

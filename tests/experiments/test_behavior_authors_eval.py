@@ -17,6 +17,9 @@ from explauto_bimanual.experiments.behavior_based import (
 from ._state import assert_same_models, model_arrays
 from .test_checkpoints import assert_same_run, run_and_kill
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 #: A small run: delta maps from a short pretraining, episodes of 5 actions (so several resets), no evaluation of ours.
 FAST = dict(obj="box", random_state=0, eval_every=0, pretrain_iterations=80, reacher_samples=2000,
             trials_per_episode=5)

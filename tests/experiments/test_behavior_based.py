@@ -32,6 +32,7 @@ def test_reacher_inverse_is_accurate(reachers):
     assert np.linalg.norm(robot.forward_kinematics(q)[0] - [-0.8, 1.2]) < 0.08
 
 
+@pytest.mark.slow
 def test_behavior_based_babbling_learns_the_bimanual_map():
     """Over three seeds (one seed's curve is an anecdote: a trajectory can lose its grasp for a while)."""
     first, last, first_angle, last_angle = [], [], [], []

@@ -22,6 +22,9 @@ from explauto_bimanual.experiments import (
 
 from ._state import assert_same_models
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 CASES = {

@@ -11,6 +11,9 @@ from explauto_bimanual.experiments import BehaviorBasedBabbling
 from explauto_bimanual.gym import Policy, ReachEnv
 from explauto_bimanual.gym.learned import LearnedPolicy
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 PEG = "explauto_bimanual/PegInHole-v0"
 PULL = "explauto_bimanual/PullTowardBody-v0"
 

@@ -235,6 +235,7 @@ def test_version():
     assert proc.returncode == 0 and proc.stdout.strip() == "explauto-bimanual %s" % __version__
 
 
+@pytest.mark.slow
 def test_user_errors_through_a_real_process(tmp_path):
     """The issue's cases, as a user meets them: exit status 2 and one line, no traceback."""
     (tmp_path / "file").write_text("x")
@@ -274,6 +275,7 @@ def _wait_for(path, proc):
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_ctrl_c_is_one_line_and_130_and_the_folder_resumes_also_after_kill_9(tmp_path):
     out = tmp_path / "run"
     args = ["study", "--scale", "tiny", "--out", str(out), "--objects", "box", "--no-progress"]
@@ -328,6 +330,7 @@ def test_an_interrupt_lost_in_a_callback_from_c_is_raised_again_in_the_main_thre
         signal.signal(signal.SIGINT, previous)
 
 
+@pytest.mark.slow
 def test_study_over_seeds(tmp_path, capsys):
     out = tmp_path / "seeds"
     assert main(["study", "--scale", "tiny", "--seeds", "2-3", "--objects", "box", "--n-jobs", "1", "--out",

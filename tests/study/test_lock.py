@@ -63,6 +63,7 @@ def _wait_for_holder(directory, proc):
     raise AssertionError("%s never held %s" % (proc.pid, directory))
 
 
+@pytest.mark.slow
 def test_the_lock_is_reentrant_in_a_process_and_exclusive_across_processes(tmp_path):
     d = tmp_path / "run"
     outer = FolderLock(d).acquire()
@@ -150,6 +151,7 @@ def test_without_fcntl_an_exclusive_lock_file_with_a_pid(tmp_path, monkeypatch):
         alive.wait()
 
 
+@pytest.mark.slow
 def test_two_studies_on_one_folder(tmp_path):
     """The second process fails at once (status 2, one line naming the first); the first completes."""
     out = tmp_path / "run"
@@ -179,6 +181,7 @@ def test_two_studies_on_one_folder(tmp_path):
     assert not list(out.rglob(".tmp-*"))
 
 
+@pytest.mark.slow
 def test_two_sweeps_on_one_folder(tmp_path):
     out = tmp_path / "sweep"
     args = ["sweep", "--configs", "delta_left", "--seeds", "0-1", "--n-iter", "300", "--n-jobs", "1", "--out", out,
@@ -203,6 +206,7 @@ def test_two_sweeps_on_one_folder(tmp_path):
     assert sorted(os.listdir(out / "runs")) == ["cgb-delta_left-seed0.json", "cgb-delta_left-seed1.json"]
 
 
+@pytest.mark.slow
 def test_an_experiment_holds_its_checkpoint_directory_while_running(tmp_path):
     from explauto_bimanual.experiments import ContextGoalBabbling
 

@@ -81,6 +81,7 @@ def test_fig5_toward_body_metrics_read_the_affordances_stage(tmp_path):
             assert multiseed.METRICS["peg_in_hole_d02.%s.%s.success" % (obj, controller)][2] == "ours"
 
 
+@pytest.mark.slow
 def test_seeds_run_and_resume_independently(tmp_path):
     run_seeds(tmp_path, "tiny", seeds=[0, 1], n_jobs=1, objects=("box",))
     first = json.loads((tmp_path / "summary.json").read_text())
@@ -149,6 +150,7 @@ def test_claims_are_judged_by_their_rules():
     assert len(nothing) == len(claims({"metrics": m})) and {c["verdict"] for c in nothing} == {"not measured"}
 
 
+@pytest.mark.slow
 def test_an_unreachable_cluster_leaves_the_seed_folders_alone(tmp_path):
     pytest.importorskip("distributed")
     from explauto_bimanual.sweep import SchedulerUnavailableError

@@ -13,6 +13,9 @@ from explauto_bimanual.cli import main
 from explauto_bimanual.stages import REACHING_EXAMPLES
 from explauto_bimanual.study import STAGES, Study, StudyDirectoryError
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 FIGURES = ["fig3_reachability.png", "fig4abc_reaching.png", "fig4_learning_curves.png",
            "fig5_affordance_gradients.png", "fig6_objects_vs_pusher.png", "fig7_bimanual.png", "fig8_peg_in_hole.png",
            "fig8_pull_toward.png", "fig_event_learning.png", "fig_task_success.png", "fig_transfer.png",
@@ -202,6 +205,7 @@ def state():
 before = state()
 import explauto_bimanual, explauto_bimanual.cli, explauto_bimanual.study, explauto_bimanual.sweep
 import explauto_bimanual.reporting, explauto_bimanual.experiments, explauto_bimanual.affordances
+
 assert state() == before, (before, state())
 """
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}

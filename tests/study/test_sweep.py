@@ -16,6 +16,9 @@ from explauto_bimanual.sweep import (
     run_sweep,
 )
 
+#: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
+pytestmark = pytest.mark.slow
+
 PARAMS = {"eval_every": 10, "n_tests": 3}
 
 
