@@ -182,6 +182,27 @@ plt.plot(*episode.target[:2], "k*", ms=12)
 plt.gca().set_aspect("equal")
 plt.title("object path (Fig. 8)")
 plt.show()''',
+        ("The paper's greedy controller above is one of several (`explauto_bimanual.controllers`). "
+         'The visually guided controller sees the object at every action, scores candidate hand moves with a k-NN '
+         'forward model of the learned bimanual map and moves the hands by position control; the scripted one uses '
+         'no map; the oracle looks one action ahead in the simulator (a baseline that uses the simulator, not the '
+         'maps). None of them changes the learned maps.'),
+        '''def success_rate(name, pairs):
+    episodes = [tasks.peg_in_hole(bbb, s, t, controller=name, max_actions=size(8, 40, 40), random_state=0)
+                for s, t in pairs]
+    return float(np.mean([e.success for e in episodes]))
+
+rates = {name: success_rate(name, pairs) for name in ("paper", "guided", "scripted")}
+rates["oracle"] = success_rate("oracle", pairs[: size(1, 5, 10)])  # it simulates every candidate: fewer targets
+print("peg-in-hole success rate by controller:", {k: round(v, 2) for k, v in rates.items()})
+guided = tasks.peg_in_hole(bbb, *pairs[0], controller="guided", max_actions=size(8, 40, 40), random_state=0)
+plt.plot(episode.path[:, 0], episode.path[:, 1], ".-", label="paper's greedy")
+plt.plot(guided.path[:, 0], guided.path[:, 1], ".-", label="guided")
+plt.plot(*pairs[0][1][:2], "k*", markersize=12, label="target")
+plt.axis("equal")
+plt.legend()
+plt.title("the object's path, first target")
+plt.show()''',
     ],
     "05_body_change.ipynb": [
         "# 5. A change of body: motor maps break, sensory maps hold (§2.1.3)\n\n"
