@@ -33,6 +33,7 @@ from explauto_bimanual._validation import (
     check_random_state,
     check_real,
 )
+from explauto_bimanual.controllers import make_controller, object_pose, wrap_angle
 
 if TYPE_CHECKING:
     from explauto_bimanual.controllers import Controller
@@ -63,10 +64,6 @@ class TaskResult:
                 "angle_error": self.angle_error, "start": self.start.tolist(), "target": self.target.tolist()}
 
 
-def _wrap(a: float) -> float:
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
 def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
                    centre: Sequence[float] = (0.0, 1.2)) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` (start, target) pose pairs by the authors' rule: displacement 3 r, r in [-d, d]^2, about ``centre``.
@@ -85,13 +82,6 @@ def random_targets(n: int, rng: np.random.Generator, d: float = 0.2,
     return out
 
 
-def _pose(robot: BimanualTorso) -> np.ndarray:
-    """The object's pose; the tasks' robots have an object (:func:`_rotation_visible` checks it first)."""
-    pose = robot.object_pose()
-    assert pose is not None
-    return pose
-
-
 def _rotation_visible(robot: BimanualTorso, owner: str) -> bool:
     """Whether the object's angle is seen (not a circle); a robot without an object is refused."""
     spec = robot.world.object_spec
@@ -101,9 +91,9 @@ def _rotation_visible(robot: BimanualTorso, owner: str) -> bool:
 
 
 def _errors(robot: BimanualTorso, target: np.ndarray, rotation_visible: bool) -> tuple[float, float]:
-    pose = _pose(robot)
+    pose = object_pose(robot)
     pos = float(np.linalg.norm(target[:2] - pose[:2]))
-    ang = float(abs(_wrap(target[2] - pose[2]))) if rotation_visible else 0.0
+    ang = float(abs(wrap_angle(target[2] - pose[2]))) if rotation_visible else 0.0
     return pos, ang
 
 
@@ -145,8 +135,6 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
     the whole episode's sensing (every command, the reflex's included) in the
     result's ``trajectory``; it does not change the episode.
     """
-    from explauto_bimanual.controllers import make_controller
-
     owner = "peg_in_hole"
     start = check_array(start, "start", shape=(3,), owner=owner)
     target = check_array(target, "target", shape=(3,), owner=owner)
@@ -217,7 +205,7 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
     speed = push_speed if push_speed is not None else (float(np.median(speeds)) if speeds else 0.2)
 
     def act() -> bool:
-        pose = _pose(robot)
+        pose = object_pose(robot)
         err = target[:2] - pose[:2]
         wanted = speed * err / max(float(np.linalg.norm(err)), 1e-9)
         options = motor_equivalence(maps, pose, wanted)

@@ -90,10 +90,11 @@ class GraspReflex:
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
 
-    def targets(self, obs: Any, ini_far: float) -> np.ndarray:
-        """Joint targets (6,) of both arms for an observation."""
+    def targets(self, obs: Any, ini_far: float, joints: Any = None) -> np.ndarray:
+        """Joint targets (6,) of both arms for an observation (its ``object_pose``, ``positions`` and
+        ``haptics``); joints the rule does not set keep ``joints`` (default: the robot's current angles)."""
         c = obs.object_pose[:2]
-        q = self.robot.joint_angles().copy()
+        q = (self.robot.joint_angles() if joints is None else np.asarray(joints, dtype=float)).copy()
         for k, (ee, sign) in enumerate(((self.left_ee, -1.0), (self.right_ee, 1.0))):
             p = obs.positions[ee]
             h = obs.haptics[ee]

@@ -46,6 +46,7 @@ Controllers:
 from __future__ import annotations
 
 import contextlib
+import types
 from collections.abc import Iterator
 from typing import Any
 
@@ -174,7 +175,7 @@ class LearnedPolicy:
             self._guided = GuidedController(step=self.step, random_state=self.rng, **(guided_params or {}))
             self._guided.start(bbb)  # its forward model: built from a copy of the bimanual map's tuples
         reflex = bbb.reflex
-        self._ini_far, self._backoff, self._grasp_haptic = reflex.ini_far, reflex.backoff_haptic, reflex.grasp_haptic
+        self._ini_far = reflex.ini_far
         robot = base.robot
         self._hands = [sl.start for sl in robot.arm_sip_slices]
         self._arm_slices = list(robot.world.arm_slices)
@@ -207,24 +208,14 @@ class LearnedPolicy:
 
     # ------------------------------------------------------------------ grasp
     def grasp_targets(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The grasp reflex's joint targets (6,) for an observation (:meth:`GraspReflex.targets`'s rule)."""
-        c = obs["object_pose"][:2]
-        q = obs["joints"].copy()
-        for k, (ee, sign) in enumerate(zip(self._hands, (-1.0, 1.0))):
-            p, h = obs["positions"][ee], float(obs["haptics"][ee])
-            g = c + np.array([sign * self._ini_far, 0.0])
-            d = min(float(np.linalg.norm(p - g)), 2.0) / 1.9
-            ini = self._ini_far
-            if h > self._backoff:
-                ini *= 2.5  # strong contact: back off
-            if d < 0.1 and h < 0.05:
-                ini -= 2 * d  # close but not touching: squeeze
-            q[self._arm_slices[k]] = self.bbb.reachers[k].inverse(np.array([c[0] + sign * (ini + d), c[1]]))
-        return q
+        """The grasp reflex's joint targets (6,) for an observation (:meth:`GraspReflex.targets` on the observed
+        object pose, hands and haptics, from the observed joints: the bbb's robot is not read)."""
+        seen = types.SimpleNamespace(object_pose=obs["object_pose"], positions=obs["positions"],
+                                     haptics=obs["haptics"])
+        return np.asarray(self.bbb.reflex.targets(seen, self._ini_far, joints=obs["joints"]))
 
     def _grasped(self, obs: dict[str, np.ndarray]) -> bool:
-        h = obs["haptics"]
-        return bool(min(h[self._hands[0]], h[self._hands[1]]) >= self._grasp_haptic)
+        return bool(self.bbb.reflex.grasped(types.SimpleNamespace(haptics=obs["haptics"])))
 
     def _next_grasp(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """After an act phase: a grasp phase, unless ``regrasp='when_lost'`` and both hands still touch."""
