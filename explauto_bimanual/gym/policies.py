@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 
 from explauto_bimanual._validation import check_real
 
-from .envs import ObsType, TorsoTaskEnv
+from .base import ObsType, TorsoTaskEnv
 
 __all__ = ["JointTracking", "Policy", "ScriptedPolicy", "arm_inverse_kinematics", "object_boundary"]
 
