@@ -1,19 +1,23 @@
 """Success rate, mean return and mean episode length of policies on the Gymnasium environments, on the same seeds.
 
     python -m benchmarks.gym_policies [--seeds 20] [--policy scripted] [--action-type delta --action-type absolute]
-                                      [--bbb-iterations 250]
+                                      [--bbb-iterations 250] [--ebl-iterations 1500] [--out FILE]
 
 Every policy plays one episode per seed (seeds 0 .. n-1, so every policy meets the same tasks) on every
 id and object, through ``gymnasium.make`` (its ``TimeLimit``: the registered budget). A policy is a
 factory ``make(env) -> policy`` in :data:`POLICIES`; a policy is called as ``policy(obs) -> action``
 and ``policy.reset()`` starts each episode (:class:`explauto_bimanual.gym.Policy`). The table is the
-numbers an RL agent has to beat; results go to ``benchmarks/results/gym_policies.json``.
+numbers an RL agent has to beat; results go to ``--out`` (default ``benchmarks/results/gym_policies.json``).
 
 The learned policies (``guided``, ``paper``: :class:`explauto_bimanual.gym.learned.LearnedPolicy`) need a
 trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling`: with ``--bbb-iterations N`` (N > 0)
 one is trained per object, once, ``BehaviorBasedBabbling(obj, pretrain_iterations=1200, random_state=0)``
 then ``run(N)`` (about 20-60 s each for N = 250: a small bbb, far from the study's); they play the object
-tasks only (not Reach). Without it (the default) they are skipped.
+tasks only (not Reach). Without it (the default) they are skipped. The single-arm policy (``single_arm``:
+:class:`explauto_bimanual.gym.learned.SingleArmPolicy`) needs a trained
+:class:`~explauto_bimanual.experiments.EventBasedLearning` for its hand maps: with ``--ebl-iterations N``
+one is trained per object, ``EventBasedLearning(obj, random_state=0)`` then ``run(N)`` (about 12 s for
+N = 1500); it plays the object tasks only too.
 """
 
 from __future__ import annotations
@@ -30,11 +34,14 @@ import numpy as np
 
 import explauto_bimanual.gym  # noqa: F401  (registers the ids)
 from explauto_bimanual.gym import Policy, ScriptedPolicy
-from explauto_bimanual.gym.learned import LearnedPolicy
+from explauto_bimanual.gym.learned import LearnedPolicy, SingleArmPolicy
 
 #: the babbling iterations of the learned policies' bbb (``--bbb-iterations``; 0: no learned policies)
 BBB_ITERATIONS = 0
+#: the reaches of the single-arm policy's ebl (``--ebl-iterations``; 0: no single-arm policy)
+EBL_ITERATIONS = 0
 _BBBS: dict[str, Any] = {}
+_EBLS: dict[str, Any] = {}
 
 
 def trained_bbb(obj: str) -> Any:
@@ -50,14 +57,28 @@ def trained_bbb(obj: str) -> Any:
     return _BBBS[obj]
 
 
+def trained_ebl(obj: str) -> Any:
+    """The ebl of ``obj`` whose hand maps the single-arm policy uses, trained at its first use (see the module)."""
+    if EBL_ITERATIONS <= 0:
+        raise ValueError("the single-arm policy needs --ebl-iterations N with N > 0 (the ebl's training)")
+    if obj not in _EBLS:
+        from explauto_bimanual.experiments import EventBasedLearning
+
+        ebl = EventBasedLearning(obj, random_state=0, eval_every=0, progress=False)
+        ebl.run(EBL_ITERATIONS)
+        _EBLS[obj] = ebl
+    return _EBLS[obj]
+
+
 #: name -> factory(env) -> policy
 POLICIES: dict[str, Callable[[Any], Policy]] = {
     "scripted": lambda env: ScriptedPolicy(env),
     "guided": lambda env: LearnedPolicy(env, trained_bbb(env.unwrapped.obj), "guided", random_state=0),
     "paper": lambda env: LearnedPolicy(env, trained_bbb(env.unwrapped.obj), "paper", random_state=0),
+    "single_arm": lambda env: SingleArmPolicy(env, trained_ebl(env.unwrapped.obj)),
 }
-#: the policies that need a trained bbb, and play the object tasks only
-LEARNED = ("guided", "paper")
+#: the policies that learn (a bbb's or an ebl's maps), and play the object tasks only
+LEARNED = ("guided", "paper", "single_arm")
 
 #: every id and object with its defaults; peg-in-hole with the authors' placement too, and the pull from
 #: starts moved by up to 0.3 (by default it starts from one pose: its seeds are one episode)
@@ -101,12 +122,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--action-type", action="append", choices=["delta", "absolute"])
     parser.add_argument("--bbb-iterations", type=int, default=0,
                         help="train a small bbb per object with this many iterations for the learned policies")
+    parser.add_argument("--ebl-iterations", type=int, default=0,
+                        help="train an ebl per object with this many reaches for the single-arm policy")
+    parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "gym_policies.json"))
     args = parser.parse_args(argv)
-    global BBB_ITERATIONS
-    BBB_ITERATIONS = args.bbb_iterations
-    if args.policy and BBB_ITERATIONS <= 0 and set(args.policy) & set(LEARNED):
-        parser.error("--policy %s needs --bbb-iterations N (N > 0)" % "/".join(sorted(set(args.policy) & set(LEARNED))))
-    names = args.policy or [n for n in sorted(POLICIES) if BBB_ITERATIONS > 0 or n not in LEARNED]
+    global BBB_ITERATIONS, EBL_ITERATIONS
+    BBB_ITERATIONS, EBL_ITERATIONS = args.bbb_iterations, args.ebl_iterations
+    available = {"guided": BBB_ITERATIONS > 0, "paper": BBB_ITERATIONS > 0, "single_arm": EBL_ITERATIONS > 0}
+    for name in args.policy or []:
+        if not available.get(name, True):
+            parser.error("--policy %s needs --%s-iterations N (N > 0)"
+                         % (name, "ebl" if name == "single_arm" else "bbb"))
+    names = args.policy or [n for n in sorted(POLICIES) if available.get(n, True)]
     rows = []
     print("%-10s %-20s %-9s %-18s %-9s %8s %12s %8s" % ("policy", "id", "object", "option", "actions", "success",
                                                        "mean return", "length"))
@@ -121,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                 print("%-10s %-20s %-9s %-18s %-9s %8.2f %12.1f %8.1f" % (
                     name, env_id.split("/")[1], kwargs.get("obj", "-"), option, action_type, row["success_rate"],
                     row["mean_return"], row["mean_length"]), flush=True)
-    out = os.path.join(os.path.dirname(__file__), "results", "gym_policies.json")
-    with open(out, "w") as f:
+    with open(args.out, "w") as f:
         json.dump(rows, f, indent=2)
     return 0
 

@@ -1,4 +1,7 @@
-"""The learned task controllers as Gymnasium policies: a grasp phase and an act phase, from observations only.
+"""The learned task controllers as Gymnasium policies, from observations only.
+
+:class:`LearnedPolicy` (the bimanual controllers: a grasp phase and an act phase) and :class:`SingleArmPolicy`
+(the single-arm pushes of :func:`explauto_bimanual.tasks.single_arm_push`: rest, approach, push).
 
 :class:`LearnedPolicy` plays :class:`~.envs.PegInHoleEnv` and :class:`~.envs.PullTowardBodyEnv` with the maps
 of a trained :class:`~explauto_bimanual.experiments.BehaviorBasedBabbling` (``bbb``)::
@@ -52,13 +55,19 @@ from typing import Any
 
 import numpy as np
 
-from explauto_bimanual._validation import RandomStateLike, check_choice, check_int, check_random_state, check_real
+from explauto_bimanual._validation import (
+    RandomStateLike,
+    check_choice,
+    check_int,
+    check_random_state,
+    check_real,
+)
 from explauto_bimanual.controllers import GuidedController, wanted_motion
 
-from .envs import ObsType
+from .base import ObsType
 from .policies import JointTracking, _unwrapped
 
-__all__ = ["LEARNED_CONTROLLERS", "LearnedPolicy"]
+__all__ = ["LEARNED_CONTROLLERS", "LearnedPolicy", "SingleArmPolicy"]
 
 #: the controllers :class:`LearnedPolicy` plays
 LEARNED_CONTROLLERS = ("guided", "paper")
@@ -279,6 +288,138 @@ class LearnedPolicy:
         with _exploit(sm):
             out = sm.infer(in_dims, list(range(6, 12)), np.concatenate([q, s_l, s_r, ds_left, ds_right]))
         return np.clip(out, -1.0, 1.0)
+
+
+class SingleArmPolicy:
+    """The single-arm controller (:func:`explauto_bimanual.tasks.single_arm_push`) as a policy of an object task.
+
+    Each action of the controller is three phases of environment steps, each tracked by
+    :class:`~.policies.JointTracking`:
+
+    * **rest**: both arms back to the rest posture, until every joint is within ``tolerance`` of it or
+      ``rest_steps`` steps have passed (the task teleports the arms to rest; here they move, and may touch
+      the object on the way);
+    * **approach**: the controller's choice, from the object pose observed now: the wanted motion is the
+      push speed toward the target, :func:`~explauto_bimanual.affordances.motor_equivalence` of the hand
+      maps f_6,0 / f_6,3 names the hand, where it should be and how it should move (the map whose forward
+      prediction best matches); that arm goes to 0.1 before the push point along the push direction
+      (the other stays at rest), until within ``tolerance`` or ``approach_steps`` steps;
+    * **push**: the arm is driven to 0.4 past the push point for ``push_steps`` steps (the task's 40 world
+      steps are 1.6 steps of 25).
+
+    Angles are not controlled, as in the task. The maps are queried in ``'exploit'`` mode and not changed.
+
+    Parameters
+    ----------
+    env : PegInHoleEnv or PullTowardBodyEnv, wrapped or not
+    ebl : EventBasedLearning
+        Trained on the environment's object: its event learner's hand maps f_6,0 and f_6,3 (at least one
+        non-empty) and, unless ``reachers`` is given, its arms' reachers. Not changed.
+    reachers : pair of AbsoluteMap, optional
+        The (left, right) arm reachers (e.g. a ``BehaviorBasedBabbling``'s ``reachers``); default the ebl's.
+    push_speed : float, optional
+        The wanted object speed of a push; default the median actuator speed of the maps' tuples (as the task).
+    rest_steps, approach_steps : int, default=8
+    push_steps : int, default=2
+    tolerance : float, default=0.05
+        Largest joint error (rad) that ends the rest and approach phases early.
+    gain : float, default=0.5
+        :class:`~.policies.JointTracking`'s gain (see :class:`LearnedPolicy`).
+    """
+
+    def __init__(self, env: Any, ebl: Any, reachers: Any = None, *, push_speed: float | None = None,
+                 rest_steps: int = 8, approach_steps: int = 8, push_steps: int = 2, tolerance: float = 0.05,
+                 gain: float = 0.5) -> None:
+        from explauto_bimanual.experiments import EventBasedLearning
+
+        owner = "SingleArmPolicy"
+        base = _unwrapped(env, owner)
+        if base.task not in ("peg_in_hole", "pull_toward_body"):
+            raise ValueError("The 'env' parameter of %s must be a PegInHole or PullTowardBody environment (an "
+                             "object task). Got %s instead." % (owner, type(base).__name__))
+        if not isinstance(ebl, EventBasedLearning):
+            raise TypeError("The 'ebl' parameter of %s must be a trained EventBasedLearning. Got %r instead."
+                            % (owner, ebl))
+        if ebl.obj != getattr(base, "obj", None):
+            raise ValueError("The 'ebl' parameter of %s must have learned on the environment's object %r. Got an "
+                             "EventBasedLearning of %r instead." % (owner, getattr(base, "obj", None), ebl.obj))
+        robot = base.robot
+        hands = [sl.start for sl in robot.arm_sip_slices]
+        self.maps = {j: ebl.learner.pairs[(6, j)] for j in hands
+                     if (6, j) in ebl.learner.pairs and ebl.learner.pairs[(6, j)].size()}
+        if not self.maps:
+            raise ValueError("The 'ebl' parameter of %s must be trained: its hand maps f_6,%d / f_6,%d are empty. "
+                             "Run it first, e.g. ebl.run(1000)." % (owner, hands[0], hands[1]))
+        self.reachers = tuple(ebl.reachers if reachers is None else reachers)
+        if len(self.reachers) != 2:
+            raise ValueError("The 'reachers' parameter of %s must be a (left, right) pair. Got %r instead."
+                             % (owner, reachers))
+        if push_speed is None:
+            push_speed = float(np.median([np.median(np.linalg.norm(f.tuples()["actuator_vel"], axis=1))
+                                          for f in self.maps.values()]))
+        self.push_speed = check_real(push_speed, "push_speed", low=0.0, low_inclusive=False, owner=owner)
+        self.rest_steps = check_int(rest_steps, "rest_steps", low=0, high=10**5, owner=owner)
+        self.approach_steps = check_int(approach_steps, "approach_steps", low=0, high=10**5, owner=owner)
+        self.push_steps = check_int(push_steps, "push_steps", low=1, high=10**5, owner=owner)
+        self.tolerance = check_real(tolerance, "tolerance", low=0.0, owner=owner)
+        self.gain = check_real(gain, "gain", low=0.0, low_inclusive=False, high=10.0, owner=owner)
+        self.env = base
+        self._hands = hands
+        self._arm_slices = list(robot.world.arm_slices)
+        self._rest = np.asarray(robot.world.rest_angles(), dtype=float).copy()
+        self._tracking = JointTracking(base, self.gain)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start an episode: a rest phase next."""
+        self._phase, self._done = "rest", 0
+        self._wanted = self._rest
+        self._push: np.ndarray | None = None
+
+    def choose(self, obs: dict[str, np.ndarray]) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """``(arm, push point, push direction)`` for the observed object pose, or None if no map answers."""
+        from explauto_bimanual.affordances import motor_equivalence
+
+        pose, target = obs["object_pose"], obs["target"]
+        err = target[:2] - pose[:2]
+        wanted = self.push_speed * err / max(float(np.linalg.norm(err)), 1e-9)
+        with contextlib.ExitStack() as stack:
+            for f in self.maps.values():
+                stack.enter_context(_exploit(f))
+            options = motor_equivalence(self.maps, pose, wanted)
+        if not options:
+            return None
+        best = options[0]
+        arm = self._hands.index(best["actuator"])
+        direction = best["velocity"] / max(float(np.linalg.norm(best["velocity"])), 1e-9)
+        return arm, np.asarray(best["position"], dtype=float), direction
+
+    def _arm_target(self, arm: int, point: np.ndarray) -> np.ndarray:
+        q = self._rest.copy()
+        q[self._arm_slices[arm]] = self.reachers[arm].inverse(point)
+        return q
+
+    def __call__(self, observation: ObsType) -> np.ndarray:
+        obs = self.env.observation_dict(observation)
+        q = obs["joints"]
+        close = float(np.max(np.abs(self._wanted - q))) <= self.tolerance
+        if self._phase == "rest" and (close or self._done >= self.rest_steps):
+            choice = self.choose(obs)
+            if choice is not None:
+                arm, point, direction = choice
+                self._phase, self._done = "approach", 0
+                self._wanted = self._arm_target(arm, point - 0.1 * direction)
+                self._push = self._arm_target(arm, point + 0.4 * direction)
+                close = False
+            else:
+                self._done = 0  # no map answers: rest again
+        elif self._phase == "approach" and (close or self._done >= self.approach_steps):
+            assert self._push is not None
+            self._phase, self._done, self._wanted = "push", 0, self._push
+        elif self._phase == "push" and self._done >= self.push_steps:
+            self._phase, self._done, self._wanted = "rest", 0, self._rest
+        self._done += 1
+        return self._tracking(self._wanted, q)
 
 
 @contextlib.contextmanager
