@@ -2,7 +2,8 @@
 
 ``tasks`` runs every controller of :mod:`explauto_bimanual.controllers` (and the
 single arm) on this package's target placement (d = 0.2), pulls the object
-toward the body and saves the first object's episodes for Fig. 8;
+toward the body, saves the first object's episodes for Fig. 8 and every object's
+recorded guided episode for its animation;
 ``peg_in_hole_authors`` runs the same controllers on the authors' placement
 (d = 0.4). Both read the maps the ``bimanual`` and ``events`` stages saved.
 """
@@ -16,13 +17,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from explauto_bimanual._validation import check_int
 from explauto_bimanual.artefacts import save_episode
 
 if TYPE_CHECKING:
     from explauto_bimanual.experiments import BehaviorBasedBabbling
     from explauto_bimanual.stages import StageContext
+    from explauto_bimanual.tasks import TaskResult
 
-__all__ = ["CONTROLLER_LABELS", "TASK_CONTROLLERS", "peg_in_hole_authors", "seeded_episodes", "tasks"]
+__all__ = ["CONTROLLER_LABELS", "TASK_CONTROLLERS", "peg_in_hole_authors", "seeded_episode", "seeded_episodes",
+           "tasks"]
 
 
 def _summary(result: dict[str, Any]) -> dict[str, Any]:
@@ -52,7 +56,12 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
 def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     """Peg-in-hole of ``obj`` by every controller (see :func:`_peg_in_hole`) and the pull toward the body (the
     paper's controller, the single arm, the guided one); the first object's episodes for Fig. 8 (``episode.npz``:
-    a peg-in-hole episode of the paper's controller; ``pull_episode.npz``: its pull toward the body)."""
+    a peg-in-hole episode of the paper's controller; ``pull_episode.npz``: its pull toward the body).
+
+    When the scale's ``task_controllers`` include ``'guided'``, the guided controller's first successful
+    peg-in-hole episode of ``obj`` (the first one if none succeeded) is run again, recorded, with the generator it
+    had in the summary, so that it is that very episode: ``guided_episode_<obj>.npz``, and its result in the
+    metrics as ``<obj>.guided_animation_episode``."""
     from explauto_bimanual import tasks as T
 
     c = study.cfg
@@ -77,12 +86,22 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
     if first:
         save_episode(os.path.join(study.stage_dir("tasks"), "pull_episode.npz"), obj, pull_bi)
         # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
-        ok = [k for k, r in enumerate(peg["bimanual"]["results"]) if r["success"]]
-        start, target = pairs[ok[0] if ok else 0]
+        start, target = pairs[_first_success(peg["bimanual"]["results"])]
         episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
         save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
         metrics["animation_episode"] = episode.to_dict()
+    if "guided" in c["task_controllers"]:
+        # the guided animation of obj: its first successful episode again, recorded (recording changes nothing)
+        i = _first_success(peg["guided"]["results"])
+        guided = seeded_episode(bbb, "guided", budget, [study.seed, 5], pairs, i, record=True)
+        save_episode(os.path.join(study.stage_dir("tasks"), "guided_episode_%s.npz" % obj), obj, guided)
+        metrics[obj]["guided_animation_episode"] = guided.to_dict()
     return metrics
+
+
+def _first_success(results: Sequence[dict[str, Any]]) -> int:
+    """The index of the first successful episode's result of ``results``, 0 when none succeeded."""
+    return next((k for k, r in enumerate(results) if r["success"]), 0)
 
 
 def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, dict[int, Any]]:
@@ -121,12 +140,31 @@ def _peg_in_hole(bbb: BehaviorBasedBabbling, maps: dict[int, Any], pairs: list[A
 
 
 def seeded_episodes(bbb: BehaviorBasedBabbling, controller: str, budget: int, seed: list[int],
-                    pairs: list[Any]) -> list[Any]:
+                    pairs: list[Any]) -> list[TaskResult]:
     """The peg-in-hole episodes of ``controller`` on ``pairs``, pair ``i`` drawing from ``default_rng(seed + [i])``."""
+    return [seeded_episode(bbb, controller, budget, seed, pairs, i) for i in range(len(pairs))]
+
+
+def seeded_episode(bbb: BehaviorBasedBabbling, controller: str, budget: int, seed: list[int], pairs: list[Any],
+                   i: int, record: bool = False) -> TaskResult:
+    """Episode ``i`` of :func:`seeded_episodes` (the same generator, ``default_rng(seed + [i])``): the same episode.
+
+    Parameters
+    ----------
+    bbb, controller, budget, seed, pairs
+        As :func:`seeded_episodes`.
+    i : int
+        The index of the pair in ``pairs``.
+    record : bool, default=False
+        Keep the episode's sensing (:func:`~explauto_bimanual.tasks.peg_in_hole`'s ``record``; it does not change
+        the episode).
+    """
     from explauto_bimanual import tasks as T
 
-    return [T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget,
-                          random_state=np.random.default_rng(seed + [i])) for i, (start, target) in enumerate(pairs)]
+    i = check_int(i, "i", low=0, high=len(pairs) - 1, owner="seeded_episode")
+    start, target = pairs[i]
+    return T.peg_in_hole(bbb, start, target, controller=controller, max_actions=budget, record=record,
+                         random_state=np.random.default_rng(seed + [i]))
 
 
 def peg_in_hole_authors(study: StageContext, obj: str) -> dict[str, Any]:

@@ -48,3 +48,15 @@ def test_curve_ends_never_share_a_value():
     assert curve_ends([1.0, 2.0, 3.0], 20) == (1.0, 3.0)  # halves, the middle left out
     assert curve_ends([4.0, 6.0], 100) == (4.0, 6.0)
     assert curve_ends([1.0], 20) is None and curve_ends([], 20) is None
+
+
+def test_seeded_episode_refuses_an_index_outside_the_pairs():
+    import numpy as np
+
+    from explauto_bimanual.task_stages import seeded_episode
+
+    pairs = [(np.zeros(3), np.zeros(3))] * 2
+    with pytest.raises(ValueError, match=r"'i' parameter of seeded_episode must be an int in \[0, 1\]. Got 2"):
+        seeded_episode(None, "guided", 8, [0, 5], pairs, 2)
+    with pytest.raises(TypeError, match="'i' parameter of seeded_episode"):
+        seeded_episode(None, "guided", 8, [0, 5], pairs, 1.0)
