@@ -5,6 +5,8 @@
   (``stages/absolute_map/reaching.npz``);
 - Fig. 8 (:func:`fig_peg_in_hole`): the object's poses along the peg-in-hole episode
   (``stages/tasks/episode.npz``), and its animation (:func:`animation_peg_in_hole`);
+- per object, the guided controller's recorded peg-in-hole episode as an animation (:func:`animation_guided`,
+  ``stages/tasks/guided_episode_<obj>.npz``; the paper has no such figure);
 - Fig. 8 as the paper's "pull toward the agent" sequence (:func:`fig_pull_toward`): snapshots of the torso,
   arms and object along the recorded pull (``stages/tasks/pull_episode.npz``).
 
@@ -22,7 +24,8 @@ from matplotlib.figure import Figure
 
 from explauto_bimanual._study_folder import StudyFolder
 
-__all__ = ["animation_peg_in_hole", "fig_peg_in_hole", "fig_pull_toward", "fig_reaching", "snapshot_indices"]
+__all__ = ["animation_guided", "animation_peg_in_hole", "fig_peg_in_hole", "fig_pull_toward", "fig_reaching",
+           "snapshot_indices"]
 
 #: Colours of the left and right end-effectors' targets and errors.
 _SIDES = (("s0 (left hand)", "tab:blue"), ("s3 (right hand)", "tab:red"))
@@ -147,18 +150,32 @@ def fig_pull_toward(study: StudyFolder, n_frames: int = 6) -> str | None:
     return study.save(fig, "fig8_pull_toward.png")
 
 
-def animation_peg_in_hole(study: StudyFolder) -> str | None:
-    """The peg-in-hole episode as a GIF, drawn on a torso rebuilt with the episode's object."""
+def _animation(study: StudyFolder, episode_file: str, gif: str) -> str | None:
+    """The recorded episode ``stages/tasks/<episode_file>`` as ``figures/<gif>``, every 12th physics step, drawn
+    on a torso rebuilt with the episode's object; None when the file is absent or holds no recording."""
     from explauto_bimanual.environments import Trajectory
     from explauto_bimanual.environments.drawing import save_animation
 
-    episode = _episode(study, "episode.npz")
+    episode = _episode(study, episode_file)
     if episode is None or not episode[1]["trajectory"]:
         return None
     arrays, meta = episode
     robot, target = _robot_and_target(meta, arrays["target"])
     trajectory = Trajectory(arrays["steps"], arrays["body_poses"], arrays["positions"], arrays["velocities"],
                             arrays["haptics"], ())
-    path = study.path("figures", "peg_in_hole.gif")
+    path = study.path("figures", gif)
     save_animation(robot, trajectory, path, every=12, fps=15, target=target, limits=(-2.2, 2.2, -0.6, 2.6))
     return path
+
+
+def animation_peg_in_hole(study: StudyFolder) -> str | None:
+    """The peg-in-hole episode of Fig. 8 (the paper's controller) as ``figures/peg_in_hole.gif``."""
+    return _animation(study, "episode.npz", "peg_in_hole.gif")
+
+
+def animation_guided(study: StudyFolder) -> str | None:
+    """Per object of the study, its recorded guided peg-in-hole episode (``stages/tasks/guided_episode_<obj>.npz``:
+    the guided controller's first successful one, the first if none succeeded) as ``figures/guided_<obj>.gif``;
+    returns the first GIF's path (None when no object has a recorded guided episode)."""
+    paths = [_animation(study, "guided_episode_%s.npz" % obj, "guided_%s.gif" % obj) for obj in study.objects]
+    return next((p for p in paths if p is not None), None)

@@ -347,12 +347,13 @@ def _fig_objects_vs_pusher(study: StudyFolder) -> str | None:
 
 
 #: The figures :func:`make_figures` draws, in order: (name, function of the study folder returning the path
-#: drawn, or None when its files are absent).
+#: drawn, or None when its files are absent; ``animation_guided`` draws one GIF per object and returns the first's).
 FIGURES: tuple[tuple[str, Callable[[StudyFolder], str | None]], ...] = (
     ("fig3", _fig_reachability), ("fig4abc", E.fig_reaching), ("fig4", _fig_learning_curves),
     ("events", _fig_events), ("fig5", _fig_affordance_gradients), ("fig6", _fig_objects_vs_pusher),
     ("fig7", _fig_bimanual), ("fig8", E.fig_peg_in_hole), ("fig8_pull", E.fig_pull_toward),
-    ("animation", E.animation_peg_in_hole), ("tasks", _fig_tasks), ("transfer", _fig_transfer))
+    ("animation", E.animation_peg_in_hole), ("animation_guided", E.animation_guided), ("tasks", _fig_tasks),
+    ("transfer", _fig_transfer))
 
 
 def make_figures(out: str | os.PathLike) -> dict[str, str]:
