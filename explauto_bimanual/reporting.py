@@ -25,8 +25,8 @@ from explauto_bimanual._study_folder import StudyFolder
 from explauto_bimanual.figures import make_figures, plot_curve_band, plot_sweep
 from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
-__all__ = ["PAPER", "REPORT_FIGURES", "make_figures", "make_report", "plot_curve_band", "plot_sweep",
-           "write_report"]
+__all__ = ["PAPER", "REPORT_FIGURES", "REPORT_OBJECT_FIGURES", "make_figures", "make_report", "plot_curve_band",
+           "plot_sweep", "write_report"]
 
 #: Numbers reported in (or read from) the paper and the authors' data, for the report.
 PAPER = {
@@ -324,6 +324,21 @@ def _cap_animation(study: StudyFolder) -> list[str]:
     return _caption("no animation.", "the peg-in-hole episode of Fig. 8 above, every 12th physics step.")
 
 
+def _cap_guided(study: StudyFolder, obj: str) -> list[str]:
+    tasks = study.metrics.get("tasks", {}).get(obj) or {}
+    episode = tasks.get("guided_animation_episode")
+    guided = (tasks.get("peg_in_hole") or {}).get("guided") or {}
+    if not episode:
+        which = "the guided controller's recorded peg-in-hole episode of the %s" % obj
+    elif episode["success"]:
+        which = "the guided controller's first successful peg-in-hole episode of the %s" % obj
+    else:
+        which = "none of the guided controller's peg-in-hole episodes of the %s succeeded: its first one" % obj
+    return _caption("no such figure (its controller is this package's).",
+                    "%s (d = 0.2), every 12th physics step: the object %s. Guided success rate %s."
+                    % (which, _outcome(episode), _rate(guided)))
+
+
 def _cap_tasks(study: StudyFolder) -> list[str]:
     tasks, authors = study.metrics.get("tasks", {}), study.metrics.get("peg_in_hole_authors", {})
     cells = ["%s %s / %s / %s" % (o, _fmt((authors.get(o, {}).get("bimanual") or {}).get("success_rate"), 2),
@@ -363,6 +378,11 @@ REPORT_FIGURES: tuple[tuple[str, str, Callable[[StudyFolder], list[str]]], ...] 
     ("peg_in_hole.gif", "peg-in-hole animation", _cap_animation),
     ("fig_task_success.png", "task success", _cap_tasks),
     ("fig_transfer.png", "body change", _cap_transfer))
+
+#: The report's figures drawn per object: (the figure of :data:`REPORT_FIGURES` they follow, file under
+#: ``figures/`` and alt text with ``%s`` for the object, caption lines of the study folder and object).
+REPORT_OBJECT_FIGURES: tuple[tuple[str, str, str, Callable[[StudyFolder, str], list[str]]], ...] = (
+    ("peg_in_hole.gif", "guided_%s.gif", "guided peg-in-hole animation of the %s", _cap_guided),)
 
 
 def make_report(out: str | os.PathLike) -> str:
@@ -472,6 +492,11 @@ def make_report(out: str | os.PathLike) -> str:
     for name, alt, caption in REPORT_FIGURES:
         if study.exists("figures", name):
             lines += ["![%s](figures/%s)" % (alt, name), ""] + caption(study)
+        for _, per_object, object_alt, object_caption in (f for f in REPORT_OBJECT_FIGURES if f[0] == name):
+            for obj in study.objects:
+                if study.exists("figures", per_object % obj):
+                    lines += ["![%s](figures/%s)" % (object_alt % obj, per_object % obj), ""] + \
+                        object_caption(study, obj)
     return "\n".join(lines)
 
 

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 FIGURES = ["fig3_reachability.png", "fig4abc_reaching.png", "fig4_learning_curves.png",
            "fig5_affordance_gradients.png", "fig6_objects_vs_pusher.png", "fig7_bimanual.png", "fig8_peg_in_hole.png",
            "fig8_pull_toward.png", "fig_event_learning.png", "fig_task_success.png", "fig_transfer.png",
-           "peg_in_hole.gif"]
+           "peg_in_hole.gif", "guided_box.gif"]
 
 
 def process_state():
@@ -95,6 +95,61 @@ def test_study_writes_everything(tiny_study):
     recorded = metrics["tasks"]["box"]["pull_toward"]["bimanual"]
     assert meta["trajectory"] and meta["actions"] == recorded["actions"] and meta["success"] == recorded["success"]
     assert pull["target"].tolist() == recorded["target"] and len(pull["path"]) == recorded["actions"] + 1
+
+
+def test_the_guided_animation_is_the_summarys_episode(tiny_study):
+    """The recorded guided episode of each object is its first successful one of the summary (else the first),
+    the same episode again: recording changes nothing and it drew from the summary's generator."""
+    out, _, _ = tiny_study
+    metrics = json.loads((out / "metrics.json").read_text())
+    for obj in metrics["objects"]:
+        tasks = metrics["tasks"][obj]
+        results = tasks["peg_in_hole"]["guided"]["results"]
+        i = next((k for k, r in enumerate(results) if r["success"]), 0)
+        arrays, meta = load_episode(str(out / "stages" / "tasks" / ("guided_episode_%s.npz" % obj)))
+        assert tasks["guided_animation_episode"] == results[i]
+        assert meta["trajectory"] and meta["obj"] == obj
+        assert {k: meta[k] for k in ("success", "actions", "position_error", "angle_error")} == {
+            k: results[i][k] for k in ("success", "actions", "position_error", "angle_error")}
+        assert arrays["target"].tolist() == results[i]["target"] and len(arrays["path"]) == results[i]["actions"] + 1
+        assert (out / "figures" / ("guided_%s.gif" % obj)).stat().st_size > 1000
+
+
+def test_every_object_with_a_recorded_guided_episode_has_its_animation_and_caption(tiny_study, tmp_path):
+    """A folder of three objects, two with a recorded guided episode (the box's, copied as the circle's)."""
+    import shutil
+
+    from explauto_bimanual._study_folder import StudyFolder
+    from explauto_bimanual.episode_figures import animation_guided
+    from explauto_bimanual.reporting import make_report
+
+    out = tmp_path / "three"
+    shutil.copytree(tiny_study[0], out)
+    os.remove(out / "figures" / "guided_box.gif")
+    metrics = json.loads((out / "metrics.json").read_text())
+    metrics["objects"] = ["box", "circle", "triangle"]
+    circle = json.loads(json.dumps(metrics["tasks"]["box"]))
+    circle["guided_animation_episode"] = dict(circle["guided_animation_episode"], success=True, actions=5,
+                                              position_error=0.04)
+    metrics["tasks"]["circle"] = circle
+    (out / "metrics.json").write_text(json.dumps(metrics))
+    tasks = out / "stages" / "tasks"
+    shutil.copy(tasks / "guided_episode_box.npz", tasks / "guided_episode_circle.npz")
+    assert animation_guided(StudyFolder(out)) == str(out / "figures" / "guided_box.gif")
+    assert sorted(f for f in os.listdir(out / "figures") if f.startswith("guided")) == [
+        "guided_box.gif", "guided_circle.gif"]
+    report = make_report(out)
+    assert "guided_triangle" not in report
+    box, circle_caption = (report.split("figures/guided_%s.gif)" % o)[1].lstrip("\n").split("\n")[0]
+                           for o in ("box", "circle"))
+    assert circle_caption.startswith("*Paper:* no such figure") and (
+        "the guided controller's first successful peg-in-hole episode of the circle (d = 0.2)" in circle_caption)
+    assert "reached its target in 5 actions (position error 0.04)" in circle_caption
+    success = metrics["tasks"]["box"]["guided_animation_episode"]["success"]
+    assert box.startswith("*Paper:*") and ("first successful" in box) == success
+    assert ("none of the guided controller's peg-in-hole episodes of the box succeeded" in box) == (not success)
+    assert report.index("figures/peg_in_hole.gif") < report.index("figures/guided_box.gif") < \
+        report.index("figures/guided_circle.gif") < report.index("figures/fig_task_success.png")
 
 
 def test_figures_whose_files_are_absent_are_skipped(tiny_study, tmp_path):

@@ -2,7 +2,7 @@
 
 from types import SimpleNamespace
 
-from explauto_bimanual.reporting import _limits, _tasks_section
+from explauto_bimanual.reporting import _cap_guided, _limits, _tasks_section
 
 
 def _episode(success):
@@ -39,3 +39,21 @@ def test_the_table_reads_old_and_new_metrics():
             in text)
     assert "| circle | d = 0.2 (ours) | 0.50 of 2 | 0.00 of 2 | - | - | - | - |" in text
     assert "| box | success | - | error 0.50 |" in text and "| circle | error 0.50 | error 0.50 | - |" in text
+
+
+def test_the_guided_animation_caption_says_which_episode_it_shows():
+    def caption(obj, episode):
+        tasks = {obj: {"peg_in_hole": _peg(True)}}
+        if episode is not None:
+            tasks[obj]["guided_animation_episode"] = episode
+        return "".join(_cap_guided(SimpleNamespace(metrics={"tasks": tasks}), obj))
+
+    assert caption("box", _episode(True)) == (
+        "*Paper:* no such figure (its controller is this package's). *Ours:* the guided controller's first "
+        "successful peg-in-hole episode of the box (d = 0.2), every 12th physics step: the object reached its "
+        "target in 3 actions (position error 0.05). Guided success rate 0.50 of 4.")
+    assert ("none of the guided controller's peg-in-hole episodes of the circle succeeded: its first one (d = 0.2), "
+            "every 12th physics step: the object ended 0.50 from its target after 3 actions.") in caption(
+                "circle", _episode(False))
+    assert "*Ours:* the guided controller's recorded peg-in-hole episode of the box (d = 0.2), every 12th physics " \
+        "step: the object -. Guided success rate 0.50 of 4." in caption("box", None)
