@@ -115,6 +115,22 @@ def evaluate(policy_name: str, env_id: str, kwargs: dict, seeds: range) -> dict:
             "seconds": time.perf_counter() - t0}
 
 
+def markdown(rows: list[dict]) -> str:
+    """The success rates of ``rows`` as a markdown table: a row per id, object and option, a column per policy
+    ("delta / absolute" where both action types were played; "-" where a policy did not play)."""
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    table: dict[tuple, dict[str, dict[str, float]]] = {}
+    for r in rows:
+        option = ", ".join("%s=%s" % (k, v) for k, v in r.items() if k in ("target_range", "start_range")) or "-"
+        key = (r["id"].split("/")[1], r.get("obj", "-"), option)
+        table.setdefault(key, {}).setdefault(r["policy"], {})[r["action_type"]] = r["success_rate"]
+    lines = ["| id | object | option | " + " | ".join(policies) + " |", "|---" * (3 + len(policies)) + "|"]
+    for key, cells in table.items():
+        shown = [" / ".join("%.2f" % v for v in cells[p].values()) if p in cells else "-" for p in policies]
+        lines.append("| %s | %s | %s | " % key + " | ".join(shown) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.gym_policies")
     parser.add_argument("--seeds", type=int, default=20)
@@ -150,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
                     row["mean_return"], row["mean_length"]), flush=True)
     with open(args.out, "w") as f:
         json.dump(rows, f, indent=2)
+    print()
+    print(markdown(rows))
     return 0
 
 
