@@ -85,7 +85,7 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
                         "guided": pull_guided.to_dict()}}}
     if first:
         save_episode(os.path.join(study.stage_dir("tasks"), "pull_episode.npz"), obj, pull_bi)
-        # Fig. 8 and the animation show the first successful episode (the first one if none succeeded)
+        # Fig. 8 and the animation show the first successful episode (see _first_success)
         start, target = pairs[_first_success(peg["bimanual"]["results"])]
         episode = T.peg_in_hole(bbb, start, target, max_actions=c["task_actions"], record=True)
         save_episode(os.path.join(study.stage_dir("tasks"), "episode.npz"), obj, episode)
@@ -100,8 +100,11 @@ def tasks(study: StageContext, obj: str) -> dict[str, Any]:
 
 
 def _first_success(results: Sequence[dict[str, Any]]) -> int:
-    """The index of the first successful episode's result of ``results``, 0 when none succeeded."""
-    return next((k for k, r in enumerate(results) if r["success"]), 0)
+    """The index of the first successful episode's result of ``results`` in which the controller acted (a target
+    within the tolerances of its start is a success of no action); else of the first successful one; 0 when none
+    succeeded."""
+    return next((k for k, r in enumerate(results) if r["success"] and r["actions"] > 0),
+                next((k for k, r in enumerate(results) if r["success"]), 0))
 
 
 def _task_models(study: StageContext, obj: str) -> tuple[BehaviorBasedBabbling, dict[int, Any]]:

@@ -60,3 +60,14 @@ def test_seeded_episode_refuses_an_index_outside_the_pairs():
         seeded_episode(None, "guided", 8, [0, 5], pairs, 2)
     with pytest.raises(TypeError, match="'i' parameter of seeded_episode"):
         seeded_episode(None, "guided", 8, [0, 5], pairs, 1.0)
+
+
+def test_the_shown_episode_is_the_first_success_that_needed_an_action():
+    from explauto_bimanual.task_stages import _first_success
+
+    def r(success, actions):
+        return {"success": success, "actions": actions}
+
+    assert _first_success([r(False, 40), r(True, 0), r(True, 7), r(True, 3)]) == 2
+    assert _first_success([r(False, 40), r(True, 0)]) == 1  # only a success without action: that one
+    assert _first_success([r(False, 40), r(False, 40)]) == 0

@@ -105,7 +105,8 @@ def test_the_guided_animation_is_the_summarys_episode(tiny_study):
     for obj in metrics["objects"]:
         tasks = metrics["tasks"][obj]
         results = tasks["peg_in_hole"]["guided"]["results"]
-        i = next((k for k, r in enumerate(results) if r["success"]), 0)
+        i = next((k for k, r in enumerate(results) if r["success"] and r["actions"] > 0),
+                 next((k for k, r in enumerate(results) if r["success"]), 0))
         arrays, meta = load_episode(str(out / "stages" / "tasks" / ("guided_episode_%s.npz" % obj)))
         assert tasks["guided_animation_episode"] == results[i]
         assert meta["trajectory"] and meta["obj"] == obj
