@@ -9,11 +9,11 @@
 """
 
 from .base import BimanualExperiment, CheckpointError, CheckpointWarning, ExperimentConfigError
-from .behavior_based import GRASP_DISTANCE, BehaviorBasedBabbling, sliding_mean
+from .behavior_based import BEHIND_GRASP, GRASP_DISTANCE, BehaviorBasedBabbling, sliding_mean
 from .behaviors import GraspReflex, arm_reacher
 from .event_based import EventBasedLearning, EventLearner
 from .goal_babbling import AbsoluteGoalBabbling, ContextGoalBabbling
 
-__all__ = ["AbsoluteGoalBabbling", "BehaviorBasedBabbling", "BimanualExperiment", "CheckpointError",
+__all__ = ["AbsoluteGoalBabbling", "BEHIND_GRASP", "BehaviorBasedBabbling", "BimanualExperiment", "CheckpointError",
            "CheckpointWarning", "ContextGoalBabbling", "EventBasedLearning", "EventLearner", "ExperimentConfigError",
            "GRASP_DISTANCE", "GraspReflex", "arm_reacher", "sliding_mean"]

@@ -74,11 +74,17 @@ from .goal_babbling import ContextGoalBabbling
 if TYPE_CHECKING:
     from explauto_bimanual.environments import RobotState
 
-__all__ = ["AUTHORS_EVAL_HAPTIC", "AUTHORS_EVAL_MIN_DISPLACEMENT", "BehaviorBasedBabbling", "GRASP_DISTANCE",
-           "authors_eval_entry", "sliding_mean"]
+__all__ = ["AUTHORS_EVAL_HAPTIC", "AUTHORS_EVAL_MIN_DISPLACEMENT", "BEHIND_GRASP", "BehaviorBasedBabbling",
+           "GRASP_DISTANCE", "authors_eval_entry", "sliding_mean"]
 
 #: Reflex hand distance from the object centre per object (half width at the centre's height).
 GRASP_DISTANCE = {"box": 0.35, "circle": 0.45, "triangle": 0.3}
+
+#: The 'behind' reflex's ``(ini_far, spread)`` per object: the hands 0.7 of the near face's half width from the
+#: centre in x (box 0.35, circle 0.45, the triangle's base 0.45) and, in y, at the near face there (box 0.35,
+#: circle sqrt(0.45² − 0.315²) = 0.32, the triangle's base 0.45) plus the last link's half width (0.055, rounded
+#: up to 0.06), which touches the face with its upper side.
+BEHIND_GRASP = {"box": (0.41, 0.245), "circle": (0.38, 0.315), "triangle": (0.51, 0.315)}
 
 #: The authors' evaluation keeps an action only if both end-effector haptics exceed this (h0, h3 > 0.2).
 AUTHORS_EVAL_HAPTIC = 0.2
@@ -208,6 +214,12 @@ class BehaviorBasedBabbling(BimanualExperiment):
         ~0.1 and the inverse ignores the goal.
     n_neighbors : int, default=1
         Neighbours averaged by the bimanual map.
+    reflex_placement : {'sides', 'behind'}, default='sides'
+        Where the grasp reflex puts the hands (see :class:`~.behaviors.GraspReflex`): on the object's left and
+        right sides (the authors' reflex) or both on its torso-facing side (ours, the other reflex the paper's
+        discussion anticipates: :data:`BEHIND_GRASP` per object). The map is learned from whichever holds the
+        object; the release after each action uses ``ini_far=0.6`` with either (the hands 0.2-0.3 back from the
+        object: outwards for 'sides', towards the torso for 'behind').
     interest_model : (name, config)
     eval_every, random_state, progress, checkpoint_dir, checkpoint_every, th_error
         See :class:`~.base.BimanualExperiment`.
@@ -221,7 +233,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
                  eval_magnitude: float = 0.1, authors_eval_every: int = 0, authors_eval_magnitude: float = 0.2,
                  update_threshold: float | None = None,
                  interest_model: Sequence[str] = ("context_discretized_progress", "default"),
-                 reacher_samples: int = 6000, normalize: bool = True, n_neighbors: int = 1, eval_every: int = 20,
+                 reacher_samples: int = 6000, normalize: bool = True, n_neighbors: int = 1,
+                 reflex_placement: str = "sides", eval_every: int = 20,
                  random_state: int | None = 0, progress: bool | None = None,
                  checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
                  th_error: float | None = None) -> None:
@@ -231,6 +244,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.arm_mode = check_choice(arm_mode, "arm_mode", ("individual", "joint"), owner=owner)
         self.hand_control = check_choice(hand_control, "hand_control", ("delta", "absolute"), owner=owner)
         self.context = check_choice(context, "context", ("pre", "post"), owner=owner)
+        self.reflex_placement = check_choice(reflex_placement, "reflex_placement", GraspReflex.PLACEMENTS,
+                                             owner=owner)
         self.pretrain_iterations = check_int(pretrain_iterations, "pretrain_iterations", low=0, high=10**7,
                                              owner=owner)
         self.trials_per_episode = check_int(trials_per_episode, "trials_per_episode", low=1, high=10**6, owner=owner)
@@ -262,7 +277,11 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self._robot = robot
         self.reachers = (arm_reacher(robot, "left", reacher_samples, seeds[0] % 2**31),
                          arm_reacher(robot, "right", reacher_samples, seeds[1] % 2**31))
-        self.reflex = GraspReflex(robot, self.reachers, ini_far=GRASP_DISTANCE[obj])
+        if self.reflex_placement == "sides":
+            self.reflex = GraspReflex(robot, self.reachers, ini_far=GRASP_DISTANCE[obj])
+        else:
+            ini_far, spread = BEHIND_GRASP[obj]
+            self.reflex = GraspReflex(robot, self.reachers, ini_far=ini_far, placement="behind", spread=spread)
         self.bimanual = BimanualMap(position_bounds=((-2.0, 0.0), (2.0, 3.0)), v_limit=self.goal_limit,
                                     alpha_limit=self.alpha_limit, update_threshold=self.update_threshold,
                                     normalize=bool(normalize), n_neighbors=n_neighbors, random_state=seeds[2])

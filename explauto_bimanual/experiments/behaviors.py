@@ -6,7 +6,9 @@
   innate body schema, used by the play and reflex behaviours);
 * :class:`GraspReflex` -- the ReactiveBehaviorLoop of Behavior-Based Babbling
   (paper Algorithm 3, line 11; the authors' grasp reflex): both hands approach
-  the object from the sides and keep light haptic contact.
+  the object from the sides and keep light haptic contact; or, with
+  ``placement='behind'`` (ours), both rest on its torso-facing side, so that
+  moving them away from the torso pushes the object away.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from explauto_bimanual._validation import check_int, check_real
+from explauto_bimanual._validation import check_choice, check_int, check_real
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
 __all__ = ["GraspReflex", "arm_reacher"]
@@ -47,16 +49,44 @@ def arm_reacher(robot: Any, arm: str, n_samples: int = 6000, seed: int = 0) -> A
 
 
 class GraspReflex:
-    """Both hands to the object's sides, keeping light contact (the authors' reflex).
+    """Both hands to the object's sides (the authors' reflex) or behind it, keeping light contact.
 
-    Every ``control_period`` steps, for each arm (left sign -1, right +1)::
+    Every ``control_period`` steps, for each arm (left sign -1, right +1), with
+    ``placement='sides'`` (the authors' rule)::
 
         ini = ini_far; d = min(|ee - (c + sign (ini_far, 0))|, 2) / 1.9
         if h_ee > backoff_haptic:  ini *= 2.5       # strong contact: back off
         if d < 0.1 and h_ee < 0.05: ini -= 2 d       # close but not touching: squeeze
         target = (c_x + sign (ini + d), c_y)          # c: object centre
 
-    and the arm is driven (proportional control) to ``reacher.inverse(target)``.
+    and with ``placement='behind'`` (ours) the same rule along y, at the
+    object's torso-facing side (the torso is at the origin, below the
+    objects), each hand ``spread`` from the centre in x::
+
+        g = c + (sign spread, -ini_far)                         # the hand's resting point
+        ini = ini_far; d = min(|ee - g|, 2) / 1.9
+        if h_ee > backoff_haptic:  ini *= 2.5                   # the same back-off
+        if d < 0.1 and h_ee < 0.05: ini -= d                    # close, not touching: aim at g itself
+        if |ee_x - g_x| > UNDER_TOLERANCE:  target = (g_x, c_y - (ini + clearance))   # get under it first
+        else:                               target = (g_x, c_y - (ini + d))           # then come up to it
+
+    A hand that is not yet under its point moves there ``clearance`` below the
+    near face before it rises, so that it does not sweep along the object's
+    side into place. The sides' squeeze presses ``d`` into the object against
+    the other hand; behind it, with no hand on the far side, it would push
+    the object away at every grasp, so a close hand aims at its resting point.
+
+    ``ini_far`` is the distance in y from the centre to where the
+    end-effector rests: the near face at ``x = c_x ± spread`` plus the last
+    link's half width, since at the objects' distance from the torso the
+    reachable postures bring the last link in under the face, close to
+    horizontal, and it touches with its upper side. Moving both hands away
+    from the torso then pushes the object away. Nothing holds the object from
+    the far side, and near the torso (y below ~1.1) there is little room
+    under it (see ``docs/fidelity.md``).
+
+    Each arm is driven (proportional control) to ``reacher.inverse(target)``.
+    Both rules use the world's axes, not the object's angle.
 
     Parameters
     ----------
@@ -64,29 +94,63 @@ class GraspReflex:
     reachers : (AbsoluteMap, AbsoluteMap)
         Left and right g^abs (see :func:`arm_reacher`).
     ini_far : float
-        Target distance of the hands from the object centre (0.35: the box's half side).
+        Target distance of the hands from the object centre: in x for 'sides' (0.35: the box's half side), in y
+        for 'behind' (see above).
     control_period : int
         Physics steps between target updates (the original: 1; 2 by default).
     grasp_haptic : float
         Both end-effector haptics must reach this for a grasp (0.85; the original 0.9 cannot be reached
         here: the contact point lies on the side of the link, 0.055 from its end-effector SIP).
+    min_frames : int, default=10
+        Frames before :meth:`run` may stop at a grasp.
     backoff_haptic : float, optional
         A hand backs off (``ini_far * 2.5``) above this haptic. The original backs off above 0.9, its grasp
         threshold; here the grasp threshold too by default, the same contact that the original's 0.9 meant
         (0.9 can never fire here, see ``grasp_haptic``).
+    placement : {'sides', 'behind'}, default='sides'
+        Where the hands hold the object: on its left and right sides, squeezing (the authors' reflex), or both
+        on its torso-facing side (ours: the other reflex the paper's discussion asks for, to push objects away
+        and to hold the triangle by its flat base instead of its slanted sides).
+    spread : float, optional
+        'behind' only: each hand's x offset from the object centre; default ``0.6 * ini_far``. Hands less than
+        the haptic radius (0.5) apart sense each other's contacts; :class:`~.BehaviorBasedBabbling` uses 0.7
+        of the object's half width.
+    clearance : float, default=0.15
+        'behind' only: how far below its resting point a hand moves in under the object.
     """
+
+    #: The placements :class:`GraspReflex` knows.
+    PLACEMENTS = ("sides", "behind")
+    #: 'behind': a hand within this x distance of its resting point is under it (and comes up to it).
+    UNDER_TOLERANCE = 0.08
 
     def __init__(self, robot: Any, reachers: Sequence[AbsoluteMap], ini_far: float = 0.35,
                  control_period: int = 2, grasp_haptic: float = 0.85, min_frames: int = 10,
-                 backoff_haptic: float | None = None) -> None:
+                 backoff_haptic: float | None = None, placement: str = "sides", spread: float | None = None,
+                 clearance: float | None = None) -> None:
+        owner = "GraspReflex"
         self.robot = robot
         self.reachers = tuple(reachers)
-        self.ini_far = check_real(ini_far, "ini_far", low=0.0, owner="GraspReflex")
-        self.control_period = check_int(control_period, "control_period", low=1, high=1000, owner="GraspReflex")
-        self.grasp_haptic = check_real(grasp_haptic, "grasp_haptic", low=0.0, high=1.0, owner="GraspReflex")
+        self.ini_far = check_real(ini_far, "ini_far", low=0.0, owner=owner)
+        self.control_period = check_int(control_period, "control_period", low=1, high=1000, owner=owner)
+        self.grasp_haptic = check_real(grasp_haptic, "grasp_haptic", low=0.0, high=1.0, owner=owner)
         self.backoff_haptic = self.grasp_haptic if backoff_haptic is None else check_real(
-            backoff_haptic, "backoff_haptic", low=0.0, high=1.0, owner="GraspReflex")
-        self.min_frames = check_int(min_frames, "min_frames", low=0, high=10**6, owner="GraspReflex")
+            backoff_haptic, "backoff_haptic", low=0.0, high=1.0, owner=owner)
+        self.min_frames = check_int(min_frames, "min_frames", low=0, high=10**6, owner=owner)
+        self.placement = check_choice(placement, "placement", self.PLACEMENTS, owner=owner)
+        if self.placement == "sides":
+            for name, value in (("spread", spread), ("clearance", clearance)):
+                if value is not None:
+                    raise ValueError("The %r parameter of %s is for placement='behind' only (the sides' hands "
+                                     "rest at the centre's height). Got %s=%r with placement='sides'."
+                                     % (name, owner, name, value))
+            self.spread = 0.0
+            self.clearance = 0.0
+        else:
+            self.spread = 0.6 * self.ini_far if spread is None else check_real(spread, "spread", low=0.0,
+                                                                                 owner=owner)
+            self.clearance = 0.15 if clearance is None else check_real(clearance, "clearance", low=0.0,
+                                                                         owner=owner)
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
 
@@ -95,17 +159,24 @@ class GraspReflex:
         ``haptics``); joints the rule does not set keep ``joints`` (default: the robot's current angles)."""
         c = obs.object_pose[:2]
         q = (self.robot.joint_angles() if joints is None else np.asarray(joints, dtype=float)).copy()
+        behind = self.placement == "behind"
         for k, (ee, sign) in enumerate(((self.left_ee, -1.0), (self.right_ee, 1.0))):
             p = obs.positions[ee]
             h = obs.haptics[ee]
-            g = c + np.array([sign * ini_far, 0.0])
+            g = c + (np.array([sign * self.spread, -ini_far]) if behind else np.array([sign * ini_far, 0.0]))
             d = min(float(np.linalg.norm(p - g)), 2.0) / 1.9
             ini = ini_far
             if h > self.backoff_haptic:
                 ini *= 2.5
             if d < 0.1 and h < 0.05:
-                ini -= 2 * d
-            target = np.array([c[0] + sign * (ini + d), c[1]])
+                # 'sides' presses in by d against the other hand; 'behind' has no counter-hand: it aims at g itself
+                ini -= d if behind else 2 * d
+            if not behind:
+                target = np.array([c[0] + sign * (ini + d), c[1]])
+            elif abs(p[0] - g[0]) > self.UNDER_TOLERANCE:
+                target = np.array([g[0], c[1] - (ini + self.clearance)])
+            else:
+                target = np.array([g[0], c[1] - (ini + d)])
             sl = self.robot.world.arm_slices[k]
             q[sl] = self.reachers[k].inverse(target)
         return q
