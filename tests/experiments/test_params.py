@@ -25,7 +25,7 @@ CASES = {
                                      reacher_samples=300, n_neighbors=2, random_state=4, th_error_stop=0.2)),
     "bbb": (BehaviorBasedBabbling, dict(obj="triangle", pretrain_iterations=5, trials_per_episode=5, goal_limit=0.2,
                                         reacher_samples=300, normalize=False, eval_every=3, authors_eval_every=2,
-                                        authors_eval_magnitude=0.15, random_state=5)),
+                                        authors_eval_magnitude=0.15, reflex_placement="behind", random_state=5)),
 }
 
 
