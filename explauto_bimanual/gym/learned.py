@@ -64,13 +64,30 @@ from explauto_bimanual._validation import (
 )
 from explauto_bimanual.controllers import GuidedController, wanted_motion
 
-from .base import ObsType
+from .base import ObsType, TorsoTaskEnv
 from .policies import JointTracking, _unwrapped
 
 __all__ = ["LEARNED_CONTROLLERS", "LearnedPolicy", "SingleArmPolicy"]
 
 #: the controllers :class:`LearnedPolicy` plays
 LEARNED_CONTROLLERS = ("guided", "paper")
+
+
+def _object_task(env: Any, learner: Any, name: str, kind: type[Any], owner: str) -> TorsoTaskEnv:
+    """The unwrapped object-task environment of ``env``, after checking that ``learner`` (parameter ``name``) is a
+    ``kind`` that learned on its object."""
+    base = _unwrapped(env, owner)
+    if base.task not in ("peg_in_hole", "pull_toward_body"):
+        raise ValueError("The 'env' parameter of %s must be a PegInHole or PullTowardBody environment (an "
+                         "object task). Got %s instead." % (owner, type(base).__name__))
+    if not isinstance(learner, kind):
+        raise TypeError("The %r parameter of %s must be a trained %s. Got %r instead."
+                        % (name, owner, kind.__name__, learner))
+    if learner.obj != getattr(base, "obj", None):
+        raise ValueError("The %r parameter of %s must have learned on the environment's object %r. Got a %s that "
+                         "learned on %r instead." % (name, owner, getattr(base, "obj", None), kind.__name__,
+                                                     learner.obj))
+    return base
 
 
 class LearnedPolicy:
@@ -135,16 +152,7 @@ class LearnedPolicy:
         from explauto_bimanual.experiments import BehaviorBasedBabbling
 
         owner = "LearnedPolicy"
-        base = _unwrapped(env, owner)
-        if base.task not in ("peg_in_hole", "pull_toward_body"):
-            raise ValueError("The 'env' parameter of %s must be a PegInHole or PullTowardBody environment (an "
-                             "object task). Got %s instead." % (owner, type(base).__name__))
-        if not isinstance(bbb, BehaviorBasedBabbling):
-            raise TypeError("The 'bbb' parameter of %s must be a trained BehaviorBasedBabbling. Got %r instead."
-                            % (owner, bbb))
-        if bbb.obj != getattr(base, "obj", None):
-            raise ValueError("The 'bbb' parameter of %s must have learned on the environment's object %r. Got a "
-                             "BehaviorBasedBabbling of %r instead." % (owner, getattr(base, "obj", None), bbb.obj))
+        base = _object_task(env, bbb, "bbb", BehaviorBasedBabbling, owner)
         if bbb.bimanual.size() == 0:
             raise ValueError("The 'bbb' parameter of %s must be trained (its bimanual map is empty): run it first, "
                              "e.g. bbb.run(250)." % owner)
@@ -333,16 +341,7 @@ class SingleArmPolicy:
         from explauto_bimanual.experiments import EventBasedLearning
 
         owner = "SingleArmPolicy"
-        base = _unwrapped(env, owner)
-        if base.task not in ("peg_in_hole", "pull_toward_body"):
-            raise ValueError("The 'env' parameter of %s must be a PegInHole or PullTowardBody environment (an "
-                             "object task). Got %s instead." % (owner, type(base).__name__))
-        if not isinstance(ebl, EventBasedLearning):
-            raise TypeError("The 'ebl' parameter of %s must be a trained EventBasedLearning. Got %r instead."
-                            % (owner, ebl))
-        if ebl.obj != getattr(base, "obj", None):
-            raise ValueError("The 'ebl' parameter of %s must have learned on the environment's object %r. Got an "
-                             "EventBasedLearning of %r instead." % (owner, getattr(base, "obj", None), ebl.obj))
+        base = _object_task(env, ebl, "ebl", EventBasedLearning, owner)
         robot = base.robot
         hands = [sl.start for sl in robot.arm_sip_slices]
         self.maps = {j: ebl.learner.pairs[(6, j)] for j in hands

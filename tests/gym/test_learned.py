@@ -11,6 +11,8 @@ from explauto_bimanual.experiments import BehaviorBasedBabbling
 from explauto_bimanual.gym import Policy, ReachEnv
 from explauto_bimanual.gym.learned import LearnedPolicy
 
+from ._episodes import play
+
 #: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
 pytestmark = pytest.mark.slow
 
@@ -24,19 +26,6 @@ def bbb():
     b = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
     b.run(250)
     return b
-
-
-def play(env, policy, seed):
-    """One episode; (success, steps, actions)."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset()
-    actions = []
-    while True:
-        a = policy(obs)
-        actions.append(a)
-        obs, _, terminated, truncated, info = env.step(a)
-        if terminated or truncated:
-            return bool(info["is_success"]), len(actions), np.array(actions)
 
 
 def map_state(bbb):
@@ -58,15 +47,15 @@ def test_guided_plays_to_success(bbb, env_id, kwargs, seed):
     env = gymnasium.make(env_id, **kwargs)
     policy = LearnedPolicy(env, bbb, "guided", random_state=0)
     assert isinstance(policy, Policy)
-    success, steps, _ = play(env, policy, seed)
-    assert success, steps
+    success, actions = play(env, policy, seed)
+    assert success, len(actions)
 
 
 def test_same_seed_same_actions_and_maps_unchanged(bbb):
     before = map_state(bbb)
     robot_before = (bbb.robot.joint_angles().copy(), bbb.robot.object_pose().copy())
     env = gymnasium.make(PEG, obj="box", target_range=0.1, action_type="absolute")
-    runs = [play(env, LearnedPolicy(env, bbb, "guided", random_state=3), 1)[2] for _ in range(2)]
+    runs = [play(env, LearnedPolicy(env, bbb, "guided", random_state=3), 1)[1] for _ in range(2)]
     assert runs[0].shape == runs[1].shape and np.array_equal(runs[0], runs[1])
     # reset(seed=...) reseeds the policy's generator: the same episode again from one policy
     policy = LearnedPolicy(env, bbb, "guided", random_state=3)
@@ -80,8 +69,8 @@ def test_same_seed_same_actions_and_maps_unchanged(bbb):
     env_d = gymnasium.make(PEG, obj="box", target_range=0.1)
     paper = LearnedPolicy(env_d, bbb, "paper")
     assert paper.execution == "delta"
-    _, steps, actions = play(env_d, paper, 2)
-    assert steps > 0 and np.all(np.abs(actions) <= 1.0)
+    _, actions = play(env_d, paper, 2)
+    assert len(actions) > 0 and np.all(np.abs(actions) <= 1.0)
     after = map_state(bbb)
     assert after[1:] == before[1:]
     assert all(np.array_equal(a, b) for a, b in zip(after[0], before[0]))

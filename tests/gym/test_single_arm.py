@@ -9,6 +9,8 @@ from explauto_bimanual.experiments import EventBasedLearning
 from explauto_bimanual.gym import Policy, ReachEnv
 from explauto_bimanual.gym.learned import SingleArmPolicy
 
+from ._episodes import play
+
 #: End-to-end runs: CI runs them on its required interpreters only (see .ci/run).
 pytestmark = pytest.mark.slow
 
@@ -22,19 +24,6 @@ def ebl():
     e = EventBasedLearning("circle", random_state=0, eval_every=0, progress=False)
     e.run(1500)
     return e
-
-
-def play(env, policy, seed):
-    """One episode; (success, actions)."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset()
-    actions = []
-    while True:
-        a = policy(obs)
-        actions.append(a)
-        obs, _, terminated, truncated, info = env.step(a)
-        if terminated or truncated:
-            return bool(info["is_success"]), np.array(actions)
 
 
 def map_state(ebl):
