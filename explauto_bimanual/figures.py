@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 
 from explauto_bimanual import episode_figures as E
 from explauto_bimanual._study_folder import StudyFolder
+from explauto_bimanual.claim_measures import FIG6_QUERIES, FIG7_GOALS, FIG7_GRID
 from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
 __all__ = ["FIGURES", "make_figures", "plot_curve_band", "plot_sweep"]
@@ -136,12 +137,6 @@ def _fig_events(study: StudyFolder) -> str | None:
     return study.save(fig, "fig_event_learning.png")
 
 
-#: Fig. 7a-c's grid of object positions: the authors' (notebook 07-RobotObjectTwoArmsAG).
-FIG7_GRID = ((-0.5, 0.0, 0.5), (0.5, 1.0, 1.5))
-
-#: Fig. 7a-c's panels: the wanted object motion (per action) and its name.
-FIG7_GOALS = (((0.0, 0.15), "up (away from the torso)"), ((0.0, -0.15), "down (toward the torso)"),
-              ((-0.15, 0.0), "left"), ((0.15, 0.0), "right"))
 
 #: Fig. 7a-c's arrows are this many times the displacements they stand for.
 _FIG7_SCALE = 1.5
@@ -332,8 +327,8 @@ def _fig_objects_vs_pusher(study: StudyFolder) -> str | None:
     axes = fig.subplots(len(study.objects), 2, squeeze=False)
     for r, obj in enumerate(study.objects):
         spec = make_object(obj)
-        panels = ((learners[obj], (0.0, 1.0, 0.0), 0.5, "torso %s: AG_6,7,0 (%d tuples)"),
-                  (pushers[obj], (0.0, 1.3, 0.0), 0.6, "mobile pusher %s (%d tuples)"))
+        panels = ((learners[obj], *FIG6_QUERIES["torso"], "torso %s: AG_6,7,0 (%d tuples)"),
+                  (pushers[obj], *FIG6_QUERIES["pusher"], "mobile pusher %s (%d tuples)"))
         for c, (learner, pose, radius, title) in enumerate(panels):
             tp = None if learner is None else learner.two_points.get(0)
             if tp is None or not tp.size():

@@ -132,7 +132,29 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                 _path("affordances", "toward_body", obj, "s%d" % j, "code_position"), None, "authors")
             out["ag.%s.s%d.away_from_body_fraction" % (obj, j)] = (
                 _path("affordances", "toward_body", obj, "s%d" % j, "away_paper_position"), None, "authors")
+    # measured on the saved maps by :mod:`explauto_bimanual.claim_measures` (``summarize`` adds them to each
+    # seed's metrics as ``claim_measures``): the bimanual AG of the map's first n tuples against the whole
+    # map's (the paper's "about 50 tuples"), and Fig. 6's predicted rotation
+    from explauto_bimanual.claim_measures import CONSISTENCY_SIZES
+
+    for obj in ("box", "circle", "triangle"):
+        for n in CONSISTENCY_SIZES:
+            out["bimanual.%s.ag_agreement.n%d" % (obj, n)] = (_at_size(obj, n), None, "ours")
+        for key in ("half", "chance"):
+            out["bimanual.%s.ag_agreement.%s" % (obj, key)] = (
+                _path("claim_measures", "consistency", obj, key), None, "ours")
+        for who in ("torso", "pusher"):
+            out["fig6.%s.%s.rotation" % (obj, who)] = (
+                _path("claim_measures", "fig6", obj, who, "rotation"), None, "ours")
     return out
+
+
+def _at_size(obj: str, n: int) -> Callable[[Metrics], Any]:
+    """The agreement of ``obj``'s bimanual AG from the map's first ``n`` tuples with the whole map's."""
+    def read(m: Metrics) -> Any:
+        c = m["claim_measures"]["consistency"][obj]
+        return c["agreement"][c["sizes"].index(n)] if n in c["sizes"] else None
+    return read
 
 
 #: Every metric of ``summary.json``: name -> (reader of one seed's metrics.json, paper's number, protocol).
@@ -170,8 +192,12 @@ def _read(reader: Callable[[Metrics], Any], metrics: Metrics) -> float | None:
 def summarize(out: str | os.PathLike, seeds: Sequence[int]) -> dict[str, Any]:
     """Write ``summary.json`` and ``summary.md`` from the finished seeds' studies; returns the summary."""
     out = os.fspath(out)
+    from explauto_bimanual.claim_measures import measure_study
+
     per_seed = [load_json(os.path.join(out, "seed_%d" % s, "metrics.json"), what="a seed's metrics.json")
                 for s in seeds]
+    for s, m in zip(seeds, per_seed):
+        m["claim_measures"] = measure_study(os.path.join(out, "seed_%d" % s), m.get("objects", ()))
     scales = {m.get("scale") for m in per_seed}
     metrics = {}
     for name in metric_names():
@@ -289,10 +315,30 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
     else:
         add("Peg-in-hole is solved in a restricted set of cases (authors' placement, d = 0.4)", "in words",
             "not measured", "not measured", "")
-    add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples", "not measured",
-        "not measured", "the study measures the map at its full size only")
-    add("Fig. 6: the two-point maps show rotation for the box, none for the circle", "in words", "not measured",
-        "not measured", "drawn (fig6) but not measured over seeds")
+    n50, half, chance = (m.get("bimanual.box.ag_agreement.%s" % k) for k in ("n50", "half", "chance"))
+    if n50 is not None and half is not None and chance is not None:
+        above = _below(chance, n50)
+        most = n50["mean"] - chance["mean"] >= 0.5 * (half["mean"] - chance["mean"])
+        add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples",
+            "agreement of the box's bimanual AG from the first 50 tuples with the whole map's %s (half the map %s, "
+            "a random tuple %s)" % (_ci_text(n50), _ci_text(half), _ci_text(chance)),
+            "reproduced" if above and most else "partly" if above else "not",
+            "mean cosine of both hands' movements over Fig. 7's grid and goals: reproduced if above a random "
+            "tuple's beyond the CIs and at least half way from it to the half map's; partly if only above")
+    else:
+        add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples", "not measured",
+            "not measured", "needs the saved bimanual maps")
+    box, circle = m.get("fig6.box.torso.rotation"), m.get("fig6.circle.torso.rotation")
+    if box is not None and circle is not None:
+        add("Fig. 6: the two-point map AG_6,7,0 predicts rotation for the box, none for the circle", "in words",
+            "mean absolute rotation over the confident directions: box %s, circle %s"
+            % (_ci_text(box), _ci_text(circle)),
+            "reproduced" if _below(circle, box) else "partly" if circle["mean"] < box["mean"] else "not",
+            "the circle's below the box's beyond the CIs (partly: by the means); the circle's s7 is the authors' "
+            "lateral point, which does not turn with it, so its rotation is 0 by construction")
+    else:
+        add("Fig. 6: the two-point map AG_6,7,0 predicts rotation for the box, none for the circle", "in words",
+            "not measured", "not measured", "needs the saved two-point maps")
     return out
 
 

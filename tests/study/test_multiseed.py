@@ -136,6 +136,21 @@ def test_claims_are_judged_by_their_rules():
     assert [c["verdict"] for c in claims({"metrics": m}) if "Fig. 7:" in c["claim"]] == ["reproduced"]
     assert [c["verdict"] for c in claims({"metrics": m}) if "Peg-in-hole" in c["claim"]] == ["reproduced"]
     assert verdicts["About 50 tuples suffice for consistent bimanual affordances"] == "not measured"
+    # the 50-tuple map's AG: above a random tuple's beyond the CIs, and half way to the half map's or not
+    m["bimanual.box.ag_agreement.chance"] = _entry([0.0, 0.02, -0.01])
+    m["bimanual.box.ag_agreement.half"] = _entry([0.9, 0.92, 0.88])
+    m["bimanual.box.ag_agreement.n50"] = _entry([0.5, 0.55, 0.6])
+    m["fig6.box.torso.rotation"] = _entry([0.1, 0.15, 0.12])
+    m["fig6.circle.torso.rotation"] = _entry([0.0, 0.0, 0.0])
+    fifty = [c for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")]
+    assert [c["verdict"] for c in fifty] == ["reproduced"]
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("Fig. 6")] == ["reproduced"]
+    m["bimanual.box.ag_agreement.n50"] = _entry([0.3, 0.35, 0.4])  # above chance, not half way
+    m["fig6.circle.torso.rotation"] = _entry([0.2, 0.0, 0.05])  # below the box's by the means only
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")] == ["partly"]
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("Fig. 6")] == ["partly"]
+    m["bimanual.box.ag_agreement.n50"] = _entry([0.05, -0.05, 0.0])
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")] == ["not"]
     m["object_map.box.tuples.f_6_2"] = _entry([100, 90, 80])
     m["fig4e.error.final"] = _entry([2.0, 2.1, 2.2], 1.05)
     m["peg_in_hole.box.paper.success"] = _entry([0.0, 0.0, 0.0])
@@ -160,3 +175,26 @@ def test_an_unreachable_cluster_leaves_the_seed_folders_alone(tmp_path):
     with pytest.raises(SchedulerUnavailableError):
         run_seeds(tmp_path, "tiny", seeds=[0], force=True, objects=("box",), scheduler="tcp://127.0.0.1:9")
     assert (tmp_path / "seed_0" / "precious.txt").read_text() == "keep"
+
+
+def test_the_summary_measures_the_saved_bimanual_maps(tmp_path):
+    from explauto_bimanual.sensorimotor_models import SensoryMap
+
+    rng = np.random.default_rng(0)
+    for seed in (0, 1):
+        d = tmp_path / ("seed_%d" % seed)
+        (d / "stages" / "bimanual").mkdir(parents=True)
+        (d / "metrics.json").write_text(json.dumps({"scale": "tiny", "seed": seed, "objects": ["box"]}))
+        m = SensoryMap([0, 3], [6], actuator_positions=False, rotation=True,
+                       position_bounds=((-2.0, 0.0), (2.0, 3.0)), alpha_limit=np.pi / 8, normalize=True)
+        for _ in range(80):
+            vel = rng.uniform(-0.15, 0.15, 2)
+            m.update(actuator_vel=np.r_[vel, vel], target_pos=rng.uniform([-1, 0.3], [1, 1.8]), target_vel=vel,
+                     alpha=0.0)
+        m.save(d / "stages" / "bimanual" / "bimanual_box.npz")
+    got = summarize(tmp_path, [0, 1])["metrics"]
+    assert {"bimanual.box.ag_agreement.n50", "bimanual.box.ag_agreement.half",
+            "bimanual.box.ag_agreement.chance"} <= set(got)
+    assert "bimanual.box.ag_agreement.n100" not in got  # beyond the maps' 80 tuples
+    assert all(len(v["per_seed"]) == 2 and v["protocol"] == "ours" for k, v in got.items() if "ag_agreement" in k)
+    assert got["bimanual.box.ag_agreement.n50"]["mean"] > got["bimanual.box.ag_agreement.chance"]["mean"]
