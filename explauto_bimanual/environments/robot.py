@@ -14,7 +14,7 @@ from explauto_bimanual._validation import check_int
 from .contacts import ContactBlock
 from .events import Event, EventBlock
 from .pusher_world import PusherWorld
-from .sensing import Observation, SIPSensor, Trajectory
+from .sensing import Glance, Observation, SIPSensor, Trajectory
 from .state import WorldState
 from .torso_world import TorsoWorld
 
@@ -79,6 +79,8 @@ class Robot:
         self._command_start = self.world.steps + 1
         self._command_parts: list[Trajectory] = []
         self._listeners: list[Callable[[Trajectory], Any]] = []
+        # (pending list, blocks of it included, glance): the last glance, valid while that list is pending
+        self._glance: tuple[list[Any], int, Glance] | None = None
 
     def _run(self, n_steps: int, before_step: Callable[[int], bool | None] | None = None,
              stop: Callable[[int], bool | None] | None = None,
@@ -98,6 +100,7 @@ class Robot:
             return
         blocks = self._pending
         self._pending = []
+        self._glance = None
         self._pending_steps = 0
         if len(blocks) == 1:
             steps, poses, contacts = blocks[0]
@@ -142,6 +145,26 @@ class Robot:
         finally:
             self._sync()
             self._listeners = listeners
+
+    def glance(self) -> Glance:
+        """The SIP positions, haptics and object pose now, as :meth:`observe` gives them, without processing the
+        pending sensing (a :class:`~.sensing.Glance`: no velocities, no events).
+
+        For loops that read the robot after every few steps, such as the grasp reflex: each call senses only the
+        steps since the previous one, and the pending sensing stays lazy, so a loop of glances costs a fraction
+        of a loop of :meth:`observe` and changes nothing.
+        """
+        if not self._pending:
+            return self.sensor.glance()
+        cached = self._glance
+        if cached is not None and cached[0] is self._pending:
+            _, done, glance = cached
+        else:
+            done, glance = 0, self.sensor.glance()
+        for _, poses, contacts in self._pending[done:]:
+            glance = self.sensor.glance_after(glance, poses, contacts)
+        self._glance = (self._pending, len(self._pending), glance)
+        return glance
 
     @property
     def last_trajectory(self) -> Trajectory | None:
@@ -210,6 +233,7 @@ class Robot:
         self._sync()
         state = self.__dict__.copy()
         state["_listeners"] = []
+        state["_glance"] = None
         return state
 
 

@@ -39,7 +39,7 @@ from explauto_bimanual._validation import check_choice, check_int, check_real
 from .contacts import ContactBlock, StepContacts
 from .events import EVENT_KINDS, Event, EventBlock
 
-__all__ = ["EVENT_KINDS", "Event", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
+__all__ = ["EVENT_KINDS", "Event", "Glance", "Observation", "SIPSpec", "SIPSensor", "SensorConfig", "Trajectory"]
 
 @dataclasses.dataclass(frozen=True)
 class SIPSpec:
@@ -109,6 +109,21 @@ class Observation:
     object_pose: np.ndarray | None  # (x, y, angle)
     events: tuple[Event, ...]  # events of the last command
     sip_names: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Glance:
+    """The SIP positions, haptic signals and object pose after the last world step, as an :class:`Observation`
+    would give them, without velocities or events (read-only arrays; see :meth:`Robot.glance`).
+
+    ``hap_value`` and ``hap_age`` are the haptic state behind ``haptics`` (``h = value * decay^-age``).
+    """
+
+    positions: np.ndarray  # (n_sips, 2)
+    haptics: np.ndarray  # (n_sips,)
+    object_pose: np.ndarray | None  # (x, y, angle)
+    hap_value: np.ndarray  # (n_sips,)
+    hap_age: np.ndarray  # (n_sips,)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,34 +318,12 @@ class SIPSensor:
 
         # Haptics: nearest contact within the radius, else geometric decay, as
         # h = value * decay^-age (value at the last contact, age = steps since).
-        decay = cfg.haptic_decay
-        ts = np.arange(1, T + 1, dtype=float)
-        value = np.broadcast_to(self._hap_value, (T, n))
-        age = self._hap_age[None, :] + ts[:, None]
         block = ContactBlock.from_arrays(contacts)
         if len(block) != T:
             raise ValueError("SIPSensor.process needs one contact array per pose; got %d poses and %d contact "
                              "arrays" % (T, len(block)))
-        if len(block.points):
-            # every step's contact points at once: (point, SIP) squared distances, then the minimum per step
-            step_of = block.step_index  # sorted
-            pts = block.points
-            diff = pos[step_of] - pts[:, None, :]
-            d2 = np.einsum("ijk,ijk->ij", diff, diff)
-            starts = np.flatnonzero(np.concatenate(([True], step_of[1:] != step_of[:-1])))
-            with_c = step_of[starts]
-            dmin = np.full((T, n), np.inf)
-            dmin[with_c] = np.sqrt(np.minimum.reduceat(d2, starts, axis=0))
-            has = dmin < cfg.haptic_radius
-            if has.any():
-                contact_value = 1.0 - dmin / cfg.haptic_radius
-                idx = np.arange(T)
-                last = np.maximum.accumulate(np.where(has, idx[:, None], -1), axis=0)
-                safe = np.maximum(last, 0)
-                seen = last >= 0
-                value = np.where(seen, contact_value[safe, np.arange(n)[None, :]], value)
-                age = np.where(seen, (idx[:, None] - safe).astype(float), age)
-        hap = value * _decay_factors(decay, age)
+        value, age = _haptic_rows(self._hap_value, self._hap_age, pos, block, cfg.haptic_radius)
+        hap = value * _decay_factors(cfg.haptic_decay, age)
 
         # Events: hysteresis state machines (vectorised), skipped when nothing can change.
         _frozen(pos)
@@ -360,6 +353,31 @@ class SIPSensor:
         self.object_pose = None if object_poses is None else object_poses[-1].copy()
         self.events = events
         return Trajectory(_frozen(np.asarray(steps)), _frozen(poses), pos, vel, hap, events)
+
+    def glance(self) -> Glance:
+        """The :class:`Glance` of the processed state (the positions, haptics and object pose after the last
+        processed step)."""
+        op = None if self.object_pose is None else self.object_pose.copy()
+        return Glance(_frozen(self.positions.copy()), _frozen(self.haptics.copy()), op,
+                      _frozen(self._hap_value.copy()), _frozen(self._hap_age.copy()))
+
+    def glance_after(self, glance: Glance, poses: np.ndarray, contacts: ContactBlock) -> Glance:
+        """The :class:`Glance` after a further block of world steps (poses ``(T, n_bodies, 3)`` and their contacts
+        following the state of ``glance``), without processing or committing anything.
+
+        Its values are those :meth:`process` computes at the block's last step, by the same operations (a test
+        checks bit-for-bit equality), at a fraction of the cost: no velocities, no events, no trajectory.
+        """
+        pos = self.sip_positions(poses)
+        block = ContactBlock.from_arrays(contacts)
+        if len(block) != len(poses) or not len(poses):
+            raise ValueError("SIPSensor.glance_after needs one contact array per pose, at least one; got %d poses "
+                             "and %d contact arrays" % (len(poses), len(block)))
+        value, age = _haptic_rows(glance.hap_value, glance.hap_age, pos, block, self.config.haptic_radius)
+        value, age = value[-1], age[-1]
+        hap = value * _decay_factors(self.config.haptic_decay, age)
+        op = None if self.object_body is None else poses[-1, self.object_body, :].copy()
+        return Glance(_frozen(pos[-1].copy()), _frozen(hap), op, _frozen(value.copy()), _frozen(age.copy()))
 
     def _events(self, steps: npt.ArrayLike, pos: np.ndarray, vel: np.ndarray, speed: np.ndarray, hap: np.ndarray,
                 object_poses: np.ndarray | None, moving: np.ndarray, touching: np.ndarray) -> Sequence[Event]:
@@ -403,6 +421,40 @@ class SIPSensor:
         return Observation(self.positions.copy(), self.velocities.copy(), self.haptics.copy(),
                            None if self.object_pose is None else self.object_pose.copy(), tuple(self.events),
                            self.names)
+
+
+def _haptic_rows(value0: np.ndarray, age0: np.ndarray, pos: np.ndarray, block: ContactBlock, radius: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``(value, age)`` at every step of a block, from ``(value0, age0)`` before it: the haptic signal is
+    ``value * decay^-age``, the value at the SIP's last contact within ``radius`` (``1 - d / radius`` for the
+    nearest contact point) and the steps since (exactly the same whatever the block boundaries).
+
+    ``pos`` are the SIPs' positions ``(T, n, 2)`` at the block's steps, ``block`` the contacts of those steps.
+    """
+    T, n = pos.shape[:2]
+    ts = np.arange(1, T + 1, dtype=float)
+    value = np.broadcast_to(value0, (T, n))
+    age = age0[None, :] + ts[:, None]
+    if len(block.points):
+        # every step's contact points at once: (point, SIP) squared distances, then the minimum per step
+        step_of = block.step_index  # sorted
+        pts = block.points
+        diff = pos[step_of] - pts[:, None, :]
+        d2 = np.einsum("ijk,ijk->ij", diff, diff)
+        starts = np.flatnonzero(np.concatenate(([True], step_of[1:] != step_of[:-1])))
+        with_c = step_of[starts]
+        dmin = np.full((T, n), np.inf)
+        dmin[with_c] = np.sqrt(np.minimum.reduceat(d2, starts, axis=0))
+        has = dmin < radius
+        if has.any():
+            contact_value = 1.0 - dmin / radius
+            idx = np.arange(T)
+            last = np.maximum.accumulate(np.where(has, idx[:, None], -1), axis=0)
+            safe = np.maximum(last, 0)
+            seen = last >= 0
+            value = np.where(seen, contact_value[safe, np.arange(n)[None, :]], value)
+            age = np.where(seen, (idx[:, None] - safe).astype(float), age)
+    return value, age
 
 
 _DECAY_TABLES: dict[float, np.ndarray] = {}

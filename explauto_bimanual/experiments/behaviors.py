@@ -155,7 +155,7 @@ class GraspReflex:
         self.right_ee = robot.arm_sip_slices[1].start
 
     def targets(self, obs: Any, ini_far: float, joints: Any = None) -> np.ndarray:
-        """Joint targets (6,) of both arms for an observation (its ``object_pose``, ``positions`` and
+        """Joint targets (6,) of both arms for an observation or a glance (its ``object_pose``, ``positions`` and
         ``haptics``); joints the rule does not set keep ``joints`` (default: the robot's current angles)."""
         c = obs.object_pose[:2]
         q = (self.robot.joint_angles() if joints is None else np.asarray(joints, dtype=float)).copy()
@@ -194,11 +194,12 @@ class GraspReflex:
         ini = self.ini_far if ini_far is None else float(ini_far)
         robot = self.robot
         frames = 0
-        obs = robot.observe()
+        # a glance per frame: what the rule reads, with the robot's sensing left lazy
+        obs = robot.glance()
         while frames < max_frames:
             robot.track(self.targets(obs, ini), self.control_period)
             frames += 1
-            obs = robot.observe()
+            obs = robot.glance()
             if until_grasp and frames > self.min_frames and self.grasped(obs):
                 return frames, True
         return frames, self.grasped(obs)

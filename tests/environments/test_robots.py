@@ -318,3 +318,31 @@ def test_a_listener_snapshotting_during_goto_is_safe():
     assert snaps and res.steps > 0 and r.world.servos_engaged == ()
     r.restore(snaps[0])
     r.goto([0.5, -0.5, -0.3, -0.5, 0.5, 0.3])
+
+
+def test_the_glance_is_the_observation_and_leaves_sensing_lazy():
+    """The grasp reflex's per-frame glance equals observe() at every frame, and processes nothing."""
+    r, ref = BimanualTorso(obj="box"), BimanualTorso(obj="box")
+    q = np.array([0.6, -1.2, -1.0, -0.6, 1.2, 1.0])
+    for robot in (r, ref):
+        robot.goto([0.3, -1.0, -1.0, -0.3, 1.0, 1.0])
+    touched = False
+    for frame in range(60):
+        target = q + 0.4 * np.sin(0.1 * frame)
+        r.track(target, 2)
+        ref.track(target, 2)
+        glance = r.glance()
+        assert r._pending  # the sensing of the frames is still pending
+        obs = ref.observe()
+        np.testing.assert_array_equal(glance.positions, obs.positions)
+        np.testing.assert_array_equal(glance.haptics, obs.haptics)
+        np.testing.assert_array_equal(glance.object_pose, obs.object_pose)
+        touched |= bool(obs.haptics[:6].max() > 0)
+        assert r.glance() is glance  # nothing new: the same glance
+    assert touched  # the arms touched the object, so haptics were compared
+    state = r.snapshot()  # processes the pending sensing: the same as the robot that observed every frame
+    np.testing.assert_array_equal(r.observe().velocities, ref.observe().velocities)
+    np.testing.assert_array_equal(r.glance().haptics, ref.observe().haptics)
+    r.restore(state)
+    r.reset_sensing()
+    np.testing.assert_array_equal(r.glance().positions, r.observe().positions)
