@@ -117,6 +117,14 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                 _path("peg_in_hole_authors", obj, key, "success_rate"), None, "authors")
             out["peg_in_hole_d02.%s.%s.success" % (obj, how)] = (
                 _path("tasks", obj, "peg_in_hole", key, "success_rate"), None, "ours")
+        # what limits the guided controller, on the oracle's targets: the fraction solved by the oracle's look-ahead
+        # only (the learned prediction failed), by neither (the reflex, the hand moves or the one-step horizon),
+        # by guided only
+        for kind in ("only_oracle", "neither", "only_guided"):
+            out["peg_in_hole.%s.guided_vs_oracle.%s" % (obj, kind)] = (
+                _versus(kind, "peg_in_hole_authors", obj), None, "ours")
+            out["peg_in_hole_d02.%s.guided_vs_oracle.%s" % (obj, kind)] = (
+                _versus(kind, "tasks", obj, "peg_in_hole"), None, "ours")
         for how, key in (("paper", "bimanual"), ("single_arm", "single_arm"), ("guided", "guided")):
             out["pull_toward.%s.%s.position_error" % (obj, how)] = (
                 _path("tasks", obj, "pull_toward", key, "position_error"), None, "ours")
@@ -147,6 +155,19 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
             out["fig6.%s.%s.rotation" % (obj, who)] = (
                 _path("claim_measures", "fig6", obj, who, "rotation"), None, "ours")
     return out
+
+
+def _versus(kind: str, *keys: str) -> Callable[[Metrics], Any]:
+    """The fraction of the oracle's targets of a peg-in-hole summary (at ``keys``) solved by the oracle only
+    (``kind='only_oracle'``), by neither or by guided only, target by target."""
+    def read(m: Metrics) -> Any:
+        peg = _path(*keys)(m)
+        pairs = list(zip(peg["guided"]["results"], peg["oracle"]["results"]))
+        if not pairs:
+            return None
+        wanted = {"only_oracle": (False, True), "neither": (False, False), "only_guided": (True, False)}[kind]
+        return sum((g["success"], o["success"]) == wanted for g, o in pairs) / len(pairs)
+    return read
 
 
 def _at_size(obj: str, n: int) -> Callable[[Metrics], Any]:
@@ -350,6 +371,32 @@ def claims_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The controllers of the peg-in-hole metrics, in the order of the report's table, with their column names.
+_CONTROLLER_COLUMNS = (("paper", "paper's greedy"), ("single_arm", "single arm"), ("guided", "guided"),
+                       ("scripted", "scripted (no map)"), ("oracle", "oracle (simulator look-ahead)"))
+
+
+def controllers_table(summary: dict[str, Any]) -> str:
+    """Peg-in-hole success of every controller, per object and target placement (means with 95 % CIs over the
+    seeds), and what limits the guided controller on the oracle's targets; '' when no seed ran the tasks."""
+    m = summary["metrics"]
+    lines = ["| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS)
+             + " | of the oracle's targets: oracle only / neither / guided only |",
+             "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 1)]
+    rows = 0
+    for obj in ("box", "circle", "triangle"):
+        for prefix, placement in (("peg_in_hole", "d = 0.4 (authors')"), ("peg_in_hole_d02", "d = 0.2 (ours)")):
+            cells = [m.get("%s.%s.%s.success" % (prefix, obj, c)) for c, _ in _CONTROLLER_COLUMNS]
+            if all(c is None for c in cells):
+                continue
+            limits = [m.get("%s.%s.guided_vs_oracle.%s" % (prefix, obj, k)) for k in ("only_oracle", "neither",
+                                                                                      "only_guided")]
+            lines.append("| %s | %s | %s | %s |" % (obj, placement, " | ".join(_ci_text(c) for c in cells),
+                                                    " / ".join(_ci_text(x) for x in limits)))
+            rows += 1
+    return "\n".join(lines) + "\n" if rows else ""
+
+
 def _fmt(x: Any) -> str:
     if x is None:
         return "–"
@@ -370,6 +417,12 @@ def summary_table(summary: dict[str, Any]) -> str:
         lines.append("| %s | %s | %s | %s | %s | %s |" % (name, _fmt(m["mean"]), ci, seeds, _fmt(m["paper"]),
                                                          m["protocol"]))
     lines += ["", "## The paper's claims", "", claims_table(summary)]
+    controllers = controllers_table(summary)
+    if controllers:
+        lines += ["", "## Peg-in-hole by controller", "", "Success rate (object within 0.1 of the target and 0.1 rad "
+                  "of its angle); the oracle runs on the first targets only. The last column compares guided with "
+                  "the oracle target by target: solved by the look-ahead only (the learned prediction fails), by "
+                  "neither (the reflex, the hand moves or the one-step horizon), by guided only.", "", controllers]
     return "\n".join(lines) + "\n"
 
 

@@ -198,3 +198,29 @@ def test_the_summary_measures_the_saved_bimanual_maps(tmp_path):
     assert "bimanual.box.ag_agreement.n100" not in got  # beyond the maps' 80 tuples
     assert all(len(v["per_seed"]) == 2 and v["protocol"] == "ours" for k, v in got.items() if "ag_agreement" in k)
     assert got["bimanual.box.ag_agreement.n50"]["mean"] > got["bimanual.box.ag_agreement.chance"]["mean"]
+
+
+def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path):
+    def results(*successes):
+        return {"success_rate": sum(successes) / len(successes), "n": len(successes),
+                "results": [{"success": s} for s in successes]}
+
+    for seed, (guided, oracle) in enumerate((((True, False, False, True), (True, True, False)),
+                                             ((False, False, True, True), (True, False, False)))):
+        d = tmp_path / ("seed_%d" % seed)
+        d.mkdir()
+        peg = {"guided": results(*guided), "oracle": results(*oracle), "bimanual": {"success_rate": 0.1}}
+        (d / "metrics.json").write_text(json.dumps({"peg_in_hole_authors": {"box": peg}}))
+    summary = summarize(tmp_path, [0, 1])
+    m = summary["metrics"]
+    # seed 0, the oracle's 3 targets: (T, T) both, (F, T) oracle only, (F, F) neither; seed 1: (F, T), (F, F),
+    # (T, F)
+    assert m["peg_in_hole.box.guided_vs_oracle.only_oracle"]["per_seed"] == pytest.approx([1 / 3, 1 / 3])
+    assert m["peg_in_hole.box.guided_vs_oracle.neither"]["per_seed"] == pytest.approx([1 / 3, 1 / 3])
+    assert m["peg_in_hole.box.guided_vs_oracle.only_guided"]["per_seed"] == pytest.approx([0.0, 1 / 3])
+    assert "peg_in_hole_d02.box.guided_vs_oracle.neither" not in m  # the seeds ran no d = 0.2 tasks
+    table = multiseed.controllers_table(summary)
+    assert table.count("\n") == 3
+    assert "| box | d = 0.4 (authors') | 0.1 [0.1, 0.1] | not measured | 0.5 [0.5, 0.5] |" in table
+    assert "## Peg-in-hole by controller" in (tmp_path / "summary.md").read_text()
+    assert multiseed.controllers_table({"metrics": {}}) == ""
