@@ -60,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
             times[k].append(time.perf_counter() - t)
     same = (results["glance"] == results["observe"] and
             np.array_equal(xps["glance"].bimanual.get_state()[0]["rows"],
-                           xps["observe"].bimanual.get_state()[0]["rows"]))
+                           xps["observe"].bimanual.get_state()[0]["rows"]) and
+            xps["glance"].robot.snapshot().equals(xps["observe"].robot.snapshot()))
     ratio = statistics.median([a / b for a, b in zip(times["observe"], times["glance"])])
     print("%s: observe / glance median chunk-time ratio %.3f (chunk seconds: glance %.2f, observe %.2f); "
           "same results: %s" % (args.experiment, ratio, statistics.median(times["glance"]),

@@ -7,7 +7,7 @@
   map's first ``n`` tuples with that of the whole map;
 * Fig. 6, "no rotation is predicted for the circular object":
   :func:`two_point_rotation` is the mean predicted rotation of the two-point
-  map's gradient AG_6,7,0, as Fig. 6 draws it.
+  map's gradient AG_6,7,0, queried as Fig. 6 queries it.
 
 :func:`measure_study` takes both from a study folder's ``stages/`` files;
 :func:`explauto_bimanual.multiseed.summarize` puts them in ``summary.json``
@@ -48,10 +48,16 @@ def first_tuples(sensory_map: Any, n: int) -> Any:
     in exploit mode."""
     from explauto_bimanual._validation import check_int
 
-    n = check_int(n, "n", low=1, high=max(1, sensory_map.size()), owner="first_tuples")
+    if not sensory_map.size():
+        raise ValueError("The 'sensory_map' parameter of first_tuples must hold tuples. Got an empty map instead.")
+    n = check_int(n, "n", low=1, high=sensory_map.size(), owner="first_tuples")
     copy = type(sensory_map)(**sensory_map._init_args())
     arrays, meta = sensory_map.get_state()
-    copy.set_state(dict(arrays, rows=arrays["rows"][:n]), meta)
+    rows = arrays["rows"][:n]
+    # explauto's bootstrap flag: a sensory value other than the first one among these tuples
+    first_s = arrays["first_s"]
+    bootstrapped = bool(np.any(rows[:, len(rows[0]) - len(first_s):] != first_s))
+    copy.set_state(dict(arrays, rows=rows), dict(meta, bootstrapped_s=bootstrapped))
     copy.mode = "exploit"
     return copy
 
@@ -103,18 +109,21 @@ def tuple_consistency(bimanual_map: Any, sizes: Sequence[int] = CONSISTENCY_SIZE
 
 def two_point_rotation(two_point_map: Any, spec: Any, pose: Sequence[float] = FIG6_QUERIES["torso"][0],
                        radius: float = FIG6_QUERIES["torso"][1]) -> dict[str, Any]:
-    """The rotation Fig. 6 draws (20 incidence directions, pushes toward the centre): the mean absolute
-    predicted angular velocity of AG_6,7,j over its confident directions (raw nearest-input distance at most the
-    authors' cut-off, :data:`~explauto_bimanual.affordances.AUTHORS_AG_CUTOFF`), and beside it the mean
-    predicted speed of the object centre, for scale."""
+    """The rotation Fig. 6 draws, as one number: AG_6,7,j queried as the figure queries it (20 pushes toward the
+    centre from ``radius`` away, at the map's median actuator speed, every direction drawn).
+
+    Returns ``rotation`` (the mean absolute predicted angular velocity), ``speed`` (the mean predicted speed of
+    the object centre) and ``relative`` (``rotation * |s7 - s6| / speed``: how far the marker turns about the
+    centre for each unit the centre moves; 0 when nothing moves).
+    """
     ag = A.two_point_gradient(two_point_map, pose, marker=spec.marker, marker_rotates=spec.marker_rotates,
-                              radius=radius, normalized=False)
-    confident = ag.confident(A.AUTHORS_AG_CUTOFF)
-    if ag.rotation is None or not confident.any():
-        return {"rotation": None, "speed": None, "confident": 0}
-    return {"rotation": float(np.mean(np.abs(ag.rotation[confident]))),
-            "speed": float(np.mean(np.linalg.norm(ag.effect[confident], axis=-1))),
-            "confident": int(confident.sum())}
+                              radius=radius)
+    assert ag.rotation is not None  # a two-point map's gradient has rotations
+    rotation = float(np.mean(np.abs(ag.rotation)))
+    speed = float(np.mean(np.linalg.norm(ag.effect, axis=-1)))
+    arm = float(np.linalg.norm(spec.marker))
+    return {"rotation": rotation, "speed": speed, "relative": rotation * arm / speed if speed > 0 else 0.0,
+            "directions": len(ag.rotation)}
 
 
 def measure_study(folder: str | os.PathLike, objects: Sequence[str]) -> dict[str, Any]:
@@ -127,17 +136,25 @@ def measure_study(folder: str | os.PathLike, objects: Sequence[str]) -> dict[str
     folder = os.fspath(folder)
     out: dict[str, Any] = {"consistency": {}, "fig6": {}}
     for obj in objects:
-        path = os.path.join(folder, "stages", "bimanual", "bimanual_%s.npz" % obj)
-        if os.path.exists(path):
-            bimanual = SensoryMap.load(path)
-            if bimanual.size():
-                out["consistency"][obj] = tuple_consistency(bimanual)
+        bimanual = _load(SensoryMap.load, os.path.join(folder, "stages", "bimanual", "bimanual_%s.npz" % obj))
+        if bimanual is not None and bimanual.size():
+            out["consistency"][obj] = tuple_consistency(bimanual)
         spec = make_object(obj)
         for who, stage in (("torso", "events"), ("pusher", "pusher")):
-            path = os.path.join(folder, "stages", stage, "learner_%s.npz" % obj)
-            if not os.path.exists(path):
-                continue
-            tp = EventLearner.load(path).two_points.get(0)
+            learner = _load(EventLearner.load, os.path.join(folder, "stages", stage, "learner_%s.npz" % obj))
+            tp = None if learner is None else learner.two_points.get(0)
             if tp is not None and tp.size():
                 out["fig6"].setdefault(obj, {})[who] = two_point_rotation(tp, spec, *FIG6_QUERIES[who])
     return out
+
+
+def _load(load: Any, path: str) -> Any:
+    """``load(path)``, or None when the file is absent or not a readable map (the measure is then left out)."""
+    from explauto_bimanual._io import FileFormatError
+
+    if not os.path.exists(path):
+        return None
+    try:
+        return load(path)
+    except (FileFormatError, ValueError, OSError):
+        return None

@@ -152,8 +152,9 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
             out["bimanual.%s.ag_agreement.%s" % (obj, key)] = (
                 _path("claim_measures", "consistency", obj, key), None, "ours")
         for who in ("torso", "pusher"):
-            out["fig6.%s.%s.rotation" % (obj, who)] = (
-                _path("claim_measures", "fig6", obj, who, "rotation"), None, "ours")
+            for key in ("rotation", "relative"):
+                out["fig6.%s.%s.%s" % (obj, who, key)] = (
+                    _path("claim_measures", "fig6", obj, who, key), None, "ours")
     return out
 
 
@@ -336,30 +337,55 @@ def claims(summary: dict[str, Any]) -> list[dict[str, str]]:
     else:
         add("Peg-in-hole is solved in a restricted set of cases (authors' placement, d = 0.4)", "in words",
             "not measured", "not measured", "")
-    n50, half, chance = (m.get("bimanual.box.ag_agreement.%s" % k) for k in ("n50", "half", "chance"))
-    if n50 is not None and half is not None and chance is not None:
+    n50, half_map, chance = _aligned(m, ["bimanual.box.ag_agreement.%s" % k for k in ("n50", "half", "chance")])
+    if n50 is not None and half_map is not None and chance is not None:
         above = _below(chance, n50)
-        most = n50["mean"] - chance["mean"] >= 0.5 * (half["mean"] - chance["mean"])
+        most = n50["mean"] - chance["mean"] >= 0.5 * (half_map["mean"] - chance["mean"])
         add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples",
             "agreement of the box's bimanual AG from the first 50 tuples with the whole map's %s (half the map %s, "
-            "a random tuple %s)" % (_ci_text(n50), _ci_text(half), _ci_text(chance)),
+            "a random tuple %s)" % (_ci_text(n50), _ci_text(half_map), _ci_text(chance)),
             "reproduced" if above and most else "partly" if above else "not",
-            "mean cosine of both hands' movements over Fig. 7's grid and goals: reproduced if above a random "
-            "tuple's beyond the CIs and at least half way from it to the half map's; partly if only above")
+            "mean cosine of both hands' movements over Fig. 7's grid and goals (the seeds whose map holds more than "
+            "50 tuples): reproduced if above a random tuple's beyond the CIs and at least half way from it to the "
+            "half map's; partly if only above")
     else:
         add("About 50 tuples suffice for consistent bimanual affordances", "~50 tuples", "not measured",
-            "not measured", "needs the saved bimanual maps")
-    box, circle = m.get("fig6.box.torso.rotation"), m.get("fig6.circle.torso.rotation")
-    if box is not None and circle is not None:
+            "not measured", "needs saved bimanual maps of more than 50 tuples")
+    box, relative, circle = (m.get("fig6.%s.torso.%s" % k) for k in (("box", "rotation"), ("box", "relative"),
+                                                                      ("circle", "rotation")))
+    if box is not None and relative is not None and circle is not None:
+        seen = relative["mean"] >= 0.1 if relative["ci95"] is None else relative["ci95"][0] >= 0.1
         add("Fig. 6: the two-point map AG_6,7,0 predicts rotation for the box, none for the circle", "in words",
-            "mean absolute rotation over the confident directions: box %s, circle %s"
-            % (_ci_text(box), _ci_text(circle)),
-            "reproduced" if _below(circle, box) else "partly" if circle["mean"] < box["mean"] else "not",
-            "the circle's below the box's beyond the CIs (partly: by the means); the circle's s7 is the authors' "
-            "lateral point, which does not turn with it, so its rotation is 0 by construction")
+            "mean absolute rotation: box %s (the marker turns %s per unit the centre moves), circle %s"
+            % (_ci_text(box), _ci_text(relative), _ci_text(circle)),
+            "reproduced" if seen and _below(circle, box) else
+            "partly" if relative["mean"] >= 0.1 and circle["mean"] < box["mean"] else "not",
+            "the box's marker turns at least 0.1 per unit of the centre's motion and the circle's rotation is below "
+            "the box's, both beyond the CIs (partly: by the means); the circle's s7 is the authors' lateral point, "
+            "which does not turn with it, so its rotation is 0 by construction")
     else:
         add("Fig. 6: the two-point map AG_6,7,0 predicts rotation for the box, none for the circle", "in words",
             "not measured", "not measured", "needs the saved two-point maps")
+    return out
+
+
+def _aligned(metrics: dict[str, Any], names: Sequence[str]) -> list[dict[str, Any] | None]:
+    """The summaries of ``names`` over only the seeds that have a value for every one of them (all None when a
+    name is missing or no seed has them all)."""
+    entries = [metrics.get(n) for n in names]
+    if any(e is None for e in entries):
+        return [None] * len(names)
+    assert entries[0] is not None
+    keep = [i for i in range(len(entries[0]["per_seed"])) if all(e["per_seed"][i] is not None for e in entries
+                                                                  if e is not None)]
+    if not keep:
+        return [None] * len(names)
+    out: list[dict[str, Any] | None] = []
+    for e in entries:
+        assert e is not None
+        values = [e["per_seed"][i] for i in keep]
+        mean, interval = ci95(values)
+        out.append(dict(e, mean=mean, ci95=interval, per_seed=values))
     return out
 
 

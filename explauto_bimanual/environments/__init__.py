@@ -20,7 +20,7 @@ Layers, each importing only the ones before it:
 
 from .pusher_world import PusherWorld
 from .robots import BimanualTorso, ControlConfig, GotoResult, MobilePusher, RobotState
-from .sensing import EVENT_KINDS, Event, Observation, SensorConfig, SIPSensor, SIPSpec, Trajectory
+from .sensing import EVENT_KINDS, Event, Glance, Observation, SensorConfig, SIPSensor, SIPSpec, Trajectory
 from .specs import BODIES, OBJECTS, ArmSpec, ObjectSpec, human_arm, make_object
 from .state import WorldState
 from .torso_env import (
@@ -47,6 +47,7 @@ __all__ = [
     "MobilePusherEnvironment",
     "OBJECTS",
     "ObjectSpec",
+    "Glance",
     "Observation",
     "PUSHER_CONFIGURATIONS",
     "PusherWorld",

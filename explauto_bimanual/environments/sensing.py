@@ -357,7 +357,7 @@ class SIPSensor:
     def glance(self) -> Glance:
         """The :class:`Glance` of the processed state (the positions, haptics and object pose after the last
         processed step)."""
-        op = None if self.object_pose is None else self.object_pose.copy()
+        op = None if self.object_pose is None else _frozen(self.object_pose.copy())
         return Glance(_frozen(self.positions.copy()), _frozen(self.haptics.copy()), op,
                       _frozen(self._hap_value.copy()), _frozen(self._hap_age.copy()))
 
@@ -376,7 +376,7 @@ class SIPSensor:
         value, age = _haptic_rows(glance.hap_value, glance.hap_age, pos, block, self.config.haptic_radius)
         value, age = value[-1], age[-1]
         hap = value * _decay_factors(self.config.haptic_decay, age)
-        op = None if self.object_body is None else poses[-1, self.object_body, :].copy()
+        op = None if self.object_body is None else _frozen(poses[-1, self.object_body, :].copy())
         return Glance(_frozen(pos[-1].copy()), _frozen(hap), op, _frozen(value.copy()), _frozen(age.copy()))
 
     def _events(self, steps: npt.ArrayLike, pos: np.ndarray, vel: np.ndarray, speed: np.ndarray, hap: np.ndarray,

@@ -34,6 +34,10 @@ def test_first_tuples_is_the_map_after_n_updates_and_leaves_the_map_alone():
     for bad in (0, 41, 2.5):
         with pytest.raises((ValueError, TypeError), match="'n'"):
             C.first_tuples(m, bad)
+    assert not C.first_tuples(m, 1).model.bootstrapped_s and C.first_tuples(m, 2).model.bootstrapped_s
+    empty = SensoryMap([0, 3], [6], actuator_positions=False, rotation=True)
+    with pytest.raises(ValueError, match="'sensory_map'.*empty"):
+        C.first_tuples(empty, 1)
 
 
 def test_a_consistent_map_agrees_early_and_a_random_one_does_not():
@@ -73,14 +77,17 @@ def test_fig6_rotation_is_zero_for_a_marker_that_does_not_turn():
     box, circle = make_object("box"), make_object("circle")
     r_box = C.two_point_rotation(_two_point_map(box, rng), box)
     r_circle = C.two_point_rotation(_two_point_map(circle, rng), circle)
-    assert r_circle["rotation"] == 0.0 and r_circle["confident"] > 0
+    assert r_circle["rotation"] == 0.0 and r_circle["relative"] == 0.0 and r_circle["directions"] == 20
     assert r_box["rotation"] > 0.05 and r_box["speed"] > 0
+    assert r_box["relative"] == pytest.approx(r_box["rotation"] * np.linalg.norm(box.marker) / r_box["speed"])
 
 
 def test_measure_study_reads_what_the_stages_saved(tmp_path):
     rng = np.random.default_rng(3)
     (tmp_path / "stages" / "bimanual").mkdir(parents=True)
     _bimanual_map(120, rng).save(tmp_path / "stages" / "bimanual" / "bimanual_box.npz")
+    (tmp_path / "stages" / "bimanual" / "bimanual_circle.npz").write_bytes(b"not a map")
     out = C.measure_study(tmp_path, ["box", "circle"])
-    assert set(out["consistency"]) == {"box"} and out["fig6"] == {}  # no event learners saved: no Fig. 6
+    # no event learners saved: no Fig. 6; the damaged circle map is left out
+    assert set(out["consistency"]) == {"box"} and out["fig6"] == {}
     assert out["consistency"]["box"]["sizes"] == [10, 25, 50, 100]

@@ -343,6 +343,15 @@ def test_the_glance_is_the_observation_and_leaves_sensing_lazy():
     state = r.snapshot()  # processes the pending sensing: the same as the robot that observed every frame
     np.testing.assert_array_equal(r.observe().velocities, ref.observe().velocities)
     np.testing.assert_array_equal(r.glance().haptics, ref.observe().haptics)
-    r.restore(state)
+    # a cached glance, then a restore or a teleport, then more steps: the glance follows
+    for change in (lambda robot: robot.restore(state), lambda robot: robot.set_object_pose((0.2, 1.1, 0.3))):
+        for robot in (r, ref):
+            robot.track(q, 2)
+        r.glance()
+        for robot in (r, ref):
+            change(robot)
+            robot.track(q - 0.2, 2)
+        np.testing.assert_array_equal(r.glance().haptics, ref.observe().haptics)
+        np.testing.assert_array_equal(r.glance().object_pose, ref.observe().object_pose)
     r.reset_sensing()
     np.testing.assert_array_equal(r.glance().positions, r.observe().positions)

@@ -218,7 +218,8 @@ def test_decay_factors_are_numpys_power_bit_for_bit(decay):
 
 
 def test_a_glance_after_blocks_is_what_process_holds_at_their_end():
-    """glance_after over any split of the steps gives process's positions, haptics and object pose bit for bit."""
+    """glance_after over any split of the steps gives the positions, haptics and object pose that one process of
+    them all (what the robot does when it syncs), and process over the same split, hold: bit for bit."""
     rng = np.random.default_rng(4)
     T = 40
     poses = np.zeros((T, 2, 3))
@@ -228,16 +229,28 @@ def test_a_glance_after_blocks_is_what_process_holds_at_their_end():
     contacts = [rng.uniform(-0.6, 0.6, (int(rng.integers(0, 3)), 2)) if rng.random() < 0.4 else np.zeros((0, 2))
                 for _ in range(T)]
     sips = [SIPSpec("a", 0, (0.2, 0.0), True), SIPSpec("b", 1, (0.0, 0.0)), SIPSpec("c", 0, (0.1, 0.1), False)]
-    for cuts in ([], [1], [3, 4, 17], list(range(1, T))):
-        processed, glancing = SIPSensor(sips, object_body=1), SIPSensor(sips, object_body=1)
-        glance = glancing.glance()
-        for a, b in zip([0] + cuts, cuts + [T]):
-            run(processed, poses[a:b], contacts[a:b], start_step=a + 1)
-            glance = glancing.glance_after(glance, poses[a:b], contacts[a:b])
-            np.testing.assert_array_equal(glance.positions, processed.positions)
-            np.testing.assert_array_equal(glance.haptics, processed.haptics)
-            np.testing.assert_array_equal(glance.object_pose, processed.object_pose)
-        assert glancing.get_state()["hap_age"].sum() == 0  # a glance commits nothing
-        assert processed.haptics.max() > 0  # the steps had contacts within the radius
+    # decay 1.00001: ages beyond the factor table, where process falls back to np.power
+    for decay, start_age in ((1.3, 0.0), (1.00001, 70000.0)):
+        cfg = SensorConfig(haptic_decay=decay)
+        for cuts in ([], [1], [3, 4, 17], list(range(1, T))):
+            whole, processed, glancing = (SIPSensor(sips, cfg, object_body=1) for _ in range(3))
+            for sensor_ in (whole, processed, glancing):
+                sensor_._hap_value[:] = 0.5
+                sensor_._hap_age[:] = start_age
+            run(whole, poses, contacts)
+            glance = glancing.glance()
+            for a, b in zip([0] + cuts, cuts + [T]):
+                run(processed, poses[a:b], contacts[a:b], start_step=a + 1)
+                glance = glancing.glance_after(glance, poses[a:b], contacts[a:b])
+                np.testing.assert_array_equal(glance.positions, processed.positions)
+                np.testing.assert_array_equal(glance.haptics, processed.haptics)
+                np.testing.assert_array_equal(glance.object_pose, processed.object_pose)
+            for got in (glance.positions, glance.haptics, glance.object_pose):
+                assert not got.flags.writeable
+            np.testing.assert_array_equal(glance.positions, whole.positions)
+            np.testing.assert_array_equal(glance.haptics, whole.haptics)
+            np.testing.assert_array_equal(glance.hap_age, whole.get_state()["hap_age"])
+            assert glancing.get_state()["hap_age"][0] == start_age  # a glance commits nothing
+            assert processed.haptics.max() > 0  # the steps had contacts within the radius
     with pytest.raises(ValueError, match="one contact array per pose"):
         glancing.glance_after(glance, poses[:3], contacts[:2])

@@ -141,6 +141,7 @@ def test_claims_are_judged_by_their_rules():
     m["bimanual.box.ag_agreement.half"] = _entry([0.9, 0.92, 0.88])
     m["bimanual.box.ag_agreement.n50"] = _entry([0.5, 0.55, 0.6])
     m["fig6.box.torso.rotation"] = _entry([0.1, 0.15, 0.12])
+    m["fig6.box.torso.relative"] = _entry([0.3, 0.4, 0.35])
     m["fig6.circle.torso.rotation"] = _entry([0.0, 0.0, 0.0])
     fifty = [c for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")]
     assert [c["verdict"] for c in fifty] == ["reproduced"]
@@ -151,6 +152,13 @@ def test_claims_are_judged_by_their_rules():
     assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("Fig. 6")] == ["partly"]
     m["bimanual.box.ag_agreement.n50"] = _entry([0.05, -0.05, 0.0])
     assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")] == ["not"]
+    m["fig6.box.torso.relative"] = _entry([0.01, 0.02, 0.0])  # the box's marker barely turns: not shown
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("Fig. 6")] == ["not"]
+    # only the seeds with every value count: a seed whose map holds 50 tuples or fewer has no n50
+    m["bimanual.box.ag_agreement.n50"] = _entry([0.5, 0.55, None])
+    m["bimanual.box.ag_agreement.chance"] = _entry([0.0, 0.02, 0.9])
+    assert [c["verdict"] for c in claims({"metrics": m}) if c["claim"].startswith("About 50 tuples")] == \
+        ["reproduced"]
     m["object_map.box.tuples.f_6_2"] = _entry([100, 90, 80])
     m["fig4e.error.final"] = _entry([2.0, 2.1, 2.2], 1.05)
     m["peg_in_hole.box.paper.success"] = _entry([0.0, 0.0, 0.0])
