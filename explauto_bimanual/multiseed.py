@@ -120,6 +120,13 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         # what limits the guided controller, on the oracle's targets: the fraction solved by the oracle's look-ahead
         # only (the learned prediction failed), by neither (the reflex, the hand moves or the one-step horizon),
         # by guided only
+        # and by direction: the guided controller's success on targets away from the body (above the start) and
+        # toward it
+        for side in ("away", "toward"):
+            out["peg_in_hole.%s.guided.success_%s" % (obj, side)] = (
+                _by_side(side, "peg_in_hole_authors", obj), None, "ours")
+            out["peg_in_hole_d02.%s.guided.success_%s" % (obj, side)] = (
+                _by_side(side, "tasks", obj, "peg_in_hole"), None, "ours")
         for kind in ("only_oracle", "neither", "only_guided"):
             out["peg_in_hole.%s.guided_vs_oracle.%s" % (obj, kind)] = (
                 _versus(kind, "peg_in_hole_authors", obj), None, "ours")
@@ -168,6 +175,16 @@ def _versus(kind: str, *keys: str) -> Callable[[Metrics], Any]:
             return None
         wanted = {"only_oracle": (False, True), "neither": (False, False), "only_guided": (True, False)}[kind]
         return sum((g["success"], o["success"]) == wanted for g, o in pairs) / len(pairs)
+    return read
+
+
+def _by_side(side: str, *keys: str) -> Callable[[Metrics], Any]:
+    """The guided controller's success rate on the targets of a peg-in-hole summary (at ``keys``) that lie away
+    from the body (``side='away'``: the target above its start) or toward it (at or below)."""
+    def read(m: Metrics) -> Any:
+        results = [r for r in _path(*keys)(m)["guided"]["results"]
+                   if (r["target"][1] > r["start"][1]) == (side == "away")]
+        return sum(r["success"] for r in results) / len(results) if results else None
     return read
 
 
@@ -407,8 +424,8 @@ def controllers_table(summary: dict[str, Any]) -> str:
     seeds), and what limits the guided controller on the oracle's targets; '' when no seed ran the tasks."""
     m = summary["metrics"]
     lines = ["| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS)
-             + " | of the oracle's targets: oracle only / neither / guided only |",
-             "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 1)]
+             + " | guided: targets away from the body / toward it | of the oracle's targets: oracle only / neither "
+             "/ guided only |", "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 2)]
     rows = 0
     for obj in ("box", "circle", "triangle"):
         for prefix, placement in (("peg_in_hole", "d = 0.4 (authors')"), ("peg_in_hole_d02", "d = 0.2 (ours)")):
@@ -417,8 +434,10 @@ def controllers_table(summary: dict[str, Any]) -> str:
                 continue
             limits = [m.get("%s.%s.guided_vs_oracle.%s" % (prefix, obj, k)) for k in ("only_oracle", "neither",
                                                                                       "only_guided")]
-            lines.append("| %s | %s | %s | %s |" % (obj, placement, " | ".join(_ci_text(c) for c in cells),
-                                                    " / ".join(_ci_text(x) for x in limits)))
+            sides = [m.get("%s.%s.guided.success_%s" % (prefix, obj, k)) for k in ("away", "toward")]
+            lines.append("| %s | %s | %s | %s | %s |" % (obj, placement, " | ".join(_ci_text(c) for c in cells),
+                                                         " / ".join(_ci_text(x) for x in sides),
+                                                         " / ".join(_ci_text(x) for x in limits)))
             rows += 1
     return "\n".join(lines) + "\n" if rows else ""
 
@@ -445,10 +464,12 @@ def summary_table(summary: dict[str, Any]) -> str:
     lines += ["", "## The paper's claims", "", claims_table(summary)]
     controllers = controllers_table(summary)
     if controllers:
-        lines += ["", "## Peg-in-hole by controller", "", "Success rate (object within 0.1 of the target and 0.1 rad "
-                  "of its angle); the oracle runs on the first targets only. The last column compares guided with "
-                  "the oracle target by target: solved by the look-ahead only (the learned prediction fails), by "
-                  "neither (the reflex, the hand moves or the one-step horizon), by guided only.", "", controllers]
+        lines += ["", "## Peg-in-hole by controller", "",
+                  "Success rate (object within 0.1 of the target and 0.1 rad of its angle); the oracle runs on the "
+                  "first targets only. The guided controller's success is split by where the target lies (above its "
+                  "start: away from the body). The last column compares guided with the oracle target by target: "
+                  "solved by the look-ahead only (the learned prediction fails), by neither (the reflex, the hand "
+                  "moves or the one-step horizon), by guided only.", "", controllers]
     return "\n".join(lines) + "\n"
 
 

@@ -210,11 +210,13 @@ def test_the_summary_measures_the_saved_bimanual_maps(tmp_path):
 
 def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path):
     def results(*successes):
+        # targets alternately above (away from the body) and below their start
         return {"success_rate": sum(successes) / len(successes), "n": len(successes),
-                "results": [{"success": s} for s in successes]}
+                "results": [{"success": s, "start": [0.0, 1.0, 0.0], "target": [0.0, 1.5 if k % 2 == 0 else 0.8, 0.0]}
+                            for k, s in enumerate(successes)]}
 
     for seed, (guided, oracle) in enumerate((((True, False, False, True), (True, True, False)),
-                                             ((False, False, True, True), (True, False, False)))):
+                                             ((False, False, True, False), (True, False, False)))):
         d = tmp_path / ("seed_%d" % seed)
         d.mkdir()
         peg = {"guided": results(*guided), "oracle": results(*oracle), "bimanual": {"success_rate": 0.1}}
@@ -227,8 +229,13 @@ def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path)
     assert m["peg_in_hole.box.guided_vs_oracle.neither"]["per_seed"] == pytest.approx([1 / 3, 1 / 3])
     assert m["peg_in_hole.box.guided_vs_oracle.only_guided"]["per_seed"] == pytest.approx([0.0, 1 / 3])
     assert "peg_in_hole_d02.box.guided_vs_oracle.neither" not in m  # the seeds ran no d = 0.2 tasks
+    # guided, seed 0: away (T, F), toward (F, T); seed 1: away (F, T), toward (F, F)
+    assert m["peg_in_hole.box.guided.success_away"]["per_seed"] == [0.5, 0.5]
+    assert m["peg_in_hole.box.guided.success_toward"]["per_seed"] == [0.5, 0.0]
     table = multiseed.controllers_table(summary)
     assert table.count("\n") == 3
-    assert "| box | d = 0.4 (authors') | 0.1 [0.1, 0.1] | not measured | 0.5 [0.5, 0.5] |" in table
+    row = table.splitlines()[2]
+    assert row.startswith("| box | d = 0.4 (authors') | 0.1 [0.1, 0.1] | not measured | 0.375 [")
+    assert "| 0.5 [0.5, 0.5] / 0.25 [" in row and row.endswith("/ 0.167 [-1.95, 2.28] |")
     assert "## Peg-in-hole by controller" in (tmp_path / "summary.md").read_text()
     assert multiseed.controllers_table({"metrics": {}}) == ""
