@@ -5,6 +5,9 @@
   affordance gradient (Fig. 7a-c: the hands' movements the bimanual map's
   inverse gives for an object motion, on the figure's grid and goals) of the
   map's first ``n`` tuples with that of the whole map;
+* what the bimanual map learned to do (:func:`motion_coverage`: how many of
+  its tuples move the object away from the body, toward it, sideways), which
+  limits what a controller on it can do;
 * Fig. 6, "no rotation is predicted for the circular object":
   :func:`two_point_rotation` is the mean predicted rotation of the two-point
   map's gradient AG_6,7,0, queried as Fig. 6 queries it.
@@ -24,8 +27,8 @@ import numpy as np
 
 from explauto_bimanual import affordances as A
 
-__all__ = ["CONSISTENCY_SIZES", "FIG6_QUERIES", "FIG7_GOALS", "FIG7_GRID", "first_tuples",
-           "measure_study", "tuple_consistency", "two_point_rotation"]
+__all__ = ["CONSISTENCY_SIZES", "FIG6_QUERIES", "FIG7_GOALS", "FIG7_GRID", "first_tuples", "measure_study",
+           "motion_coverage", "tuple_consistency", "two_point_rotation"]
 
 #: Fig. 7a-c's grid of object positions: the authors' (notebook 07-RobotObjectTwoArmsAG), x values and y values.
 FIG7_GRID = ((-0.5, 0.0, 0.5), (0.5, 1.0, 1.5))
@@ -126,19 +129,31 @@ def two_point_rotation(two_point_map: Any, spec: Any, pose: Sequence[float] = FI
             "directions": len(ag.rotation)}
 
 
+def motion_coverage(bimanual_map: Any, threshold: float = 0.05) -> dict[str, float]:
+    """What the bimanual map holds: the fractions of its tuples whose object displacement per action goes away
+    from the body (``dy > threshold``), toward it (``dy < -threshold``) and sideways (``|dx| > threshold``)."""
+    v = np.asarray(bimanual_map.tuples()["target_vel"], dtype=float).reshape(-1, 2)
+    if not len(v):
+        return {"away": float("nan"), "toward": float("nan"), "sideways": float("nan")}
+    return {"away": float(np.mean(v[:, 1] > threshold)), "toward": float(np.mean(v[:, 1] < -threshold)),
+            "sideways": float(np.mean(np.abs(v[:, 0]) > threshold))}
+
+
 def measure_study(folder: str | os.PathLike, objects: Sequence[str]) -> dict[str, Any]:
-    """Both measures from a study folder's saved maps: ``{"consistency": {obj: ...}, "fig6": {obj: {"torso": ...,
-    "pusher": ...}}}`` for every object whose maps are there (stages ``bimanual``, ``events`` and ``pusher``)."""
+    """The measures from a study folder's saved maps: ``{"consistency": {obj: ...}, "coverage": {obj: ...},
+    "fig6": {obj: {"torso": ..., "pusher": ...}}}`` for every object whose maps are there (stages ``bimanual``,
+    ``events`` and ``pusher``)."""
     from explauto_bimanual.environments import make_object
     from explauto_bimanual.experiments import EventLearner
     from explauto_bimanual.sensorimotor_models import SensoryMap
 
     folder = os.fspath(folder)
-    out: dict[str, Any] = {"consistency": {}, "fig6": {}}
+    out: dict[str, Any] = {"consistency": {}, "coverage": {}, "fig6": {}}
     for obj in objects:
         bimanual = _load(SensoryMap.load, os.path.join(folder, "stages", "bimanual", "bimanual_%s.npz" % obj))
         if bimanual is not None and bimanual.size():
             out["consistency"][obj] = tuple_consistency(bimanual)
+            out["coverage"][obj] = motion_coverage(bimanual)
         spec = make_object(obj)
         for who, stage in (("torso", "events"), ("pusher", "pusher")):
             learner = _load(EventLearner.load, os.path.join(folder, "stages", stage, "learner_%s.npz" % obj))

@@ -158,6 +158,9 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
         for key in ("half", "chance"):
             out["bimanual.%s.ag_agreement.%s" % (obj, key)] = (
                 _path("claim_measures", "consistency", obj, key), None, "ours")
+        for key in ("away", "toward", "sideways"):
+            out["bimanual.%s.tuples_moving.%s" % (obj, key)] = (
+                _path("claim_measures", "coverage", obj, key), None, "ours")
         for who in ("torso", "pusher"):
             for key in ("rotation", "relative"):
                 out["fig6.%s.%s.%s" % (obj, who, key)] = (

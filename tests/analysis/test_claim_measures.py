@@ -91,3 +91,12 @@ def test_measure_study_reads_what_the_stages_saved(tmp_path):
     # no event learners saved: no Fig. 6; the damaged circle map is left out
     assert set(out["consistency"]) == {"box"} and out["fig6"] == {}
     assert out["consistency"]["box"]["sizes"] == [10, 25, 50, 100]
+    assert set(out["coverage"]) == {"box"}
+
+
+def test_motion_coverage_counts_the_tuples_by_direction():
+    m = SensoryMap([0, 3], [6], actuator_positions=False, rotation=True, position_bounds=((-2.0, 0.0), (2.0, 3.0)),
+                   alpha_limit=np.pi / 8, normalize=True)
+    for vel in ((0.0, 0.1), (0.0, -0.1), (0.1, 0.0), (0.1, 0.1), (0.01, 0.0)):
+        m.update(actuator_vel=np.zeros(4), target_pos=(0.0, 1.0), target_vel=vel, alpha=0.0)
+    assert C.motion_coverage(m) == {"away": 0.4, "toward": 0.2, "sideways": 0.4}
