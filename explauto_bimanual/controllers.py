@@ -12,7 +12,9 @@ name            chooses the hands' displacements               executes them
 ``'paper'``     greedy 1-NN inverse of the bimanual map         open loop through the delta motor maps g^Δm
                 (the paper's controller, Fig. 8)
 ``'guided'``    model-predictive: candidates scored by a        position control (default) or g^Δm
-                k-NN forward model of the bimanual map
+                k-NN forward model of the bimanual map, fed
+                the moves the hands are expected to make (the
+                command times ratios estimated in the episode)
 ``'scripted'``  both hands along the goal (no learned map)      position control
 ``'oracle'``    a one-step look-ahead in the simulator over     position control
                 32 candidates (along the goal and random): it
@@ -235,7 +237,8 @@ class GuidedController(Controller):
 
     At each action, after the reflex, the controller sees the object's pose and
     scores candidate hand moves (Δs_left, Δs_right) by the object pose that a
-    :class:`BimanualForwardModel` of the bimanual map predicts::
+    :class:`BimanualForwardModel` of the bimanual map predicts for the moves
+    the hands are expected to make (see ``execution_model``)::
 
         cost = |target_xy - (s_obj + Δs_obj)| + angle_weight |wrap(target_angle - angle - α)|
                + uncertainty_weight * uncertainty
@@ -266,6 +269,20 @@ class GuidedController(Controller):
     contact_haptic : float, default=0.2
         The authors' contact threshold of both hands.
     regrasp_frames : int, default=60
+    execution_model : bool, default=True
+        The bimanual map's hand moves are the displacements the hands *made*
+        in Behaviour-Based Babbling; a position-controlled hand pressing on
+        the object makes less than it is commanded (on the paper-scale maps
+        0.3-0.6 of it, least in x, the squeezing direction). With True the
+        controller estimates, from its own actions in the episode, the ratio
+        of made to commanded displacement of each hand coordinate
+        (:attr:`hand_gains`) and predicts a candidate command's effect from
+        the moves it expects the hands to make (the command times the
+        ratios). :meth:`start` forgets the episode's moves. False: a command
+        is taken for the move the hands make.
+    gain_prior : float, default=0.05
+        The weight of the prior ratio 1 in the estimate, in squared units of
+        command (a command of 0.2 per coordinate weighs 0.04).
     random_state : None, int or numpy.random.Generator
     """
 
@@ -274,7 +291,8 @@ class GuidedController(Controller):
     def __init__(self, n_neighbors: int = 5, step: float = 0.1, along: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0),
                  context_radius: float = 0.15, n_random: int = 128, angle_weight: float = 0.3,
                  uncertainty_weight: float = 0.0, execution: str = "position", regrasp: str = "always",
-                 contact_haptic: float = 0.2, regrasp_frames: int = 60, random_state: RandomStateLike = None) -> None:
+                 contact_haptic: float = 0.2, regrasp_frames: int = 60, execution_model: bool = True,
+                 gain_prior: float = 0.05, random_state: RandomStateLike = None) -> None:
         owner = "GuidedController"
         self.step, _, self.regrasp_frames = _check_common(owner, step, 0.0, regrasp_frames)
         self.n_neighbors = check_int(n_neighbors, "n_neighbors", low=1, high=1000, owner=owner)
@@ -286,6 +304,12 @@ class GuidedController(Controller):
         self.execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
         self.regrasp = check_choice(regrasp, "regrasp", ("always", "when_lost"), owner=owner)
         self.contact_haptic = check_real(contact_haptic, "contact_haptic", low=0.0, high=1.0, owner=owner)
+        if not isinstance(execution_model, (bool, np.bool_)):
+            raise TypeError("The 'execution_model' parameter of %s must be a bool. Got %r instead."
+                            % (owner, execution_model))
+        self.execution_model = bool(execution_model)
+        self.gain_prior = check_real(gain_prior, "gain_prior", low=0.0, low_inclusive=False, owner=owner)
+        self.hand_moves: list[np.ndarray] = []
         if not self.along and not self.n_random:
             raise ValueError("%s: 'along' and 'n_random' are both empty; the stored moves near the object alone "
                              "may be none: give along-goal scales or random candidates" % owner)
@@ -298,9 +322,11 @@ class GuidedController(Controller):
         return {"n_neighbors": self.n_neighbors, "step": self.step, "along": list(self.along),
                 "context_radius": self.context_radius, "n_random": self.n_random, "angle_weight": self.angle_weight,
                 "uncertainty_weight": self.uncertainty_weight, "execution": self.execution, "regrasp": self.regrasp,
-                "contact_haptic": self.contact_haptic, "regrasp_frames": self.regrasp_frames}
+                "contact_haptic": self.contact_haptic, "regrasp_frames": self.regrasp_frames,
+                "execution_model": self.execution_model, "gain_prior": self.gain_prior}
 
     def start(self, bbb: BehaviorBasedBabbling) -> None:
+        self.hand_moves = []
         # the forward model is rebuilt when the map has changed since (a map grows only: its size tells)
         key = (id(bbb.bimanual), bbb.bimanual.size())
         if self._model is None or self._model_of != key:
@@ -341,17 +367,46 @@ class GuidedController(Controller):
         if not len(cand):
             raise ValueError("GuidedController: no candidate hand move at %s (no stored move within "
                              "context_radius=%g, and along and n_random are empty)" % (pose[:2], self.context_radius))
-        motion, alpha, uncertainty = self._model.predict(cand, pose[:2])
+        motion, alpha, uncertainty = self.predict(cand, pose)
         cost = self.cost(pose, target, motion, alpha, rotation_visible) + self.uncertainty_weight * uncertainty
         return np.asarray(cand[int(np.argmin(cost))])
+
+    def predict(self, hands: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The object motions (n, 2), rotations (n,) and uncertainties (n,) predicted for candidate hand moves
+        ``hands`` (n, 4) at object ``pose``: the :class:`BimanualForwardModel`'s (a subclass may predict otherwise)."""
+        assert self._model is not None  # start() ran
+        return self._model.predict(hands * self.hand_gains if self.execution_model else hands, pose[:2])
+
+    @property
+    def hand_gains(self) -> np.ndarray:
+        """Per hand coordinate (x_left, y_left, x_right, y_right), the estimated ratio of the displacement a hand
+        makes to the one commanded: ``(Σ c m + gain_prior) / (Σ c² + gain_prior)`` over this episode's
+        :attr:`hand_moves` (commanded c, made m); 1 before the first action."""
+        moves = np.array(self.hand_moves, dtype=float).reshape(-1, 8)
+        c, m = moves[:, :4], moves[:, 4:]
+        return ((c * m).sum(axis=0) + self.gain_prior) / ((c * c).sum(axis=0) + self.gain_prior)
+
+    def record_hand_move(self, commanded: ArrayLike, made: ArrayLike) -> None:
+        """Add an action's commanded and made hand displacements (4,) each to :attr:`hand_moves`."""
+        owner = "GuidedController.record_hand_move"
+        self.hand_moves.append(np.concatenate([check_array(commanded, "commanded", shape=(4,), owner=owner),
+                                               check_array(made, "made", shape=(4,), owner=owner)]))
 
     def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
         if self._model is None:
             self.start(bbb)
         self._regrasp(bbb)
+        before = _hand_positions(bbb.robot)
         hands = self.choose(bbb, object_pose(bbb.robot), target, rotation_visible)
         move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        self.record_hand_move(hands, _hand_positions(bbb.robot) - before)
         return True
+
+
+def _hand_positions(robot: BimanualTorso) -> np.ndarray:
+    """(x, y) of the left and then the right end-effector (4,): the hands of the bimanual map."""
+    pos = robot.sip_positions()
+    return np.concatenate([pos[robot.arm_sip_slices[0].start], pos[robot.arm_sip_slices[1].start]])
 
 
 class OracleController(GuidedController):

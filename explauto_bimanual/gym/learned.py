@@ -41,7 +41,10 @@ Controllers:
 
 * ``'guided'``: :meth:`~explauto_bimanual.controllers.GuidedController.choose` on the observed object pose
   (its forward model of the bimanual map, its candidates drawn from the policy's generator); its
-  ``regrasp`` option (``'always'`` or ``'when_lost'``) sets when the grasp phase runs.
+  ``regrasp`` option (``'always'`` or ``'when_lost'``) sets when the grasp phase runs. At the end of each
+  act phase the hands' observed displacement goes to its execution model
+  (:meth:`~explauto_bimanual.controllers.GuidedController.record_hand_move`); :meth:`LearnedPolicy.reset`
+  forgets it.
 * ``'paper'``: the bimanual map's 1-NN inverse for the wanted motion (the error clipped to ``step``, the
   angle to ``alpha_step`` where the rotation counts), a grasp phase before every action.
 """
@@ -211,6 +214,10 @@ class LearnedPolicy:
         self._left = self.initial_grasp_steps
         self._done = 0  # steps of the current phase so far
         self._wanted: np.ndarray | None = None  # the act phase's joint targets (position execution)
+        self._moves: np.ndarray | None = None  # the act phase's hand moves and the hands where it began
+        self._act_from: np.ndarray | None = None
+        if self._guided is not None:
+            self._guided.start(self.bbb)  # a new episode: no hand move seen yet
 
     def __call__(self, observation: ObsType) -> np.ndarray:
         obs = self.env.observation_dict(observation)
@@ -257,6 +264,7 @@ class LearnedPolicy:
     def _start_act(self, obs: dict[str, np.ndarray]) -> None:
         moves = self.choose(obs)
         self._phase, self._done = "act", 0
+        self._moves, self._act_from = moves, self._hand_positions(obs)
         if self.execution == "delta":
             self._wanted = self.delta_command(obs, moves[:2], moves[2:])
             return
@@ -269,12 +277,17 @@ class LearnedPolicy:
     def _act_step(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         budget = 1 if self.execution == "delta" else self.act_steps
         if self._done >= budget:
+            if self._guided is not None and self._moves is not None and self._act_from is not None:
+                self._guided.record_hand_move(self._moves, self._hand_positions(obs) - self._act_from)
             return self._next_grasp(obs)
         self._done += 1
         assert self._wanted is not None
         if self.execution == "delta":
             return np.clip(self._wanted / self._dm_limit, -1.0, 1.0).astype(np.float32)
         return self._tracking(self._wanted, obs["joints"])
+
+    def _hand_positions(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.concatenate([obs["positions"][self._hands[0]], obs["positions"][self._hands[1]]])
 
     def delta_command(self, obs: dict[str, np.ndarray], ds_left: np.ndarray, ds_right: np.ndarray) -> np.ndarray:
         """Δm (6,) of the bbb's delta motor maps for the hand moves, at the observed joints and hands."""

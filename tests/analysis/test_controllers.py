@@ -81,6 +81,46 @@ def test_forward_model_returns_a_stored_outcome_at_its_own_input(trained_bbb):
     assert motion.shape == (3, 2) and np.all(np.isfinite(motion))
 
 
+def test_hand_gains_are_the_least_squares_ratio_with_its_prior():
+    ctrl = C.GuidedController(gain_prior=0.05)
+    assert np.array_equal(ctrl.hand_gains, np.ones(4))  # before any action: a command is the move
+    ctrl.record_hand_move([0.1, 0.2, 0.0, -0.1], [0.05, 0.1, 0.01, -0.05])
+    ctrl.record_hand_move([0.2, 0.0, 0.1, 0.1], [0.04, 0.0, 0.05, 0.02])
+    c = np.array([[0.1, 0.2, 0.0, -0.1], [0.2, 0.0, 0.1, 0.1]])
+    m = np.array([[0.05, 0.1, 0.01, -0.05], [0.04, 0.0, 0.05, 0.02]])
+    assert np.allclose(ctrl.hand_gains, ((c * m).sum(0) + 0.05) / ((c * c).sum(0) + 0.05))
+    with pytest.raises(ValueError, match="'made'"):
+        ctrl.record_hand_move([0.1, 0.2, 0.0, -0.1], [0.05, np.nan, 0.0, 0.0])
+    assert len(ctrl.hand_moves) == 2  # the refused move left the estimate as it was
+
+
+def test_the_guided_controller_predicts_from_the_moves_it_expects(trained_bbb):
+    start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.3, 0.0])
+    arrays, deltas, poses = _state(trained_bbb)
+    ctrl = C.GuidedController(random_state=0)
+    res = tasks.peg_in_hole(trained_bbb, start, target, controller=ctrl, max_actions=3)
+    assert res.actions >= 1 and len(ctrl.hand_moves) == res.actions
+    moves = np.array(ctrl.hand_moves)
+    assert np.all(np.abs(moves[:, 4:]).sum(1) > 0)  # the hands moved
+    gains = ctrl.hand_gains
+    assert not np.allclose(gains, 1.0)
+    cand, pose = np.array([[0.05, 0.02, -0.03, 0.04], [0.0, 0.1, 0.0, 0.1]]), np.array([0.0, 1.1, 0.0])
+    expected = ctrl._model.predict(cand * gains, pose[:2])
+    assert all(np.array_equal(a, b) for a, b in zip(ctrl.predict(cand, pose), expected))
+    ctrl.start(trained_bbb)
+    assert ctrl.hand_moves == [] and np.array_equal(ctrl.hand_gains, np.ones(4))  # each episode starts afresh
+    after_arrays, after_deltas, after_poses = _state(trained_bbb)
+    assert after_deltas == deltas and np.array_equal(after_poses, poses)
+    assert all(np.array_equal(after_arrays[k], arrays[k]) for k in arrays)
+    # without the model the command is the map's input, whatever was recorded
+    off = C.GuidedController(execution_model=False, random_state=0)
+    off.start(trained_bbb)
+    off.record_hand_move([0.1, 0.1, 0.1, 0.1], [0.0, 0.0, 0.0, 0.0])
+    direct = off._model.predict(cand, pose[:2])
+    assert all(np.array_equal(a, b) for a, b in zip(off.predict(cand, pose), direct))
+    assert off.get_params()["execution_model"] is False
+
+
 def test_an_empty_map_is_refused(trained_bbb):
     from explauto_bimanual.sensorimotor_models import BimanualMap
 
@@ -118,6 +158,10 @@ def test_bad_parameters_are_named(trained_bbb):
         C.make_controller(C.PaperController(), step=0.2)
     with pytest.raises(TypeError, match="'random_state'"):
         C.GuidedController(random_state="seven")
+    with pytest.raises(TypeError, match="'execution_model'"):
+        C.GuidedController(execution_model="yes")
+    with pytest.raises(ValueError, match="'gain_prior'"):
+        C.GuidedController(gain_prior=0.0)
 
 
 def test_delta_execution_runs_through_the_delta_maps(trained_bbb):

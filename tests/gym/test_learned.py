@@ -79,6 +79,31 @@ def test_same_seed_same_actions_and_maps_unchanged(bbb):
     assert np.array_equal(bbb.robot.object_pose(), robot_before[1])
 
 
+def test_guided_policy_feeds_its_execution_model_and_forgets_it_at_reset(bbb):
+    env = gymnasium.make(PEG, obj="box", action_type="absolute")
+    policy = LearnedPolicy(env, bbb, "guided", random_state=0)
+    obs, _ = env.reset(seed=3)
+    policy.reset()
+    hands = [sl.start for sl in env.unwrapped.robot.arm_sip_slices]
+    checked = 0
+    for _ in range(400):
+        d = env.unwrapped.observation_dict(obs)
+        now = np.concatenate([d["positions"][hands[0]], d["positions"][hands[1]]])
+        n, began = len(policy._guided.hand_moves), None if policy._act_from is None else policy._act_from.copy()
+        action = policy(obs)
+        if len(policy._guided.hand_moves) > n:
+            # an act phase ended at this observation: its made move is the hands' displacement since it began
+            assert np.allclose(policy._guided.hand_moves[-1][4:], now - began)
+            checked += 1
+        obs, _, terminated, truncated, _ = env.step(action)
+        if checked >= 2 or terminated or truncated:
+            break
+    assert checked >= 1
+    assert np.abs(np.array(policy._guided.hand_moves)[:, 4:]).sum() > 0
+    policy.reset()
+    assert policy._guided.hand_moves == []
+
+
 def test_grasp_targets_are_the_reflex_rule(bbb):
     env = gymnasium.make(PEG, obj="box", observation_type="dict")
     policy = LearnedPolicy(env, bbb, "guided", random_state=0)

@@ -1,0 +1,211 @@
+"""Other forward models inside the guided controller, on a finished study's maps and held-out targets.
+
+    python -m benchmarks.guided_variants --study DIR [--objects box,circle] [--targets 30]
+                                         [--variants knn,memory,local_linear,lwlr,ensemble,select,when_lost]
+
+Each variant is :class:`~explauto_bimanual.controllers.GuidedController` (the same candidates, cost, reflex
+and position-controlled hands) with another prediction of the object's motion:
+
+============== ==========================================================================================
+``knn``         the controller as it is: the mean of the 5 nearest tuples of the bimanual map
+``memory``      the same, with the outcomes the controller saw in this episode among the neighbours (after
+                each action: its hand moves, the object position before them, the motion they made)
+``local_linear`` object motion and rotation linear in the hand moves, fitted (ridge 1e-3) on the 200 tuples
+                nearest in object position, the episode's outcomes weighing 5 each
+``lwlr``        explauto's locally weighted linear regression: per candidate, its 50 nearest tuples in the
+                scaled (hands, object position) space, Gaussian weights, a ridge fit evaluated at it
+``ensemble``    the mean of ``memory`` and ``local_linear``
+``select``      per action, ``memory`` or ``local_linear``, whichever erred less on this episode's last 5
+                actions
+``when_lost``   ``knn`` with ``regrasp='when_lost'`` (the reflex only when a hand lost contact)
+============== ==========================================================================================
+
+The targets are drawn as the study's are (``tasks.random_targets``, d = 0.2 and 0.4), but from generators
+the study never uses (``default_rng([seed, 99, 10 d, object index])``), so that a variant chosen here is not
+chosen on the study's own targets; target ``i`` of every variant draws its candidates from
+``default_rng([seed, 98, i])``. Results go to ``benchmarks/results/guided_variants.json`` (``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+from explauto_bimanual import controllers as C
+from explauto_bimanual import task_stages
+from explauto_bimanual import tasks as T
+from explauto_bimanual.stages import StageContext
+from explauto_bimanual.study import OBJECTS, SCALES
+
+VARIANTS = ("knn", "memory", "local_linear", "lwlr", "ensemble", "select", "when_lost")
+
+
+class _Remembering(C.GuidedController):
+    """The guided controller keeping this episode's outcomes (hand moves, position before, motion, rotation)."""
+
+    def start(self, bbb: Any) -> None:
+        super().start(bbb)
+        self.seen: list[np.ndarray] = []
+
+    def act(self, bbb: Any, target: np.ndarray, rotation_visible: bool) -> bool:
+        if self._model is None:
+            self.start(bbb)
+        self._regrasp(bbb)
+        before = C.object_pose(bbb.robot)
+        hands = self.choose(bbb, before, target, rotation_visible)
+        C.move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        after = C.object_pose(bbb.robot)
+        self.observed(hands, before, after)
+        self.seen.append(np.concatenate([hands, before[:2], after[:2] - before[:2],
+                                         [C.wrap_angle(after[2] - before[2])]]))
+        return True
+
+    def observed(self, hands: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
+        """Called after each action, before it joins ``seen``."""
+
+    def _seen(self) -> np.ndarray:
+        return np.array(self.seen, dtype=float).reshape(-1, 9)
+
+    def knn(self, hands: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """(n, 3) motion and rotation: the mean of the 5 nearest among the map's tuples and ``seen``."""
+        m = self._model
+        assert m is not None
+        x = np.hstack([hands, np.broadcast_to(pose[:2], (len(hands), 2))]) / m.scale
+        dist, idx = m._tree.query(x, k=m.n_neighbors)
+        dist, idx = dist.reshape(len(x), -1), idx.reshape(len(x), -1)
+        out = np.concatenate([m.motion[idx], m.alpha[idx][:, :, None]], axis=2)
+        seen = self._seen()
+        if len(seen):
+            d = np.linalg.norm(x[:, None, :] - seen[None, :, :6] / m.scale, axis=2)
+            dist = np.concatenate([dist, d], axis=1)
+            out = np.concatenate([out, np.broadcast_to(seen[:, 6:], (len(x),) + seen[:, 6:].shape)], axis=1)
+            near = np.argsort(dist, axis=1, kind="stable")[:, :m.n_neighbors]
+            out = np.take_along_axis(out, near[:, :, None], axis=1)
+        return out.mean(axis=1)
+
+    def local_linear(self, hands: np.ndarray, pose: np.ndarray, n_near: int = 200, seen_weight: float = 5.0,
+                     ridge: float = 1e-3) -> np.ndarray:
+        """(n, 3): linear in the hand moves, fitted on the tuples nearest in object position and ``seen``."""
+        m = self._model
+        assert m is not None
+        near = np.argsort(np.linalg.norm((m.context - pose[:2]) / m.scale[4:], axis=1))[:n_near]
+        h, y = m.hands[near], np.hstack([m.motion[near], m.alpha[near, None]])
+        w = np.ones(len(near))
+        seen = self._seen()
+        if len(seen):
+            h, y = np.vstack([h, seen[:, :4]]), np.vstack([y, seen[:, 6:]])
+            w = np.concatenate([w, np.full(len(seen), seen_weight)])
+        x = np.hstack([h / m.scale[:4], np.ones((len(h), 1))])
+        coef = np.linalg.solve(x.T @ (x * w[:, None]) + ridge * np.eye(5), x.T @ (y * w[:, None]))
+        return np.hstack([hands / m.scale[:4], np.ones((len(hands), 1))]) @ coef
+
+    def lwlr(self, hands: np.ndarray, pose: np.ndarray, k: int = 50, ridge: float = 1e-2) -> np.ndarray:
+        """(n, 3): per candidate, a Gaussian-weighted ridge fit on its k nearest tuples, evaluated at it."""
+        m = self._model
+        assert m is not None
+        q = np.hstack([hands, np.broadcast_to(pose[:2], (len(hands), 2))]) / m.scale
+        dist, idx = m._tree.query(q, k=k)
+        x = np.hstack([m.hands, m.context])[idx] / m.scale - q[:, None, :]  # centred: the intercept predicts
+        y = np.concatenate([m.motion[idx], m.alpha[idx][:, :, None]], axis=2)
+        w = np.exp(-(dist / np.maximum(dist[:, -1:], 1e-9)) ** 2)
+        x1 = np.concatenate([np.ones(x.shape[:2] + (1,)), x], axis=2)
+        xtw = np.transpose(x1 * w[:, :, None], (0, 2, 1))
+        penalty = ridge * np.diag([1e-7] + [1.0] * 6)
+        return np.linalg.solve(xtw @ x1 + penalty[None], xtw @ y)[:, 0, :]
+
+
+class Variant(_Remembering):
+    """:class:`~explauto_bimanual.controllers.GuidedController` predicting by ``method`` (see the module)."""
+
+    def __init__(self, method: str, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.method = method
+
+    def start(self, bbb: Any) -> None:
+        super().start(bbb)
+        self.errors: dict[str, list[float]] = {"memory": [], "local_linear": []}
+
+    def observed(self, hands: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
+        if self.method == "select":
+            motion = after[:2] - before[:2]
+            for name in self.errors:
+                predicted = self._predict(name, hands[None], before)[0, :2]
+                self.errors[name].append(float(np.linalg.norm(predicted - motion)))
+
+    def _predict(self, method: str, hands: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        if method == "memory":
+            return self.knn(hands, pose)
+        if method == "local_linear":
+            return self.local_linear(hands, pose)
+        if method == "lwlr":
+            return self.lwlr(hands, pose)
+        if method == "ensemble":
+            return (self.knn(hands, pose) + self.local_linear(hands, pose)) / 2
+        if method == "select":
+            recent = {k: float(np.mean(v[-5:])) if v else 0.0 for k, v in self.errors.items()}
+            best = "local_linear" if recent["local_linear"] < recent["memory"] else "memory"
+            return self._predict(best, hands, pose)
+        raise ValueError("unknown method %r" % method)
+
+    def predict(self, hands: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = self._predict(self.method, hands, pose)
+        return out[:, :2], out[:, 2], np.zeros(len(hands))
+
+
+def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
+    if variant == "knn":
+        return C.GuidedController(random_state=rng)
+    if variant == "when_lost":
+        return C.GuidedController(regrasp="when_lost", random_state=rng)
+    return Variant(variant, random_state=rng)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--study", required=True, help="a finished study folder (its stages bimanual and events)")
+    ap.add_argument("--objects", default="box,circle")
+    ap.add_argument("--targets", type=int, default=30)
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "guided_variants.json"))
+    args = ap.parse_args(argv)
+    info = json.load(open(os.path.join(args.study, "study.json")))
+    ctx = StageContext(out=args.study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
+                       objects=tuple(info.get("objects", OBJECTS)), bbb_delta=info.get("bbb_delta", "grasp_region"),
+                       n_neighbors=info.get("n_neighbors", 3), progress=False)
+    variants = args.variants.split(",")
+    unknown = sorted(set(variants) - set(VARIANTS))
+    if unknown:
+        ap.error("--variants: unknown %s (known: %s)" % (unknown, ", ".join(VARIANTS)))
+    seed, budget = ctx.seed, ctx.cfg["task_actions"]
+    results: dict[str, Any] = {"study": os.path.abspath(args.study), "seed": seed, "targets": args.targets,
+                               "success": {}, "seconds": {}}
+    print("| object | placement | " + " | ".join(variants) + " |")
+    print("|---|---|" + "---|" * len(variants))
+    for obj in args.objects.split(","):
+        bbb, _ = task_stages._task_models(ctx, obj)
+        for d in (0.2, 0.4):
+            rng = np.random.default_rng([seed, 99, int(round(10 * d)), OBJECTS.index(obj)])
+            pairs = T.random_targets(args.targets, rng, d=d)
+            key = "%s.d%02d" % (obj, int(round(10 * d)))
+            results["success"][key], results["seconds"][key] = {}, {}
+            for v in variants:
+                t0 = time.perf_counter()
+                ok = [T.peg_in_hole(bbb, s, g, controller=make(v, np.random.default_rng([seed, 98, i])),
+                                    max_actions=budget).success for i, (s, g) in enumerate(pairs)]
+                results["success"][key][v] = [bool(x) for x in ok]
+                results["seconds"][key][v] = time.perf_counter() - t0
+            print("| %s | d = %.1f | %s |" % (obj, d, " | ".join("%.2f" % np.mean(results["success"][key][v])
+                                                                 for v in variants)), flush=True)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump(results, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
