@@ -1,24 +1,25 @@
 """Other forward models inside the guided controller, on a finished study's maps and held-out targets.
 
     python -m benchmarks.guided_variants --study DIR [--objects box,circle] [--targets 30]
-                                         [--variants knn,memory,local_linear,lwlr,ensemble,select,when_lost]
+                                         [--variants knn,commanded,memory,local_linear,lwlr,when_lost]
 
 Each variant is :class:`~explauto_bimanual.controllers.GuidedController` (the same candidates, cost, reflex
-and position-controlled hands) with another prediction of the object's motion:
+and position-controlled hands); all but ``commanded`` feed the prediction the moves the hands are expected
+to make (the command times the episode's :attr:`~explauto_bimanual.controllers.GuidedController.hand_gains`):
 
-============== ==========================================================================================
-``knn``         the controller as it is: the mean of the 5 nearest tuples of the bimanual map
-``memory``      the same, with the outcomes the controller saw in this episode among the neighbours (after
-                each action: its hand moves, the object position before them, the motion they made)
-``local_linear`` object motion and rotation linear in the hand moves, fitted (ridge 1e-3) on the 200 tuples
-                nearest in object position, the episode's outcomes weighing 5 each
-``lwlr``        explauto's locally weighted linear regression: per candidate, its 50 nearest tuples in the
-                scaled (hands, object position) space, Gaussian weights, a ridge fit evaluated at it
-``ensemble``    the mean of ``memory`` and ``local_linear``
-``select``      per action, ``memory`` or ``local_linear``, whichever erred less on this episode's last 5
-                actions
-``when_lost``   ``knn`` with ``regrasp='when_lost'`` (the reflex only when a hand lost contact)
-============== ==========================================================================================
+================ ========================================================================================
+``knn``           the controller as it is: the mean of the 5 nearest tuples of the bimanual map
+``commanded``     the same with ``execution_model=False``: the command itself is the map's input (this run
+                  also logs, per action, what the hands made and the map's error of the object's motion
+                  fed the command or the made move: ``prediction`` in the results)
+``memory``        ``knn`` with the outcomes the controller saw in this episode among the neighbours (after
+                  each action: the moves the hands made, the object position before, the motion made)
+``local_linear``  object motion and rotation linear in the hand moves, fitted (ridge 1e-3) on the 200 tuples
+                  nearest in object position, the episode's outcomes weighing 5 each
+``lwlr``          explauto's locally weighted linear regression: per candidate, its 50 nearest tuples in
+                  the scaled (hands, object position) space, Gaussian weights, a ridge fit evaluated at it
+``when_lost``     ``knn`` with ``regrasp='when_lost'`` (the reflex only when a hand lost contact)
+================ ========================================================================================
 
 The targets are drawn as the study's are (``tasks.random_targets``, d = 0.2 and 0.4), but from generators
 the study never uses (``default_rng([seed, 99, 10 d, object index])``), so that a variant chosen here is not
@@ -42,11 +43,11 @@ from explauto_bimanual import tasks as T
 from explauto_bimanual.stages import StageContext
 from explauto_bimanual.study import OBJECTS, SCALES
 
-VARIANTS = ("knn", "memory", "local_linear", "lwlr", "ensemble", "select", "when_lost")
+VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost")
 
 
 class _Remembering(C.GuidedController):
-    """The guided controller keeping this episode's outcomes (hand moves, position before, motion, rotation)."""
+    """The guided controller keeping this episode's outcomes (made hand moves, position before, motion, rotation)."""
 
     def start(self, bbb: Any) -> None:
         super().start(bbb)
@@ -56,17 +57,14 @@ class _Remembering(C.GuidedController):
         if self._model is None:
             self.start(bbb)
         self._regrasp(bbb)
-        before = C.object_pose(bbb.robot)
+        before, hands0 = C.object_pose(bbb.robot), C._hand_positions(bbb.robot)
         hands = self.choose(bbb, before, target, rotation_visible)
         C.move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
-        after = C.object_pose(bbb.robot)
-        self.observed(hands, before, after)
-        self.seen.append(np.concatenate([hands, before[:2], after[:2] - before[:2],
+        after, made = C.object_pose(bbb.robot), C._hand_positions(bbb.robot) - hands0
+        self.record_hand_move(hands, made)
+        self.seen.append(np.concatenate([made, before[:2], after[:2] - before[:2],
                                          [C.wrap_angle(after[2] - before[2])]]))
         return True
-
-    def observed(self, hands: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
-        """Called after each action, before it joins ``seen``."""
 
     def _seen(self) -> np.ndarray:
         return np.array(self.seen, dtype=float).reshape(-1, 9)
@@ -126,40 +124,58 @@ class Variant(_Remembering):
         super().__init__(**kwargs)
         self.method = method
 
-    def start(self, bbb: Any) -> None:
-        super().start(bbb)
-        self.errors: dict[str, list[float]] = {"memory": [], "local_linear": []}
-
-    def observed(self, hands: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
-        if self.method == "select":
-            motion = after[:2] - before[:2]
-            for name in self.errors:
-                predicted = self._predict(name, hands[None], before)[0, :2]
-                self.errors[name].append(float(np.linalg.norm(predicted - motion)))
-
-    def _predict(self, method: str, hands: np.ndarray, pose: np.ndarray) -> np.ndarray:
-        if method == "memory":
-            return self.knn(hands, pose)
-        if method == "local_linear":
-            return self.local_linear(hands, pose)
-        if method == "lwlr":
-            return self.lwlr(hands, pose)
-        if method == "ensemble":
-            return (self.knn(hands, pose) + self.local_linear(hands, pose)) / 2
-        if method == "select":
-            recent = {k: float(np.mean(v[-5:])) if v else 0.0 for k, v in self.errors.items()}
-            best = "local_linear" if recent["local_linear"] < recent["memory"] else "memory"
-            return self._predict(best, hands, pose)
-        raise ValueError("unknown method %r" % method)
-
     def predict(self, hands: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        out = self._predict(self.method, hands, pose)
+        expected = hands * self.hand_gains
+        if self.method == "memory":
+            out = self.knn(expected, pose)
+        elif self.method == "local_linear":
+            out = self.local_linear(expected, pose)
+        elif self.method == "lwlr":
+            out = self.lwlr(expected, pose)
+        else:
+            raise ValueError("unknown method %r" % self.method)
         return out[:, :2], out[:, 2], np.zeros(len(hands))
+
+
+class _Commanded(C.GuidedController):
+    """``execution_model=False``, logging per action the command, the made hand moves, the object's motion and
+    the map's predictions of it from either (logging does not change the episode)."""
+
+    log: list[np.ndarray] = []  # shared by the instances of one run (one per target)
+
+    def act(self, bbb: Any, target: np.ndarray, rotation_visible: bool) -> bool:
+        if self._model is None:
+            self.start(bbb)
+        self._regrasp(bbb)
+        before, hands0 = C.object_pose(bbb.robot), C._hand_positions(bbb.robot)
+        hands = self.choose(bbb, before, target, rotation_visible)
+        C.move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        made = C._hand_positions(bbb.robot) - hands0
+        motion = C.object_pose(bbb.robot)[:2] - before[:2]
+        assert self._model is not None
+        from_command = self._model.predict(hands, before[:2])[0][0]
+        from_made = self._model.predict(made, before[:2])[0][0]
+        self.log.append(np.concatenate([hands, made, motion, from_command, from_made]))
+        return True
+
+
+def prediction_summary(log: list[np.ndarray]) -> dict[str, Any]:
+    """What :class:`_Commanded` logged: the made / commanded slope per hand coordinate and the map's prediction
+    error of the object's motion fed the command or the made move."""
+    a = np.array(log).reshape(-1, 14)
+    cmd, made, motion, from_command, from_made = a[:, :4], a[:, 4:8], a[:, 8:10], a[:, 10:12], a[:, 12:14]
+    return {"actions": len(a),
+            "made_over_commanded": [float((c * m).sum() / (c * c).sum()) for c, m in zip(cmd.T, made.T)],
+            "motion": float(np.linalg.norm(motion, axis=1).mean()),
+            "error_from_command": float(np.linalg.norm(from_command - motion, axis=1).mean()),
+            "error_from_made": float(np.linalg.norm(from_made - motion, axis=1).mean())}
 
 
 def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
     if variant == "knn":
         return C.GuidedController(random_state=rng)
+    if variant == "commanded":
+        return _Commanded(execution_model=False, random_state=rng)
     if variant == "when_lost":
         return C.GuidedController(regrasp="when_lost", random_state=rng)
     return Variant(variant, random_state=rng)
@@ -183,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--variants: unknown %s (known: %s)" % (unknown, ", ".join(VARIANTS)))
     seed, budget = ctx.seed, ctx.cfg["task_actions"]
     results: dict[str, Any] = {"study": os.path.abspath(args.study), "seed": seed, "targets": args.targets,
-                               "success": {}, "seconds": {}}
+                               "success": {}, "seconds": {}, "prediction": {}}
     print("| object | placement | " + " | ".join(variants) + " |")
     print("|---|---|" + "---|" * len(variants))
     for obj in args.objects.split(","):
@@ -194,13 +210,21 @@ def main(argv: list[str] | None = None) -> int:
             key = "%s.d%02d" % (obj, int(round(10 * d)))
             results["success"][key], results["seconds"][key] = {}, {}
             for v in variants:
+                _Commanded.log = []
                 t0 = time.perf_counter()
                 ok = [T.peg_in_hole(bbb, s, g, controller=make(v, np.random.default_rng([seed, 98, i])),
                                     max_actions=budget).success for i, (s, g) in enumerate(pairs)]
                 results["success"][key][v] = [bool(x) for x in ok]
                 results["seconds"][key][v] = time.perf_counter() - t0
+                if v == "commanded":
+                    results["prediction"][key] = prediction_summary(_Commanded.log)
             print("| %s | d = %.1f | %s |" % (obj, d, " | ".join("%.2f" % np.mean(results["success"][key][v])
                                                                  for v in variants)), flush=True)
+    for key, p in results["prediction"].items():
+        print("%s, commanded: %d actions; made / commanded per coordinate %s; the map's error of the object's "
+              "motion (mean %.3f) fed the command %.3f, fed the made move %.3f"
+              % (key, p["actions"], " ".join("%.2f" % g for g in p["made_over_commanded"]), p["motion"],
+                 p["error_from_command"], p["error_from_made"]))
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(results, f, indent=2)
