@@ -418,7 +418,9 @@ class OracleController(GuidedController):
     moves of :class:`GuidedController` and random moves from the controller's
     own generator, ``n_candidates`` in all (not the guided controller's stored
     moves, and one action ahead only, so it is not a bound on every policy).
-    Listeners of the robot (a recording) do not see the simulated moves.
+    Listeners of the robot (a recording) do not see the simulated moves. The
+    guided controller's parameters of prediction (``n_neighbors``,
+    ``uncertainty_weight``, ``execution_model``, ``gain_prior``) are not used.
     """
 
     name = "oracle"
