@@ -273,7 +273,7 @@ class GuidedController(Controller):
         The bimanual map's hand moves are the displacements the hands *made*
         in Behaviour-Based Babbling; a position-controlled hand pressing on
         the object makes less than it is commanded (on the paper-scale maps
-        0.3-0.6 of it, least in x, the squeezing direction). With True the
+        0.2-0.7 of it, least in x, the squeezing direction). With True the
         controller estimates, from its own actions in the episode, the ratio
         of made to commanded displacement of each hand coordinate
         (:attr:`hand_gains`) and predicts a candidate command's effect from
