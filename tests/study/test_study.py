@@ -267,3 +267,17 @@ assert state() == before, (before, state())
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_rerun_guided_reproduces_the_studys_guided_entries(tiny_study, tmp_path):
+    """``benchmarks.rerun_guided`` with the study's own controller: the same episodes, so the same metrics."""
+    from benchmarks import rerun_guided
+
+    out, _, _ = tiny_study
+    copy = tmp_path / "copy"
+    assert rerun_guided.main(["--study", str(out), "--out", str(copy), "--check", "1", "--check-params", "{}"]) == 0
+    before = json.loads((out / "metrics.json").read_text())
+    after = json.loads((copy / "metrics.json").read_text())
+    assert after.pop("guided_rerun")["checked_targets"] == 1
+    assert after == before
+    assert (copy / "stages").resolve() == (out / "stages").resolve()
