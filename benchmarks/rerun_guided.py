@@ -13,9 +13,10 @@ reads), so that ``multiseed.summarize`` over such copies gives the summary of th
 controller. It costs the guided controller's episodes only (the study's whole task stages also run the
 paper's, single-arm, scripted and oracle controllers).
 
-``--check K`` first replays the first K targets of every object and placement with the study's controller
-(``GuidedController(**check_params)``, default ``execution_model=False``: the controller before its execution
-model) and stops unless they equal the study's stored episodes: the harness reproduces the study's own
+``--check K`` first replays the first K targets of every object and placement with the controller that made
+the study (``GuidedController(**check_params)``, ``--check-params``: ``{}`` for a study made with this code,
+``{"execution_model": false}`` for one made before the execution model, such as the five-seed run of commit
+2af2712) and stops unless they equal the study's stored episodes: the harness reproduces the study's own
 episodes before it measures new ones.
 """
 
@@ -64,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--study", required=True, help="a finished study folder")
     ap.add_argument("--out", required=True, help="the folder of the copy (created)")
     ap.add_argument("--check", type=int, default=2, help="targets replayed with the study's controller first")
-    ap.add_argument("--check-params", default='{"execution_model": false}',
-                    help="GuidedController parameters of the study's controller (JSON)")
+    ap.add_argument("--check-params", default="{}",
+                    help="GuidedController parameters of the controller that made the study (JSON)")
     args = ap.parse_args(argv)
     info = json.load(open(os.path.join(args.study, "study.json")))
     ctx = StageContext(out=args.study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
@@ -100,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip() or None
     metrics["guided_rerun"] = {"from": os.path.abspath(args.study), "commit": commit, "checked_targets": args.check,
+                               "checked_with": old, "guided_params": C.GuidedController().get_params(),
                                "entries": ["tasks.<obj>.peg_in_hole.guided", "peg_in_hole_authors.<obj>.guided",
                                            "tasks.<obj>.pull_toward.guided", "tasks.<obj>.guided_animation_episode"]}
     os.makedirs(args.out, exist_ok=True)

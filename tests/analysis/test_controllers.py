@@ -94,13 +94,26 @@ def test_hand_gains_are_the_least_squares_ratio_with_its_prior():
     assert len(ctrl.hand_moves) == 2  # the refused move left the estimate as it was
 
 
-def test_the_guided_controller_predicts_from_the_moves_it_expects(trained_bbb):
+def test_the_guided_controller_predicts_from_the_moves_it_expects(trained_bbb, monkeypatch):
     start, target = np.array([0.1, 1.0, 0.0]), np.array([0.0, 1.3, 0.0])
     arrays, deltas, poses = _state(trained_bbb)
+    executed = []  # (command, hands before, hands after) of each hand move, around the real move_hands
+
+    def watched(bbb, ds_left, ds_right, **kwargs):
+        before = C._hand_positions(bbb.robot)
+        real(bbb, ds_left, ds_right, **kwargs)
+        executed.append((np.concatenate([ds_left, ds_right]), before, C._hand_positions(bbb.robot)))
+
+    real = C.move_hands
+    monkeypatch.setattr(C, "move_hands", watched)
     ctrl = C.GuidedController(random_state=0)
     res = tasks.peg_in_hole(trained_bbb, start, target, controller=ctrl, max_actions=3)
-    assert res.actions >= 1 and len(ctrl.hand_moves) == res.actions
+    monkeypatch.undo()
+    assert res.actions >= 1 and len(ctrl.hand_moves) == res.actions == len(executed)
     moves = np.array(ctrl.hand_moves)
+    # each record: the executed command and the hands' displacement over its move only (not the regrasp's)
+    for row, (command, before, after) in zip(moves, executed):
+        assert np.array_equal(row[:4], command) and np.allclose(row[4:], after - before)
     assert np.all(np.abs(moves[:, 4:]).sum(1) > 0)  # the hands moved
     gains = ctrl.hand_gains
     assert not np.allclose(gains, 1.0)

@@ -85,16 +85,20 @@ def test_guided_policy_feeds_its_execution_model_and_forgets_it_at_reset(bbb):
     obs, _ = env.reset(seed=3)
     policy.reset()
     hands = [sl.start for sl in env.unwrapped.robot.arm_sip_slices]
-    checked = 0
+    checked, began, chosen = 0, None, None
     for _ in range(400):
         d = env.unwrapped.observation_dict(obs)
         now = np.concatenate([d["positions"][hands[0]], d["positions"][hands[1]]])
-        n, began = len(policy._guided.hand_moves), None if policy._act_from is None else policy._act_from.copy()
+        n, acting, done = len(policy._guided.hand_moves), policy._phase == "act", policy._done
         action = policy(obs)
         if len(policy._guided.hand_moves) > n:
-            # an act phase ended at this observation: its made move is the hands' displacement since it began
-            assert np.allclose(policy._guided.hand_moves[-1][4:], now - began)
+            # an act phase ended at this observation: its record is the moves chosen when it began and the hands'
+            # displacement from the observation it began at to this one
+            assert np.array_equal(policy._guided.hand_moves[n][:4], chosen)
+            assert np.allclose(policy._guided.hand_moves[n][4:], now - began)
             checked += 1
+        if policy._phase == "act" and (not acting or policy._done < done or len(policy._guided.hand_moves) > n):
+            began, chosen = now, policy._moves.copy()  # an act phase began at this observation
         obs, _, terminated, truncated, _ = env.step(action)
         if checked >= 2 or terminated or truncated:
             break

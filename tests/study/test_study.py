@@ -275,9 +275,11 @@ def test_rerun_guided_reproduces_the_studys_guided_entries(tiny_study, tmp_path)
 
     out, _, _ = tiny_study
     copy = tmp_path / "copy"
-    assert rerun_guided.main(["--study", str(out), "--out", str(copy), "--check", "1", "--check-params", "{}"]) == 0
+    assert rerun_guided.main(["--study", str(out), "--out", str(copy), "--check", "1"]) == 0
     before = json.loads((out / "metrics.json").read_text())
     after = json.loads((copy / "metrics.json").read_text())
-    assert after.pop("guided_rerun")["checked_targets"] == 1
+    rerun = after.pop("guided_rerun")
+    assert rerun["checked_targets"] == 1 and rerun["checked_with"] == {}
+    assert rerun["guided_params"]["execution_model"] is True
     assert after == before
     assert (copy / "stages").resolve() == (out / "stages").resolve()
