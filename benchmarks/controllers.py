@@ -35,6 +35,14 @@ def _pairs(ctx: StageContext, obj: str, d: float) -> list[Any]:
     return [T.random_targets(n, rng, d=d) for _ in ctx.objects][ctx.objects.index(obj)]
 
 
+def study_context(study: str) -> StageContext:
+    """The stages' context of the finished study folder ``study`` (from its ``study.json``), without progress bars."""
+    info = json.load(open(os.path.join(study, "study.json")))
+    return StageContext(out=study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
+                        objects=tuple(info.get("objects", OBJECTS)), bbb_delta=info.get("bbb_delta", "grasp_region"),
+                        n_neighbors=info.get("n_neighbors", 3), progress=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", required=True, help="a finished study folder")
@@ -42,10 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controllers", default=",".join(task_stages.TASK_CONTROLLERS))
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "controllers.json"))
     args = ap.parse_args(argv)
-    info = json.load(open(os.path.join(args.study, "study.json")))
-    ctx = StageContext(out=args.study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
-                       objects=tuple(info.get("objects", OBJECTS)), bbb_delta=info.get("bbb_delta", "grasp_region"),
-                       n_neighbors=info.get("n_neighbors", 3), progress=False)
+    ctx = study_context(args.study)
     objects = args.objects.split(",") if args.objects else list(ctx.objects)
     controllers = args.controllers.split(",")
     unknown = sorted(set(controllers) - set(task_stages.TASK_CONTROLLERS))

@@ -37,11 +37,11 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.controllers import study_context
 from explauto_bimanual import controllers as C
 from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
-from explauto_bimanual.stages import StageContext
-from explauto_bimanual.study import OBJECTS, SCALES
+from explauto_bimanual.study import OBJECTS
 
 VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost")
 
@@ -62,9 +62,13 @@ class _Remembering(C.GuidedController):
         C.move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
         after, made = C.object_pose(bbb.robot), C._hand_positions(bbb.robot) - hands0
         self.record_hand_move(hands, made)
+        self.observed(hands, made, before, after)
         self.seen.append(np.concatenate([made, before[:2], after[:2] - before[:2],
                                          [C.wrap_angle(after[2] - before[2])]]))
         return True
+
+    def observed(self, hands: np.ndarray, made: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
+        """Called after each action (its command, the hands' made move, the object's poses before and after)."""
 
     def _seen(self) -> np.ndarray:
         return np.array(self.seen, dtype=float).reshape(-1, 9)
@@ -137,26 +141,17 @@ class Variant(_Remembering):
         return out[:, :2], out[:, 2], np.zeros(len(hands))
 
 
-class _Commanded(C.GuidedController):
+class _Commanded(_Remembering):
     """``execution_model=False``, logging per action the command, the made hand moves, the object's motion and
     the map's predictions of it from either (logging does not change the episode)."""
 
     log: list[np.ndarray] = []  # shared by the instances of one run (one per target)
 
-    def act(self, bbb: Any, target: np.ndarray, rotation_visible: bool) -> bool:
-        if self._model is None:
-            self.start(bbb)
-        self._regrasp(bbb)
-        before, hands0 = C.object_pose(bbb.robot), C._hand_positions(bbb.robot)
-        hands = self.choose(bbb, before, target, rotation_visible)
-        C.move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
-        made = C._hand_positions(bbb.robot) - hands0
-        motion = C.object_pose(bbb.robot)[:2] - before[:2]
+    def observed(self, hands: np.ndarray, made: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
         assert self._model is not None
         from_command = self._model.predict(hands, before[:2])[0][0]
         from_made = self._model.predict(made, before[:2])[0][0]
-        self.log.append(np.concatenate([hands, made, motion, from_command, from_made]))
-        return True
+        self.log.append(np.concatenate([hands, made, after[:2] - before[:2], from_command, from_made]))
 
 
 def prediction_summary(log: list[np.ndarray]) -> dict[str, Any]:
@@ -189,10 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "guided_variants.json"))
     args = ap.parse_args(argv)
-    info = json.load(open(os.path.join(args.study, "study.json")))
-    ctx = StageContext(out=args.study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
-                       objects=tuple(info.get("objects", OBJECTS)), bbb_delta=info.get("bbb_delta", "grasp_region"),
-                       n_neighbors=info.get("n_neighbors", 3), progress=False)
+    ctx = study_context(args.study)
     variants = args.variants.split(",")
     unknown = sorted(set(variants) - set(VARIANTS))
     if unknown:

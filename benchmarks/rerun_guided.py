@@ -30,12 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.controllers import study_context
 from explauto_bimanual import controllers as C
 from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
 from explauto_bimanual._io import atomic_write_text
 from explauto_bimanual.stages import StageContext, to_json
-from explauto_bimanual.study import OBJECTS, SCALES
 
 #: (metrics key, d, the stage's generator of targets, the stage's seed tag of the controllers' generators)
 PLACEMENTS = (("tasks", 0.2, lambda seed: np.random.default_rng(seed), 5),
@@ -68,10 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check-params", default="{}",
                     help="GuidedController parameters of the controller that made the study (JSON)")
     args = ap.parse_args(argv)
-    info = json.load(open(os.path.join(args.study, "study.json")))
-    ctx = StageContext(out=args.study, scale=info["scale"], seed=info["seed"], cfg=dict(SCALES[info["scale"]]),
-                       objects=tuple(info.get("objects", OBJECTS)), bbb_delta=info.get("bbb_delta", "grasp_region"),
-                       n_neighbors=info.get("n_neighbors", 3), progress=False)
+    ctx = study_context(args.study)
     metrics = json.load(open(os.path.join(args.study, "metrics.json")))
     seed, budget = ctx.seed, ctx.cfg["task_actions"]
     old = json.loads(args.check_params)
