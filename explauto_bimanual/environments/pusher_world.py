@@ -56,7 +56,7 @@ class PusherWorld(PhysicsWorld):
         body.position = self._start
         shape = pymunk.Circle(body, self.radius)
         shape.density = 1.0
-        shape.friction = self.friction
+        shape.friction = self.shape_friction
         shape.filter = pymunk.ShapeFilter(categories=CAT_PUSHER)
         self._add_shape(shape, "pusher", body)
         pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))

@@ -148,7 +148,7 @@ class BimanualTorso(Robot):
         Default: the rest posture.
     **world_kwargs
         Passed to :class:`~.torso_world.TorsoWorld` (``dt``, ``n_substeps``,
-        ``iterations``, ``gravity``, ``friction``, ``link_damping``,
+        ``iterations``, ``gravity``, ``friction``, ``friction_mixing``, ``link_damping``,
         ``object_damping``, ``angular_damping``, ``motor_max_force``,
         ``self_collisions``, ``walls``, ``torso``).
 

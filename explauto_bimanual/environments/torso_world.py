@@ -53,7 +53,7 @@ class TorsoWorld(PhysicsWorld):
     initial_angles : array-like, optional
         Initial joint angles (default: :meth:`rest_angles`).
     **kwargs
-        ``dt``, ``n_substeps``, ``iterations``, ``gravity``, ``friction``,
+        ``dt``, ``n_substeps``, ``iterations``, ``gravity``, ``friction``, ``friction_mixing``,
         ``object_damping``, ``angular_damping``, ``walls``, ``body_io``...:
         see :class:`~.world.PhysicsWorld`.
 
@@ -131,7 +131,7 @@ class TorsoWorld(PhysicsWorld):
         if self.torso:
             for dx in (-0.2, 0.2):
                 shape = box_shape(static, (0.2, 0.4 / 1.8), (dx, 0.0))
-                shape.friction = self.friction
+                shape.friction = self.shape_friction
                 shape.filter = torso_filter
                 self._add_shape(shape, "torso")
         self._links: list[pymunk.Body] = []
@@ -145,7 +145,7 @@ class TorsoWorld(PhysicsWorld):
             base = arm.base
             shape = box_shape(static, (0.1, 0.1), base)
             shape.filter = torso_filter
-            shape.friction = self.friction
+            shape.friction = self.shape_friction
             self._add_shape(shape, "torso")
             prev, prev_len = static, 0.0
             phi = 0.0
@@ -160,7 +160,7 @@ class TorsoWorld(PhysicsWorld):
                 w = length * arm.width_ratio
                 shape = box_shape(body, (w / 2, length / 2))
                 shape.density = 1.0
-                shape.friction = self.friction
+                shape.friction = self.shape_friction
                 if i == 0 or not self.self_collisions:
                     shape.filter = pymunk.ShapeFilter(group=GROUP_TORSO, categories=CAT_ARM)
                 else:

@@ -9,7 +9,7 @@ original code's constants (see ``docs/fidelity.md`` and
 time step                 1/500 s, ``n_substeps`` pymunk steps per step
 solver iterations         40
 gravity                   (0, -0.001)
-friction, elasticity      0.3, 0
+friction, elasticity      0.3, 0 (per contact, mixed as Box2D does)
 linear damping            70 (objects, first links), 500 (other links)
 angular damping           50 (every body)
 motor torque              1000
@@ -17,6 +17,12 @@ arena                     x in [-3, 3], y in [-0.8, 4.8] (four walls)
 ========================  ==============================================
 
 Damping is Box2D's per-body damping, applied as forces (see :mod:`.body_io`).
+
+A contact's friction is Box2D's mix of its two shapes' coefficients, their
+geometric mean, so 0.3 between any two bodies as in the original. Chipmunk
+multiplies the two coefficients instead (0.3 * 0.3 = 0.09), so each shape
+gets ``sqrt(friction)``; ``friction_mixing='chipmunk'`` gives the shapes
+``friction`` itself (contacts of 0.09).
 
 Each world owns its own ``pymunk.Space`` (no globals). :meth:`PhysicsWorld.snapshot`
 returns a :class:`~.state.WorldState` (plain arrays, savable to npz) and
@@ -45,7 +51,10 @@ from .contacts import ContactBlock
 from .specs import ARENA, CAT_OBJECT, CAT_STATIC, MAX_GRAVITY, OBJECTS, WALLS, ObjectSpec, make_object
 from .state import WorldState
 
-__all__ = ["BODY_IO", "PhysicsWorld", "box_shape", "check_in_arena", "set_pose"]
+__all__ = ["BODY_IO", "FRICTION_MIXING", "PhysicsWorld", "box_shape", "check_in_arena", "set_pose"]
+
+#: How a contact's friction comes from its two shapes' (see PhysicsWorld's ``friction_mixing``).
+FRICTION_MIXING = ("box2d", "chipmunk")
 
 #: the body I/O classes by name (see PhysicsWorld's ``body_io``)
 BODY_IO: dict[str, Callable[[pymunk.Space, Sequence[pymunk.Body], np.ndarray, np.ndarray, pymunk.Body | None, float],
@@ -65,15 +74,22 @@ class PhysicsWorld:
     public batch functions (:class:`~.batch_io.BatchBodyIO`), ``'plain'``
     through its per-body attributes (:class:`~.body_io.PlainBodyIO`, the
     reference); all give the same trajectories.
+
+    ``friction`` is the friction of every contact with ``friction_mixing=
+    'box2d'`` (the default: Box2D's geometric mean of the shapes'
+    coefficients, as in the authors' world; every shape gets
+    ``sqrt(friction)`` since Chipmunk multiplies them); with ``'chipmunk'``
+    every shape gets ``friction`` and a contact ``friction ** 2``.
     """
 
     def __init__(self, *, obj: ObjectSpec | str | None = None, object_pose: npt.ArrayLike = (0.0, 1.3, 0.0),
                  dt: float = 1 / 500, n_substeps: int = 1, iterations: int = 40,
                  gravity: npt.ArrayLike = (0.0, -0.001), friction: float = 0.3, object_damping: float = 70.0,
                  angular_damping: float = 50.0, walls: bool = True, collision_slop: float = 0.005,
-                 contact_correction: float = 0.2, body_io: str = "chipmunk") -> None:
+                 contact_correction: float = 0.2, body_io: str = "chipmunk", friction_mixing: str = "box2d") -> None:
         owner = type(self).__name__
         self.body_io = check_choice(body_io, "body_io", tuple(BODY_IO), owner=owner)
+        self.friction_mixing = check_choice(friction_mixing, "friction_mixing", FRICTION_MIXING, owner=owner)
         self.collision_slop = check_real(collision_slop, "collision_slop", low=0.0, owner=owner)
         self.contact_correction = check_real(contact_correction, "contact_correction", low=0.0, high=1.0,
                                              low_inclusive=False, high_inclusive=False, owner=owner)
@@ -104,6 +120,12 @@ class PhysicsWorld:
         self._build(None)
 
     # ------------------------------------------------------------------ build
+    @property
+    def shape_friction(self) -> float:
+        """The friction coefficient every shape gets: Chipmunk gives a contact the product of its two shapes',
+        Box2D their geometric mean, so ``sqrt(friction)`` makes every contact ``friction`` ('box2d')."""
+        return float(np.sqrt(self.friction)) if self.friction_mixing == "box2d" else self.friction
+
     @property
     def has_object(self) -> bool:
         return self.object_spec is not None
@@ -161,7 +183,7 @@ class PhysicsWorld:
         if self.walls:
             for centre, half in WALLS:
                 shape = box_shape(space.static_body, half, centre)
-                shape.friction = self.friction
+                shape.friction = self.shape_friction
                 shape.filter = pymunk.ShapeFilter(categories=CAT_STATIC)
                 self._add_shape(shape, "wall")
         self._build_actuators(space)
@@ -170,7 +192,7 @@ class PhysicsWorld:
             set_pose(body, self._initial_object_pose)
             obj_shape = _object_shape(body, self.object_spec)
             obj_shape.density = self.object_spec.density
-            obj_shape.friction = self.friction
+            obj_shape.friction = self.shape_friction
             obj_shape.filter = pymunk.ShapeFilter(categories=CAT_OBJECT)
             self._add_shape(obj_shape, "object", body)
             self._object_body = body

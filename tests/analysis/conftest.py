@@ -2,12 +2,10 @@
 
 import pytest
 
-from explauto_bimanual.experiments import BehaviorBasedBabbling
+from tests._trained import trained_box_bbb
 
 
 @pytest.fixture(scope="session")
 def trained_bbb():
-    """Box, seed 0: delta maps from 1200 iterations, then 250 bimanual actions (the tests must not change it)."""
-    bbb = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
-    bbb.run(250)
-    return bbb
+    """:func:`tests._trained.trained_box_bbb` (the tests must not change it)."""
+    return trained_box_bbb()

@@ -466,3 +466,72 @@ def test_rebuilding_or_dropping_a_world_with_engaged_servos_is_safe():
     w.engage_servos([5], [0.3])
     del w
     gc.collect()
+
+
+def _contact_frictions(world):
+    """The friction of every contact of the world's object (its arbiters after the last step)."""
+    frictions = []
+    world._object_body.each_arbiter(lambda arbiter: frictions.append(arbiter.friction))
+    return frictions
+
+
+@pytest.mark.parametrize("mixing, friction, expected", [("box2d", 0.3, 0.3), ("chipmunk", 0.3, 0.09),
+                                                        ("box2d", 0.5, 0.5), ("chipmunk", 0.5, 0.25)])
+def test_contact_friction_is_mixed_as_box2d_does(mixing, friction, expected):
+    # the pusher drives into the box: one contact between two shapes that both have `friction`
+    w = PusherWorld(obj="box", start=(0.0, 0.3), friction=friction, friction_mixing=mixing)
+    w.set_velocity((0.0, 2.0))
+    w.run(300)
+    frictions = _contact_frictions(w)
+    assert frictions, "the pusher never touched the box"
+    np.testing.assert_allclose(frictions, expected, rtol=1e-12)
+    assert w.friction == friction and w.friction_mixing == mixing
+
+
+def test_contact_friction_survives_snapshot_and_restore():
+    w = TorsoWorld(obj="box", object_pose=(2.6, 1.3, 0.0))  # pushed into the right wall
+    w._object_body.velocity = (60.0, 0.0)
+    w.run(20)
+    state = w.snapshot()
+    w.run(1)
+    np.testing.assert_allclose(_contact_frictions(w), 0.3, rtol=1e-12)
+    w.restore(state)
+    w.run(1)
+    frictions = _contact_frictions(w)
+    assert frictions
+    np.testing.assert_allclose(frictions, 0.3, rtol=1e-12)
+
+
+def test_friction_mixing_changes_the_trajectory_of_a_sliding_contact():
+    # the pusher drives diagonally into the box's lower face: the friction carries the box sideways
+    def run(mixing):
+        w = PusherWorld(obj="box", start=(-0.3, 0.3), friction_mixing=mixing)
+        w.set_velocity((1.0, 2.0))
+        w.run(400)
+        return w.object_pose()
+    box2d, chipmunk = run("box2d"), run("chipmunk")
+    assert box2d[0] - chipmunk[0] > 0.01  # more friction drags the box further along the pusher's x motion
+
+
+@pytest.mark.parametrize("mixing, per_shape", [("box2d", np.sqrt(0.3)), ("chipmunk", 0.3)])
+def test_every_shape_of_every_world_gets_the_mixed_friction(mixing, per_shape):
+    worlds = [TorsoWorld(obj="triangle", friction_mixing=mixing), PusherWorld(obj="circle", friction_mixing=mixing)]
+    for w in worlds:
+        for rebuilt in (False, True):
+            if rebuilt:
+                w.restore(w.snapshot())
+            roles = {}
+            for shape in w.space.shapes:
+                roles.setdefault(w._roles[shape], []).append(shape.friction)
+            # walls, the object, and the torso and links or the pusher: nothing keeps pymunk's default of 0
+            assert {"wall", "object"} <= set(roles) and len(roles) >= 3, roles
+            np.testing.assert_allclose(np.concatenate([v for v in roles.values()]), per_shape, rtol=1e-15)
+    w = TorsoWorld(obj="box", friction_mixing=mixing)
+    w.friction = 0.5  # a changed coefficient holds at the next rebuild
+    w.restore(w.snapshot())
+    np.testing.assert_allclose([s.friction for s in w.space.shapes], np.sqrt(0.5) if mixing == "box2d" else 0.5)
+
+
+def test_bad_friction_mixing_is_refused():
+    with pytest.raises(ValueError, match=r"'friction_mixing' parameter of TorsoWorld.*'box2d'.*'sticky'"):
+        TorsoWorld(obj="box", friction_mixing="sticky")

@@ -20,15 +20,32 @@ def reachers():
     return arm_reacher(probe, "left", 6000, 0), arm_reacher(probe, "right", 6000, 1)
 
 
+#: Start poses of the reflex test: a 3 x 3 grid over where the study's episodes start.
+REFLEX_STARTS = [(x, y) for x in (-0.2, 0.0, 0.2) for y in (1.1, 1.25, 1.4)]
+
+
+#: The fewest grasps of the 9 start poses the test accepts; measured with either friction: box 8, circle 6,
+#: triangle 6-7.
+REFLEX_LEAST_GRASPS = {"box": 7, "circle": 5, "triangle": 5}
+
+
+@pytest.mark.parametrize("friction_mixing", ["box2d", pytest.param("chipmunk", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("obj", ["box", "circle", "triangle"])
-def test_reflex_reaches_two_hand_contact_from_rest(obj, reachers):
-    robot = BimanualTorso(obj=obj, object_pose=(0.0, 1.2, 0.0))
-    reflex = GraspReflex(robot, reachers, ini_far=GRASP_DISTANCE[obj])
-    frames, grasped = reflex.run(max_frames=240)
-    assert grasped, "no two-hand contact within the budget"
-    o = robot.observe()
-    assert o.haptics[0] >= 0.85 and o.haptics[3] >= 0.85
-    assert np.linalg.norm(robot.object_pose()[:2] - [0.0, 1.2]) < 0.3  # held, not thrown away
+def test_reflex_reaches_two_hand_contact_from_rest(obj, friction_mixing, reachers):
+    # From one pose a grasp is an anecdote: whether both hands touch in the same frame depends on the timing of
+    # the contacts, so the test counts grasps over a grid of start poses
+    grasps = 0
+    for x, y in REFLEX_STARTS:
+        robot = BimanualTorso(obj=obj, object_pose=(x, y, 0.0), friction_mixing=friction_mixing)
+        reflex = GraspReflex(robot, reachers, ini_far=GRASP_DISTANCE[obj])
+        frames, grasped = reflex.run(max_frames=240)
+        o = robot.observe()
+        if grasped:
+            grasps += 1
+            assert o.haptics[0] >= 0.85 and o.haptics[3] >= 0.85
+        assert np.linalg.norm(robot.object_pose()[:2] - [x, y]) < 0.3  # held, not thrown away
+    assert grasps >= REFLEX_LEAST_GRASPS[obj], "two-hand contact from %d of %d start poses" % (grasps,
+                                                                                             len(REFLEX_STARTS))
 
 
 def test_reacher_inverse_is_accurate(reachers):

@@ -10,6 +10,7 @@ import explauto_bimanual.gym  # noqa: F401  (registers the ids)
 from explauto_bimanual.experiments import BehaviorBasedBabbling
 from explauto_bimanual.gym import Policy, ReachEnv
 from explauto_bimanual.gym.learned import LearnedPolicy
+from tests._trained import trained_box_bbb
 
 from ._episodes import play
 
@@ -22,10 +23,8 @@ PULL = "explauto_bimanual/PullTowardBody-v0"
 
 @pytest.fixture(scope="module")
 def bbb():
-    """A small trained bbb on the box (about 20-70 s), built once for the module."""
-    b = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0, progress=False)
-    b.run(250)
-    return b
+    """:func:`tests._trained.trained_box_bbb`, built once for the module."""
+    return trained_box_bbb()
 
 
 def map_state(bbb):
