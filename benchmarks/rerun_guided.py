@@ -17,7 +17,9 @@ paper's, single-arm, scripted and oracle controllers).
 the study (``GuidedController(**check_params)``, ``--check-params``: ``{}`` for a study made with this code,
 ``{"execution_model": false}`` for one made before the execution model, such as the five-seed run of commit
 2af2712) and stops unless they equal the study's stored episodes: the harness reproduces the study's own
-episodes before it measures new ones.
+episodes before it measures new ones. A study made with the contact friction of 0.09 (up to commit ee59f04)
+never passes it with this code's worlds (0.3): its maps were learned in another world, and new episodes on
+them would mix the two.
 """
 
 from __future__ import annotations
