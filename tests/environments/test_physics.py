@@ -494,7 +494,9 @@ def test_contact_friction_survives_snapshot_and_restore():
     w.run(20)
     state = w.snapshot()
     w.run(1)
-    np.testing.assert_allclose(_contact_frictions(w), 0.3, rtol=1e-12)
+    before = _contact_frictions(w)
+    assert before, "the box never touched the wall"
+    np.testing.assert_allclose(before, 0.3, rtol=1e-12)
     w.restore(state)
     w.run(1)
     frictions = _contact_frictions(w)
