@@ -17,6 +17,7 @@ absent (a study made before they existed, or a stage not yet run). The arms and 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -173,9 +174,11 @@ def animation_peg_in_hole(study: StudyFolder) -> str | None:
     return _animation(study, "episode.npz", "peg_in_hole.gif")
 
 
-def animation_guided(study: StudyFolder) -> str | None:
-    """Per object of the study, its recorded guided peg-in-hole episode (``stages/tasks/guided_episode_<obj>.npz``:
-    the guided controller's first successful one, the first if none succeeded) as ``figures/guided_<obj>.gif``;
-    returns the first GIF's path (None when no object has a recorded guided episode)."""
-    paths = [_animation(study, "guided_episode_%s.npz" % obj, "guided_%s.gif" % obj) for obj in study.objects]
+def animation_guided(study: StudyFolder, objects: Sequence[str] | None = None) -> str | None:
+    """Per object of ``objects`` (default: the study's), its recorded guided peg-in-hole episode
+    (``stages/tasks/guided_episode_<obj>.npz``: the guided controller's first successful one, the first if none
+    succeeded) as ``figures/guided_<obj>.gif``; returns the first GIF's path (None when no object has a recorded
+    guided episode)."""
+    objects = study.objects if objects is None else objects
+    paths = [_animation(study, "guided_episode_%s.npz" % obj, "guided_%s.gif" % obj) for obj in objects]
     return next((p for p in paths if p is not None), None)

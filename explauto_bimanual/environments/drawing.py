@@ -152,7 +152,10 @@ def animate(robot: Robot, trajectory: Trajectory | None, *, every: int = 5, velo
     ax = fig.add_subplot()
 
     def draw(k: int) -> list[Artist]:
-        ax.clear()
+        # the last frame's artists go, the axes stay: clearing them would rebuild every tick at every frame
+        for artist in [*ax.patches, *ax.lines, *ax.collections, *ax.texts]:
+            artist.remove()
+        ax.ignore_existing_data_limits = True  # limits='auto' fits this frame's artists only, as after a clear
         i = frames[k]
         draw_world(ax, geometry, trajectory.body_poses[i], sip_positions=trajectory.positions[i],
                    velocities=trajectory.velocities[i], haptics=trajectory.haptics[i], sip_groups=groups,

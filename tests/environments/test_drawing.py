@@ -56,6 +56,33 @@ def test_save_gif_animation(tmp_path):
     assert not any(p.name.startswith(".tmp-") for p in tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("limits", ["arena", "auto"])
+def test_an_animation_frame_shows_its_step_only(tmp_path, limits):
+    """Each frame is drawn over the last one's axes: nothing of the earlier frames stays, and 'auto' limits fit
+    the frame's own artists, so a frame is the same picture as that step animated alone."""
+    from PIL import Image, ImageSequence
+
+    from explauto_bimanual.environments import Trajectory
+
+    r = BimanualTorso(obj="box", walls=False)  # no walls: 'auto' limits follow the arms
+    r.goto([0.8, -0.8, -0.5, -0.8, 0.8, 0.5])
+    t = r.last_trajectory
+    k = len(t.steps) - 1
+    target = {"geometry": [g for g in r.world.geometry() if g.get("role") == "object"], "pose": (0.0, 2.5, 0.3)}
+
+    def frames(trajectory, path, **kwargs):
+        save_animation(r, trajectory, str(path), every=k, limits=limits, title="t", **kwargs)
+        with Image.open(path) as im:
+            return [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(im)]
+
+    both = frames(t, tmp_path / "both.gif", target=target)
+    alone = frames(Trajectory(t.steps[k:], t.body_poses[k:], t.positions[k:], t.velocities[k:], t.haptics[k:], ()),
+                   tmp_path / "alone.gif", target=target)
+    assert len(both) == 2 and len(alone) == 1
+    assert not np.array_equal(both[0], both[1])  # the arms moved
+    assert np.array_equal(both[1], alone[0])
+
+
 def test_animation_temporary_file_is_unique(tmp_path):
     """Another process writing the same GIF meanwhile has its own temporary file: neither clobbers the other's."""
     r = BimanualTorso(obj="box")

@@ -171,6 +171,25 @@ def test_figures_whose_files_are_absent_are_skipped(tiny_study, tmp_path):
     assert "figures/fig7_bimanual.png" in report
 
 
+def test_the_figures_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
+    """The CLI drew the figures on 2 processes; drawn again in this process they are the same files."""
+    import shutil
+
+    from explauto_bimanual.figures import FIGURES as NAMES
+    from explauto_bimanual.reporting import make_figures
+
+    out = tmp_path / "serial"
+    shutil.copytree(tiny_study[0], out)
+    shutil.rmtree(out / "figures")
+    drawn = make_figures(out, n_jobs=1)
+    assert list(drawn) == [name for name, _ in NAMES]  # every figure, in FIGURES' order
+    assert drawn["animation_guided"] == str(out / "figures" / "guided_box.gif")
+    for name in FIGURES:
+        assert (out / "figures" / name).read_bytes() == (tiny_study[0] / "figures" / name).read_bytes(), name
+    with pytest.raises(ValueError, match="n_jobs"):
+        make_figures(out, n_jobs=0)
+
+
 def test_the_results_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
     """The CLI ran the parts on 2 processes; here they run one after the other in this process."""
     out, _, _ = tiny_study
