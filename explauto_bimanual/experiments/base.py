@@ -68,7 +68,14 @@ __all__ = ["BimanualExperiment", "CheckpointError", "CheckpointWarning", "Experi
            "NullSensorimotorModel", "make_agent", "register_experiment", "spawn_seeds"]
 
 _FORMAT = "explauto-bimanual/checkpoint"
-_VERSION = 1
+#: Version 2: worlds whose contacts have the authors' friction (Box2D's mixing, ``PhysicsWorld.friction_mixing``).
+#: A version-1 checkpoint was made in a world whose contacts had 0.09; continuing it here would change worlds
+#: in mid-run, so :meth:`BimanualExperiment.resume` refuses it.
+_VERSION = 2
+#: Why a checkpoint of an older version is refused.
+_OLD_VERSIONS = {1: "it was made before the contacts got the authors' friction (every contact of its world had "
+                    "0.09, here 0.3): continuing it would change worlds in mid-run; start the run again, or resume "
+                    "it with explauto-bimanual of commit ee59f04"}
 
 
 class CheckpointError(RuntimeError):
@@ -511,7 +518,23 @@ class BimanualExperiment(Experiment):
                     ([why] if why is not None else []) + ["checkpoint %s is unusable" % f for f in failures])),
                     CheckpointWarning, stacklevel=2)
             return xp
+        old = {_old_version(os.path.join(d, name)) for name in candidates}
+        if len(old) == 1 and None not in old:
+            version = old.pop()
+            assert version is not None
+            raise CheckpointError("%r: its checkpoints are version %d, and %s" % (d, version, _OLD_VERSIONS[version]))
         raise FileFormatError("%r: no usable checkpoint (%s)" % (d, "; ".join(([why] if why else []) + failures)))
+
+
+def _old_version(path: str) -> int | None:
+    """The version of :data:`_OLD_VERSIONS` the checkpoint file ``path`` is, or None."""
+    for version in _OLD_VERSIONS:
+        try:
+            load_npz(path, fmt=_FORMAT, version=version)
+        except FileFormatError:
+            continue
+        return version
+    return None
 
 
 _CKPT_NAME = re.compile(r"ckpt-[0-9]{9}\.npz")

@@ -131,3 +131,26 @@ def test_checkpoints_are_safe_npz_and_pruned(tmp_path):
     assert json.loads((d / "latest.json").read_text())["step"] == 60
     with pytest.raises(Exception, match="random_state"):
         ContextGoalBabbling(random_state=None, checkpoint_dir=tmp_path / "x", checkpoint_every=5)
+
+
+def test_a_checkpoint_from_before_the_authors_contact_friction_is_refused(tmp_path):
+    """Version-1 checkpoints were made in worlds whose contacts had friction 0.09: resuming one would continue in
+    another world, so resume says so instead (and leaves the files as they were)."""
+    from explauto_bimanual._io import load_npz, save_npz
+    from explauto_bimanual.experiments.base import _FORMAT, _VERSION
+
+    d = tmp_path / "run"
+    ContextGoalBabbling(random_state=0, eval_every=0, checkpoint_dir=d, checkpoint_every=5).run(40)
+    assert isinstance(BimanualExperiment.resume(d), ContextGoalBabbling)  # this version's checkpoints resume
+    ckpts = sorted(f for f in os.listdir(d) if f.startswith("ckpt-"))
+    for name in ckpts:  # the same files, declared version 1
+        arrays, meta = load_npz(d / name, fmt=_FORMAT, version=_VERSION)
+        save_npz(d / name, arrays, meta, fmt=_FORMAT, version=1)
+    files = {f: (d / f).read_bytes() for f in ckpts}
+    with pytest.raises(CheckpointError, match="version 1.*0.09.*ee59f04"):
+        BimanualExperiment.resume(d)
+    assert {f: (d / f).read_bytes() for f in ckpts} == files
+    arrays, meta = load_npz(d / ckpts[0], fmt=_FORMAT, version=1)
+    save_npz(d / ckpts[0], arrays, meta, fmt=_FORMAT, version=_VERSION)  # one usable checkpoint: it is used
+    with pytest.warns(Warning, match="unusable"):
+        assert BimanualExperiment.resume(d).current_step == int(ckpts[0][5:14])
