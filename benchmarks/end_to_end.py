@@ -15,6 +15,12 @@ and says whether the versions wrote the same ``metrics.json``.
 ``--workload cgb`` / ``bbb`` / ``ebl`` time an experiment's iterations instead
 of the study (see ``WORKLOADS``; each run is a fresh process, so the times
 include imports and set-up); their versions' results are not compared.
+``--workload report --study DIR`` times the study's last phase alone: the
+figures and ``report.md`` of a copy of the finished study folder DIR, drawn as
+each version's study draws them (on every core where its ``make_figures`` takes
+``n_jobs``); the versions compare the files they drew.
+
+    python -m benchmarks.end_to_end --commit 8f7adce --tree . --workload report --study demo-output
 
 This is how an optimisation earns its place (``docs/benchmarks.md``): it must
 buy at least 10 % of a time like this one.
@@ -25,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -38,6 +45,18 @@ WORKLOADS = {
            'progress=False).run(200)',
     "ebl": 'EventBasedLearning("box", random_state=0, eval_every=0, progress=False).run(1500)',
 }
+
+#: the report phase of a finished study folder (its path in sys.argv[1]), timed in the version's process
+REPORT = """\
+import inspect, time
+from explauto_bimanual import reporting
+out = sys.argv[1]
+kwargs = {"n_jobs": -1} if "n_jobs" in inspect.signature(reporting.make_figures).parameters else {}
+t = time.perf_counter()
+reporting.make_figures(out, **kwargs)
+reporting.write_report(out)
+print(time.perf_counter() - t)
+"""
 
 
 def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
@@ -56,6 +75,22 @@ def _run_workload(tree: str, workload: str) -> float:
     return float(out.stdout.split()[-1])
 
 
+def _run_report(tree: str, study: str, out: str) -> float:
+    shutil.copytree(study, out, ignore=shutil.ignore_patterns("figures", "report.md"))
+    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    done = subprocess.run([sys.executable, "-c", "import sys\n" + REPORT, out], env=env, check=True,
+                          capture_output=True, text=True)
+    return float(done.stdout.split()[-1])
+
+
+def _drawn(out: str) -> dict:
+    """The bytes of every file the report phase drew, by name."""
+    files = sorted(os.listdir(os.path.join(out, "figures")))
+    drawn = {f: open(os.path.join(out, "figures", f), "rb").read() for f in files}
+    drawn["report.md"] = open(os.path.join(out, "report.md"), "rb").read()
+    return drawn
+
+
 def _results(value):
     """``metrics.json`` without its timings (the keys naming seconds), for comparing versions."""
     if isinstance(value, dict):
@@ -69,7 +104,7 @@ def _metrics(out: str) -> dict:
 
 
 def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, rounds: int = 2,
-            workload: str = "study") -> dict:
+            workload: str = "study", study: str | None = None) -> dict:
     """Median wall time of ``workload`` per ``(label, tree)``, alternating the trees round after round."""
     times: dict[str, list[float]] = {label: [] for label, _ in trees}
     metrics: dict[str, dict] = {}
@@ -80,6 +115,11 @@ def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, r
                     out = os.path.join(tmp, "r%d-v%d" % (r, k))
                     times[label].append(_run_study(tree, scale, seed, out))
                     metrics.setdefault(label, _metrics(out))
+                elif workload == "report":
+                    assert study is not None  # main() checked it
+                    out = os.path.join(tmp, "r%d-v%d" % (r, k))
+                    times[label].append(_run_report(tree, study, out))
+                    metrics.setdefault(label, _drawn(out))
                 else:
                     times[label].append(_run_workload(tree, workload))
                     metrics.setdefault(label, {})
@@ -100,10 +140,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", default="quick", choices=["tiny", "quick", "paper"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rounds", type=int, default=2)
-    parser.add_argument("--workload", default="study", choices=["study", *WORKLOADS])
+    parser.add_argument("--workload", default="study", choices=["study", "report", *WORKLOADS])
+    parser.add_argument("--study", default=None, help="--workload report: a finished study folder")
     args = parser.parse_args(argv)
     if len(args.commit) + len(args.tree) < 1 or args.rounds < 1:
         parser.error("give at least one --commit or --tree, and --rounds >= 1")
+    if (args.workload == "report") != (args.study is not None):
+        parser.error("--study goes with --workload report, and --workload report needs --study")
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     worktrees, trees = [], []
     try:
@@ -114,11 +157,12 @@ def main(argv: list[str] | None = None) -> int:
             worktrees.append(path)
             trees.append((rev, path))
         trees += [(os.path.abspath(t), os.path.abspath(t)) for t in args.tree]
-        result = measure(trees, args.scale, args.seed, args.rounds, args.workload)
+        result = measure(trees, args.scale, args.seed, args.rounds, args.workload, args.study)
     finally:
         for path in worktrees:
             subprocess.run(["git", "-C", repo, "worktree", "remove", "--force", path], check=False)
-    print("%s: | version | median wall time (s) | ratio to %s | same metrics.json |" % (args.workload, trees[0][0]))
+    same = "same figures and report" if args.workload == "report" else "same metrics.json"
+    print("%s: | version | median wall time (s) | ratio to %s | %s |" % (args.workload, trees[0][0], same))
     print("|---|---|---|---|")
     for v in result["versions"]:
         print("| %s | %.1f | %.3f | %s |" % (v["label"], v["median_s"], v["ratio_to_first"],
