@@ -139,6 +139,11 @@ def test_every_object_with_a_recorded_guided_episode_has_its_animation_and_capti
     assert animation_guided(StudyFolder(out)) == str(out / "figures" / "guided_box.gif")
     assert sorted(f for f in os.listdir(out / "figures") if f.startswith("guided")) == [
         "guided_box.gif", "guided_circle.gif"]
+    # one object at a time, as make_figures draws them on several processes
+    assert animation_guided(StudyFolder(out), objects=("circle",)) == str(out / "figures" / "guided_circle.gif")
+    assert animation_guided(StudyFolder(out), objects=("triangle",)) is None  # no recorded episode
+    with pytest.raises(ValueError, match="'objects'.*'boxx'"):
+        animation_guided(StudyFolder(out), objects=("boxx",))
     report = make_report(out)
     assert "guided_triangle" not in report
     box, circle_caption = (report.split("figures/guided_%s.gif)" % o)[1].lstrip("\n").split("\n")[0]
