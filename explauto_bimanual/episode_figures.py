@@ -17,14 +17,12 @@ absent (a study made before they existed, or a stage not yet run). The arms and 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from explauto_bimanual._study_folder import StudyFolder
-from explauto_bimanual.environments.specs import OBJECTS
 
 __all__ = ["animation_guided", "animation_peg_in_hole", "fig_peg_in_hole", "fig_pull_toward", "fig_reaching",
            "snapshot_indices"]
@@ -175,16 +173,9 @@ def animation_peg_in_hole(study: StudyFolder) -> str | None:
     return _animation(study, "episode.npz", "peg_in_hole.gif")
 
 
-def animation_guided(study: StudyFolder, objects: Sequence[str] | None = None) -> str | None:
-    """Per object of ``objects`` (default: the study's), its recorded guided peg-in-hole episode
-    (``stages/tasks/guided_episode_<obj>.npz``: the guided controller's first successful one, the first if none
-    succeeded) as ``figures/guided_<obj>.gif``; returns the first GIF's path (None when no object has a recorded
-    guided episode)."""
-    if objects is None:
-        objects = study.objects
-    for obj in objects:
-        if obj not in OBJECTS:
-            raise ValueError("The 'objects' parameter of animation_guided must hold object names out of %s. Got %r "
-                             "instead." % (", ".join(OBJECTS), obj))
-    paths = [_animation(study, "guided_episode_%s.npz" % obj, "guided_%s.gif" % obj) for obj in objects]
+def animation_guided(study: StudyFolder) -> str | None:
+    """Per object of the study, its recorded guided peg-in-hole episode (``stages/tasks/guided_episode_<obj>.npz``:
+    the guided controller's first successful one, the first if none succeeded) as ``figures/guided_<obj>.gif``;
+    returns the first GIF's path (None when no object has a recorded guided episode)."""
+    paths = [_animation(study, "guided_episode_%s.npz" % obj, "guided_%s.gif" % obj) for obj in study.objects]
     return next((p for p in paths if p is not None), None)

@@ -26,7 +26,7 @@ from explauto_bimanual._study_folder import StudyFolder
 from explauto_bimanual.claim_measures import FIG6_QUERIES, FIG7_GOALS, FIG7_GRID
 from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
-__all__ = ["FIGURES", "PER_OBJECT", "make_figures", "plot_curve_band", "plot_sweep"]
+__all__ = ["FIGURES", "make_figures", "plot_curve_band", "plot_sweep"]
 
 def plot_curve_band(ax: Axes, x: Sequence[float], curves: Any, label: str | None = None, color: Any = None,
                     band: str = "ci95") -> Any:
@@ -351,45 +351,17 @@ FIGURES: tuple[tuple[str, Callable[[StudyFolder], str | None]], ...] = (
     ("transfer", _fig_transfer))
 
 
-#: The figures drawn once per object of the study, by a function of the folder and the objects, so that
-#: :func:`make_figures` draws the objects in parallel; the name's path is the first object's.
-PER_OBJECT: dict[str, Callable[[StudyFolder, Sequence[str]], str | None]] = {"animation_guided": E.animation_guided}
-#: The figures that take longest (animations), handed to the processes first so that none waits at the end.
-_SLOW_FIRST = ("animation_guided", "animation")
-
-
-def _draw(out: str, name: str, obj: str | None) -> str | None:
-    study = StudyFolder(out)
-    return dict(FIGURES)[name](study) if obj is None else PER_OBJECT[name](study, (obj,))
-
-
-def make_figures(out: str | os.PathLike, n_jobs: int | None = None) -> dict[str, str]:
+def make_figures(out: str | os.PathLike) -> dict[str, str]:
     """Draw into ``out/figures`` every figure the study folder ``out``'s finished stages allow; returns
-    ``{name: path}`` (names of :data:`FIGURES`).
-
-    ``n_jobs`` processes draw them (joblib; None: one, -1: every core); the
-    files are the same for any number. The animations take most of the time, so each
-    object's guided animation is a job of its own.
-    """
-    import joblib
-
-    from explauto_bimanual.jobs import effective_n_jobs
-
-    n_jobs = effective_n_jobs(n_jobs)
+    ``{name: path}`` (names of :data:`FIGURES`)."""
     study = StudyFolder(out)
     os.makedirs(study.path("figures"), exist_ok=True)
-    names = sorted((name for name, _ in FIGURES), key=lambda n: n not in _SLOW_FIRST)  # stable: slow ones first
-    jobs = [(name, obj) for name in names for obj in (study.objects if name in PER_OBJECT else (None,))]
-    if n_jobs == 1:
-        paths = [_draw(study.out, name, obj) for name, obj in jobs]
-    else:
-        paths = joblib.Parallel(n_jobs=n_jobs, backend="loky")(
-            joblib.delayed(_draw)(study.out, name, obj) for name, obj in jobs)
-    drawn: dict[str, str] = {}
-    for (name, _), path in zip(jobs, paths):
-        if path is not None and name not in drawn:
+    drawn = {}
+    for name, draw in FIGURES:
+        path = draw(study)
+        if path is not None:
             drawn[name] = path
-    return {name: drawn[name] for name, _ in FIGURES if name in drawn}
+    return drawn
 
 
 def plot_sweep(summary: dict[str, dict[str, Any]], path: str, title: str | None = None) -> str:

@@ -89,7 +89,7 @@ class Study:
     progress : bool or None
         tqdm bars (None: on a TTY).
     n_jobs : int or None, default=None
-        Processes the stages' parts and then the figures run on (None: one, here; -1: every core);
+        Processes the stages' parts run on (None: one, here; -1: every core);
         see :mod:`explauto_bimanual.jobs`. The results are the same for any value.
     restart_stale : bool, default=False
         When resuming a run made by other code, start again instead of
@@ -252,7 +252,7 @@ class Study:
         from explauto_bimanual import reporting
 
         self.write_metrics()
-        reporting.make_figures(self.out, n_jobs=self.n_jobs)
+        reporting.make_figures(self.out)
         return reporting.write_report(self.out)
 
     def write_metrics(self) -> None:

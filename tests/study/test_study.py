@@ -139,11 +139,6 @@ def test_every_object_with_a_recorded_guided_episode_has_its_animation_and_capti
     assert animation_guided(StudyFolder(out)) == str(out / "figures" / "guided_box.gif")
     assert sorted(f for f in os.listdir(out / "figures") if f.startswith("guided")) == [
         "guided_box.gif", "guided_circle.gif"]
-    # one object at a time, as make_figures draws them on several processes
-    assert animation_guided(StudyFolder(out), objects=("circle",)) == str(out / "figures" / "guided_circle.gif")
-    assert animation_guided(StudyFolder(out), objects=("triangle",)) is None  # no recorded episode
-    with pytest.raises(ValueError, match="'objects'.*'boxx'"):
-        animation_guided(StudyFolder(out), objects=("boxx",))
     report = make_report(out)
     assert "guided_triangle" not in report
     box, circle_caption = (report.split("figures/guided_%s.gif)" % o)[1].lstrip("\n").split("\n")[0]
@@ -174,25 +169,6 @@ def test_figures_whose_files_are_absent_are_skipped(tiny_study, tmp_path):
     report = open(write_report(out)).read()
     assert "fig4abc_reaching.png" not in report and "fig8_pull_toward.png" not in report
     assert "figures/fig7_bimanual.png" in report
-
-
-def test_the_figures_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
-    """The CLI drew the figures on 2 processes; drawn again in this process they are the same files."""
-    import shutil
-
-    from explauto_bimanual.figures import FIGURES as NAMES
-    from explauto_bimanual.reporting import make_figures
-
-    out = tmp_path / "serial"
-    shutil.copytree(tiny_study[0], out)
-    shutil.rmtree(out / "figures")
-    drawn = make_figures(out, n_jobs=1)
-    assert list(drawn) == [name for name, _ in NAMES]  # every figure, in FIGURES' order
-    assert drawn["animation_guided"] == str(out / "figures" / "guided_box.gif")
-    for name in FIGURES:
-        assert (out / "figures" / name).read_bytes() == (tiny_study[0] / "figures" / name).read_bytes(), name
-    with pytest.raises(ValueError, match="n_jobs"):
-        make_figures(out, n_jobs=0)
 
 
 def test_the_results_do_not_depend_on_the_number_of_processes(tiny_study, tmp_path):
