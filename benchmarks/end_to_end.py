@@ -59,8 +59,13 @@ print(time.perf_counter() - t)
 """
 
 
+def _env(tree: str) -> dict[str, str]:
+    """This process's environment with ``tree``'s package first on ``PYTHONPATH``."""
+    return dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
 def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
-    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = _env(tree)
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed),
                     "--out", out, "--no-progress"], env=env, check=True, stdout=subprocess.DEVNULL)
@@ -68,7 +73,7 @@ def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
 
 
 def _run_workload(tree: str, workload: str) -> float:
-    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = _env(tree)
     code = ("import time\nfrom explauto_bimanual.experiments import *\nt = time.perf_counter()\n%s\n"
             "print(time.perf_counter() - t)" % WORKLOADS[workload])
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
@@ -77,7 +82,7 @@ def _run_workload(tree: str, workload: str) -> float:
 
 def _run_report(tree: str, study: str, out: str) -> float:
     shutil.copytree(study, out, ignore=shutil.ignore_patterns("figures", "report.md"))
-    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = _env(tree)
     done = subprocess.run([sys.executable, "-c", "import sys\n" + REPORT, out], env=env, check=True,
                           capture_output=True, text=True)
     return float(done.stdout.split()[-1])
