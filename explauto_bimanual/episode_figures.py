@@ -150,9 +150,22 @@ def fig_pull_toward(study: StudyFolder, n_frames: int = 6) -> str | None:
     return study.save(fig, "fig8_pull_toward.png")
 
 
+#: An animation draws a frame every ``ANIMATION_EVERY`` physics steps, or every more of them for a long episode,
+#: so that it has at most ``ANIMATION_MAX_FRAMES`` frames (16 s at 15 frames per second): a failed 40-action
+#: episode of about 8 000 steps would otherwise take 670 frames, 45 s to watch and most of a report's drawing time.
+ANIMATION_EVERY = 12
+ANIMATION_MAX_FRAMES = 240
+
+
+def animation_every(n_steps: int) -> int:
+    """The physics steps between two frames of the animation of an ``n_steps``-step episode."""
+    return max(ANIMATION_EVERY, -(-int(n_steps) // ANIMATION_MAX_FRAMES))
+
+
 def _animation(study: StudyFolder, episode_file: str, gif: str) -> str | None:
-    """The recorded episode ``stages/tasks/<episode_file>`` as ``figures/<gif>``, every 12th physics step, drawn
-    on a torso rebuilt with the episode's object; None when the file is absent or holds no recording."""
+    """The recorded episode ``stages/tasks/<episode_file>`` as ``figures/<gif>``, a frame every
+    :func:`animation_every` physics steps, drawn on a torso rebuilt with the episode's object; None when the file
+    is absent or holds no recording."""
     from explauto_bimanual.environments import Trajectory
     from explauto_bimanual.environments.drawing import save_animation
 
@@ -164,7 +177,8 @@ def _animation(study: StudyFolder, episode_file: str, gif: str) -> str | None:
     trajectory = Trajectory(arrays["steps"], arrays["body_poses"], arrays["positions"], arrays["velocities"],
                             arrays["haptics"], ())
     path = study.path("figures", gif)
-    save_animation(robot, trajectory, path, every=12, fps=15, target=target, limits=(-2.2, 2.2, -0.6, 2.6))
+    save_animation(robot, trajectory, path, every=animation_every(len(arrays["steps"])), fps=15, target=target,
+                   limits=(-2.2, 2.2, -0.6, 2.6))
     return path
 
 

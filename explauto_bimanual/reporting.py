@@ -22,6 +22,7 @@ import numpy as np
 
 from explauto_bimanual._io import atomic_write_text
 from explauto_bimanual._study_folder import StudyFolder
+from explauto_bimanual.episode_figures import ANIMATION_EVERY, ANIMATION_MAX_FRAMES
 from explauto_bimanual.figures import make_figures, plot_curve_band, plot_sweep
 from explauto_bimanual.task_stages import CONTROLLER_LABELS
 
@@ -320,8 +321,12 @@ def _cap_pull_toward(study: StudyFolder) -> list[str]:
                                            _outcome(pull.get("bimanual")), _outcome(pull.get("single_arm"))))
 
 
+_ANIMATION_FRAMES = ("a frame every %d physics steps (every more of them for a long episode: at most %d frames)"
+                     % (ANIMATION_EVERY, ANIMATION_MAX_FRAMES))
+
+
 def _cap_animation(study: StudyFolder) -> list[str]:
-    return _caption("no animation.", "the peg-in-hole episode of Fig. 8 above, every 12th physics step.")
+    return _caption("no animation.", "the peg-in-hole episode of Fig. 8 above, %s." % _ANIMATION_FRAMES)
 
 
 def _cap_guided(study: StudyFolder, obj: str) -> list[str]:
@@ -335,8 +340,8 @@ def _cap_guided(study: StudyFolder, obj: str) -> list[str]:
     else:
         which = "none of the guided controller's peg-in-hole episodes of the %s succeeded: its first one" % obj
     return _caption("no such figure (its controller is this package's).",
-                    "%s (d = 0.2), every 12th physics step: the object %s. Guided success rate %s."
-                    % (which, _outcome(episode), _rate(guided)))
+                    "%s (d = 0.2), %s: the object %s. Guided success rate %s."
+                    % (which, _ANIMATION_FRAMES, _outcome(episode), _rate(guided)))
 
 
 def _cap_tasks(study: StudyFolder) -> list[str]:

@@ -48,12 +48,23 @@ def test_the_guided_animation_caption_says_which_episode_it_shows():
             tasks[obj]["guided_animation_episode"] = episode
         return "".join(_cap_guided(SimpleNamespace(metrics={"tasks": tasks}), obj))
 
+    frames = "a frame every 12 physics steps (every more of them for a long episode: at most 240 frames)"
     assert caption("box", _episode(True)) == (
         "*Paper:* no such figure (its controller is this package's). *Ours:* the guided controller's first "
-        "successful peg-in-hole episode of the box (d = 0.2), every 12th physics step: the object reached its "
-        "target in 3 actions (position error 0.05). Guided success rate 0.50 of 4.")
+        "successful peg-in-hole episode of the box (d = 0.2), %s: the object reached its "
+        "target in 3 actions (position error 0.05). Guided success rate 0.50 of 4." % frames)
     assert ("none of the guided controller's peg-in-hole episodes of the circle succeeded: its first one (d = 0.2), "
-            "every 12th physics step: the object ended 0.50 from its target after 3 actions.") in caption(
-                "circle", _episode(False))
-    assert "*Ours:* the guided controller's recorded peg-in-hole episode of the box (d = 0.2), every 12th physics " \
-        "step: the object -. Guided success rate 0.50 of 4." in caption("box", None)
+            "%s: the object ended 0.50 from its target after 3 actions." % frames) in caption("circle", _episode(False))
+    assert ("*Ours:* the guided controller's recorded peg-in-hole episode of the box (d = 0.2), %s: the object -. "
+            "Guided success rate 0.50 of 4." % frames) in caption("box", None)
+
+
+def test_an_animation_has_at_most_240_frames():
+    # a frame every 12 steps up to 2 880 steps, then as many steps per frame as keep 240 frames
+    from explauto_bimanual.episode_figures import animation_every
+
+    for n in (1, 12, 100, 2880, 2881, 8000, 10**6):
+        every = animation_every(n)
+        assert every >= 12 and len(range(0, n, every)) <= 240
+        assert every == 12 or len(range(0, n, every - 1)) > 240  # no coarser than it must be
+    assert animation_every(2880) == 12 and animation_every(8000) == 34
