@@ -127,6 +127,13 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                 _by_side(side, "peg_in_hole_authors", obj), None, "ours")
             out["peg_in_hole_d02.%s.guided.success_%s" % (obj, side)] = (
                 _by_side(side, "tasks", obj, "peg_in_hole"), None, "ours")
+        # and how its failed episodes end: within FAILED_NEAR of the target (the action budget ran out on the way) or
+        # stuck, less than FAILED_STUCK of the way from the start (the hands never moved the object far)
+        for kind in ("near", "stuck"):
+            out["peg_in_hole.%s.guided.failed_%s" % (obj, kind)] = (
+                _failures(kind, "peg_in_hole_authors", obj), None, "ours")
+            out["peg_in_hole_d02.%s.guided.failed_%s" % (obj, kind)] = (
+                _failures(kind, "tasks", obj, "peg_in_hole"), None, "ours")
         for kind in ("only_oracle", "neither", "only_guided"):
             out["peg_in_hole.%s.guided_vs_oracle.%s" % (obj, kind)] = (
                 _versus(kind, "peg_in_hole_authors", obj), None, "ours")
@@ -188,6 +195,29 @@ def _by_side(side: str, *keys: str) -> Callable[[Metrics], Any]:
         results = [r for r in _path(*keys)(m)["guided"]["results"]
                    if (r["target"][1] > r["start"][1]) == (side == "away")]
         return sum(r["success"] for r in results) / len(results) if results else None
+    return read
+
+
+#: A failed peg-in-hole episode that ends within this distance of its target is "near" (:func:`_failures`).
+FAILED_NEAR = 0.3
+#: A failed episode that covers less than this fraction of its start-to-target distance is "stuck".
+FAILED_STUCK = 0.2
+
+
+def _failures(kind: str, *keys: str) -> Callable[[Metrics], Any]:
+    """Of the guided controller's failed episodes of a peg-in-hole summary (at ``keys``), the fraction that ended
+    within :data:`FAILED_NEAR` of the target (``kind='near'``) or that covered less than :data:`FAILED_STUCK` of
+    the distance from the start to the target (``'stuck'``); None when none failed."""
+    def read(m: Metrics) -> Any:
+        failed = [r for r in _path(*keys)(m)["guided"]["results"] if not r["success"]]
+        if not failed:
+            return None
+        if kind == "near":
+            hits = [r["position_error"] <= FAILED_NEAR for r in failed]
+        else:
+            hits = [r["position_error"] > (1 - FAILED_STUCK) * math.dist(r["start"][:2], r["target"][:2])
+                    for r in failed]
+        return sum(hits) / len(failed)
     return read
 
 
@@ -428,7 +458,9 @@ def controllers_table(summary: dict[str, Any]) -> str:
     m = summary["metrics"]
     lines = ["| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS)
              + " | guided: targets away from the body / toward it | of the oracle's targets: oracle only / neither "
-             "/ guided only |", "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 2)]
+             "/ guided only | guided's failed episodes: ended within %g of the target / stuck (under %d %% of the "
+             "way) |"
+             % (FAILED_NEAR, round(100 * FAILED_STUCK)), "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 3)]
     rows = 0
     for obj in ("box", "circle", "triangle"):
         for prefix, placement in (("peg_in_hole", "d = 0.4 (authors')"), ("peg_in_hole_d02", "d = 0.2 (ours)")):
@@ -438,9 +470,11 @@ def controllers_table(summary: dict[str, Any]) -> str:
             limits = [m.get("%s.%s.guided_vs_oracle.%s" % (prefix, obj, k)) for k in ("only_oracle", "neither",
                                                                                       "only_guided")]
             sides = [m.get("%s.%s.guided.success_%s" % (prefix, obj, k)) for k in ("away", "toward")]
-            lines.append("| %s | %s | %s | %s | %s |" % (obj, placement, " | ".join(_ci_text(c) for c in cells),
-                                                         " / ".join(_ci_text(x) for x in sides),
-                                                         " / ".join(_ci_text(x) for x in limits)))
+            failed = [m.get("%s.%s.guided.failed_%s" % (prefix, obj, k)) for k in ("near", "stuck")]
+            lines.append("| %s | %s | %s | %s | %s | %s |" % (obj, placement, " | ".join(_ci_text(c) for c in cells),
+                                                              " / ".join(_ci_text(x) for x in sides),
+                                                              " / ".join(_ci_text(x) for x in limits),
+                                                              " / ".join(_ci_text(x) for x in failed)))
             rows += 1
     return "\n".join(lines) + "\n" if rows else ""
 

@@ -211,9 +211,11 @@ def test_the_summary_measures_the_saved_bimanual_maps(tmp_path):
 def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path):
     def results(*successes):
         # targets alternately above (away from the body) and below their start
+        # the final position errors of target k: the start-to-target distances are 0.5 (away) and 0.2 (toward)
+        errors = (0.35, 0.1, 0.45, 0.3)
         return {"success_rate": sum(successes) / len(successes), "n": len(successes),
-                "results": [{"success": s, "start": [0.0, 1.0, 0.0], "target": [0.0, 1.5 if k % 2 == 0 else 0.8, 0.0]}
-                            for k, s in enumerate(successes)]}
+                "results": [{"success": s, "start": [0.0, 1.0, 0.0], "target": [0.0, 1.5 if k % 2 == 0 else 0.8, 0.0],
+                             "position_error": 0.05 if s else errors[k]} for k, s in enumerate(successes)]}
 
     for seed, (guided, oracle) in enumerate((((True, False, False, True), (True, True, False)),
                                              ((False, False, True, False), (True, False, False)))):
@@ -232,10 +234,14 @@ def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path)
     # guided, seed 0: away (T, F), toward (F, T); seed 1: away (F, T), toward (F, F)
     assert m["peg_in_hole.box.guided.success_away"]["per_seed"] == [0.5, 0.5]
     assert m["peg_in_hole.box.guided.success_toward"]["per_seed"] == [0.5, 0.0]
+    # guided's failures, seed 0: targets 1 (error 0.1 of 0.2: near, not stuck) and 2 (0.45 of 0.5: stuck); seed 1:
+    # 0 (0.35 of 0.5: neither), 1 (near) and 3 (0.3 of 0.2: near and stuck, it went the wrong way)
+    assert m["peg_in_hole.box.guided.failed_near"]["per_seed"] == pytest.approx([0.5, 2 / 3])
+    assert m["peg_in_hole.box.guided.failed_stuck"]["per_seed"] == pytest.approx([0.5, 1 / 3])
     table = multiseed.controllers_table(summary)
     assert table.count("\n") == 3
     row = table.splitlines()[2]
     assert row.startswith("| box | d = 0.4 (authors') | 0.1 [0.1, 0.1] | not measured | 0.375 [")
-    assert "| 0.5 [0.5, 0.5] / 0.25 [" in row and row.endswith("/ 0.167 [-1.95, 2.28] |")
+    assert "| 0.5 [0.5, 0.5] / 0.25 [" in row and "/ 0.167 [-1.95, 2.28] | 0.583 [" in row
     assert "## Peg-in-hole by controller" in (tmp_path / "summary.md").read_text()
     assert multiseed.controllers_table({"metrics": {}}) == ""
