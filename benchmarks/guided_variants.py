@@ -2,6 +2,7 @@
 
     python -m benchmarks.guided_variants --study DIR [--objects box,circle] [--targets 30]
                                          [--variants knn,commanded,memory,local_linear,lwlr,when_lost]
+                                         [--actions N]
 
 Each variant is :class:`~explauto_bimanual.controllers.GuidedController` (the same candidates, cost, reflex
 and position-controlled hands); all but ``commanded`` feed the prediction the moves the hands are expected
@@ -24,7 +25,9 @@ to make (the command times the episode's :attr:`~explauto_bimanual.controllers.G
 The targets are drawn as the study's are (``tasks.random_targets``, d = 0.2 and 0.4), but from generators
 the study never uses (``default_rng([seed, 99, 10 d, object index])``), so that a variant chosen here is not
 chosen on the study's own targets; target ``i`` of every variant draws its candidates from
-``default_rng([seed, 98, i])``. Results go to ``benchmarks/results/guided_variants.json`` (``--out``).
+``default_rng([seed, 98, i])``. ``--actions N`` above the study's budget (40) also gives, from the same episodes,
+the success within the study's budget: whether the failures are out of actions or stuck. Results go to
+``benchmarks/results/guided_variants.json`` (``--out``).
 """
 
 from __future__ import annotations
@@ -176,12 +179,24 @@ def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
     return Variant(variant, random_state=rng)
 
 
+def _rates(results: dict[str, Any], key: str, variant: str, budget: int, study_budget: int) -> str:
+    """The success rate within ``budget`` actions, preceded by the rate within the study's budget when it is less."""
+    ok, used = results["success"][key][variant], results["actions_used"][key][variant]
+    rate = "%.2f" % np.mean(ok)
+    if budget <= study_budget:
+        return rate
+    return "%.2f (%d actions: %s)" % (np.mean([s and n <= study_budget for s, n in zip(ok, used)]), budget, rate)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", required=True, help="a finished study folder (its stages bimanual and events)")
     ap.add_argument("--objects", default="box,circle")
     ap.add_argument("--targets", type=int, default=30)
     ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--actions", type=int, default=None,
+                    help="the action budget of an episode (default: the study's); above it the table also gives the "
+                         "success within the study's budget (the first actions of an episode do not depend on it)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "guided_variants.json"))
     args = ap.parse_args(argv)
     ctx = study_context(args.study)
@@ -189,9 +204,12 @@ def main(argv: list[str] | None = None) -> int:
     unknown = sorted(set(variants) - set(VARIANTS))
     if unknown:
         ap.error("--variants: unknown %s (known: %s)" % (unknown, ", ".join(VARIANTS)))
-    seed, budget = ctx.seed, ctx.cfg["task_actions"]
+    seed, study_budget = ctx.seed, ctx.cfg["task_actions"]
+    budget = study_budget if args.actions is None else args.actions
+    if budget < 1:
+        ap.error("--actions must be at least 1, got %d" % budget)
     results: dict[str, Any] = {"study": os.path.abspath(args.study), "seed": seed, "targets": args.targets,
-                               "success": {}, "seconds": {}, "prediction": {}}
+                               "actions": budget, "success": {}, "actions_used": {}, "seconds": {}, "prediction": {}}
     print("| object | placement | " + " | ".join(variants) + " |")
     print("|---|---|" + "---|" * len(variants))
     for obj in args.objects.split(","):
@@ -200,17 +218,18 @@ def main(argv: list[str] | None = None) -> int:
             rng = np.random.default_rng([seed, 99, int(round(10 * d)), OBJECTS.index(obj)])
             pairs = T.random_targets(args.targets, rng, d=d)
             key = "%s.d%02d" % (obj, int(round(10 * d)))
-            results["success"][key], results["seconds"][key] = {}, {}
+            results["success"][key], results["seconds"][key], results["actions_used"][key] = {}, {}, {}
             for v in variants:
                 _Commanded.log = []
                 t0 = time.perf_counter()
-                ok = [T.peg_in_hole(bbb, s, g, controller=make(v, np.random.default_rng([seed, 98, i])),
-                                    max_actions=budget).success for i, (s, g) in enumerate(pairs)]
-                results["success"][key][v] = [bool(x) for x in ok]
+                episodes = [T.peg_in_hole(bbb, s, g, controller=make(v, np.random.default_rng([seed, 98, i])),
+                                          max_actions=budget) for i, (s, g) in enumerate(pairs)]
+                results["success"][key][v] = [bool(e.success) for e in episodes]
+                results["actions_used"][key][v] = [int(e.actions) for e in episodes]
                 results["seconds"][key][v] = time.perf_counter() - t0
                 if v == "commanded":
                     results["prediction"][key] = prediction_summary(_Commanded.log)
-            print("| %s | d = %.1f | %s |" % (obj, d, " | ".join("%.2f" % np.mean(results["success"][key][v])
+            print("| %s | d = %.1f | %s |" % (obj, d, " | ".join(_rates(results, key, v, budget, study_budget)
                                                                  for v in variants)), flush=True)
     for key, p in results["prediction"].items():
         print("%s, commanded: %d actions; made / commanded per coordinate %s; the map's error of the object's "
