@@ -12,7 +12,7 @@ def assert_learned_object_motion(bbb, least=0.03):
 
 
 def trained_box_bbb():
-    """Box, seed 1: delta maps from 1200 iterations, then 250 bimanual actions (about 20-70 s).
+    """Box, seed 1: delta maps from 1200 iterations, then 250 bimanual actions (about 15-70 s).
 
     Seed 0 does not learn here: its first hand moves let go of the box, and the map's 1-NN inverse keeps
     repeating them (after 150 and 400 actions its tuples move the box 0.009 on average, seed 1's 0.08-0.09);

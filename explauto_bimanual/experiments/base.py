@@ -142,6 +142,10 @@ class BimanualExperiment(Experiment):
     param_attributes: dict[str, str] = {}
     #: The constructor parameter holding the error under which :meth:`run` stops.
     stop_parameter: str = "th_error"
+    #: Parameters added after runs of this class were first saved, whose default is not what those runs had:
+    #: ``{parameter: the value a config.json without it was made with}`` (:meth:`resume` continues such a run
+    #: with it, and a new run with the default is not taken for it).
+    legacy_defaults: dict[str, Any] = {}
 
     def _setup_common(self, env: Any, agent: Any, random_state: int | None, progress: bool | None,
                       checkpoint_dir: str | os.PathLike | None, checkpoint_every: int, stop_error: float | None
@@ -207,7 +211,7 @@ class BimanualExperiment(Experiment):
                     defaults[name] = json.loads(json.dumps(p.default))
                 except (TypeError, ValueError):
                     continue
-        return {**defaults, **config}
+        return {**defaults, **cls.legacy_defaults, **config}
 
     @classmethod
     def _same_document(cls, a: dict[str, Any], b: dict[str, Any]) -> bool:
@@ -484,7 +488,7 @@ class BimanualExperiment(Experiment):
         if not isinstance(doc.get("config"), dict):
             raise FileFormatError("%r: its 'config' record must be a JSON object; got %.100r" % (cfg_path,
                                                                                                 doc.get("config")))
-        config = dict(doc["config"])
+        config = {**target.legacy_defaults, **doc["config"]}
         config["checkpoint_dir"] = d
         config["progress"] = progress
 

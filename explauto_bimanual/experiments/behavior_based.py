@@ -214,6 +214,13 @@ class BehaviorBasedBabbling(BimanualExperiment):
         ~0.1 and the inverse ignores the goal.
     n_neighbors : int, default=1
         Neighbours averaged by the bimanual map.
+    sigma_explo_ratio : float, default=0.1
+        Exploration noise of the bimanual map's inverse while it learns (its ``'explore'`` mode): Gaussian, with
+        a standard deviation of this fraction of each hand-velocity range (``2 goal_limit``), clipped to the
+        bounds; evaluations and tasks query it in ``'exploit'`` mode, without noise. 0.1 is explauto's
+        ``nearest_neighbor`` default, the authors' model. With 0 (this package before the option) the 1-NN inverse
+        can repeat hand moves that let go of the object: a small run of the box (seed 0, 250 actions) then
+        learns tuples that move it 0.009 on average, against 0.098 with the noise.
     reflex_placement : {'sides', 'behind'}, default='sides'
         Where the grasp reflex puts the hands (see :class:`~.behaviors.GraspReflex`): on the object's left and
         right sides (the authors' reflex) or both on its torso-facing side (ours, the other reflex the paper's
@@ -226,6 +233,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
     """
 
     kind = "behavior_based_babbling"
+    #: Runs saved before ``sigma_explo_ratio`` existed learned without exploration noise.
+    legacy_defaults = {"sigma_explo_ratio": 0.0}
 
     def __init__(self, obj: str = "box", *, arm_mode: str = "individual", hand_control: str = "delta",
                  context: str = "pre", delta_maps: dict[str, str] | None = None, pretrain_iterations: int = 600,
@@ -234,7 +243,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
                  update_threshold: float | None = None,
                  interest_model: Sequence[str] = ("context_discretized_progress", "default"),
                  reacher_samples: int = 6000, normalize: bool = True, n_neighbors: int = 1,
-                 reflex_placement: str = "sides", eval_every: int = 20,
+                 sigma_explo_ratio: float = 0.1, reflex_placement: str = "sides", eval_every: int = 20,
                  random_state: int | None = 0, progress: bool | None = None,
                  checkpoint_dir: str | os.PathLike | None = None, checkpoint_every: int = 0,
                  th_error: float | None = None) -> None:
@@ -261,6 +270,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         self.update_threshold = None if update_threshold is None else check_real(
             update_threshold, "update_threshold", low=0.0, owner=owner)
         self.eval_every = check_int(eval_every, "eval_every", low=0, high=10**9, owner=owner)
+        self.sigma_explo_ratio = check_real(sigma_explo_ratio, "sigma_explo_ratio", low=0.0, owner=owner)
         if delta_maps is not None:
             if not isinstance(delta_maps, dict):
                 raise ExperimentConfigError("The 'delta_maps' parameter of %s must be a dict of paths. Got %r instead."
@@ -284,7 +294,8 @@ class BehaviorBasedBabbling(BimanualExperiment):
             self.reflex = GraspReflex(robot, self.reachers, ini_far=ini_far, placement="behind", spread=spread)
         self.bimanual = BimanualMap(position_bounds=((-2.0, 0.0), (2.0, 3.0)), v_limit=self.goal_limit,
                                     alpha_limit=self.alpha_limit, update_threshold=self.update_threshold,
-                                    normalize=bool(normalize), n_neighbors=n_neighbors, random_state=seeds[2])
+                                    normalize=bool(normalize), n_neighbors=n_neighbors,
+                                    sigma_explo_ratio=self.sigma_explo_ratio, random_state=seeds[2])
         conf = self.bimanual.conf
         # goal space of the interest model: (object position = context, displacement, rotation)
         expl = self.bimanual.layout.of("target_pos", "target_vel", "alpha")

@@ -90,6 +90,22 @@ def test_bad_parameters():
         BehaviorBasedBabbling(delta_maps={"both": "x.npz"})
     with pytest.raises(ValueError, match="'obj' parameter"):
         BehaviorBasedBabbling("sphere")
+    for bad in (-0.1, float("nan"), "0.1"):
+        with pytest.raises((ValueError, TypeError), match="'sigma_explo_ratio' parameter of BehaviorBasedBabbling"):
+            BehaviorBasedBabbling(sigma_explo_ratio=bad)
+
+
+@pytest.mark.slow
+def test_the_authors_exploration_noise_keeps_the_map_from_repeating_moves_that_let_go():
+    """A small box run that, without exploration noise, learns tuples that hardly move the box (its 1-NN inverse
+    repeats hand moves that let go of it: 0.009 per tuple) learns to move it with the authors' noise (0.098)."""
+    moved = {}
+    for sigma in (0.0, 0.1):
+        xp = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=0, eval_every=0,
+                                   sigma_explo_ratio=sigma, progress=False)
+        xp.run(250)
+        moved[sigma] = float(np.linalg.norm(xp.bimanual.tuples()["target_vel"], axis=1).mean())
+    assert moved[0.0] < 0.03 < moved[0.1]
 
 
 class _RecordingReacher:

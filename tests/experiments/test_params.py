@@ -108,6 +108,32 @@ def test_a_folder_written_before_a_parameter_existed_is_the_same_configuration()
     assert not _ToyWithMore._same_document(old, _ToyWithMore(rate=0.1)._config_document())
 
 
+class _ToyWithLegacy(_ToyWithMore):
+    """A parameter whose default is not what the runs saved before it had (they had 'old')."""
+
+    kind = "toy_with_legacy"
+    legacy_defaults = {"label": "old"}
+
+
+def test_a_folder_written_before_a_parameter_with_a_new_default_is_the_old_configuration():
+    old = {"kind": "toy_with_legacy", "class": "_ToyWithLegacy", "config": _Toy().get_params()}
+    assert not _ToyWithLegacy._same_document(old, _ToyWithLegacy()._config_document())
+    assert _ToyWithLegacy._same_document(old, _ToyWithLegacy(label="old")._config_document())
+
+
+def test_bbb_runs_saved_before_its_exploration_noise_resume_without_it(tmp_path):
+    # a checkpoint directory whose config.json predates sigma_explo_ratio continues without noise
+    xp = BehaviorBasedBabbling(pretrain_iterations=5, reacher_samples=300, eval_every=0, random_state=1,
+                               progress=False, checkpoint_dir=tmp_path, checkpoint_every=3)
+    assert xp.bimanual.model.sigma_explo_ratio == 0.1  # the authors' (explauto's default)
+    xp.run(1)  # writes config.json
+    doc = json.loads((tmp_path / "config.json").read_text())
+    del doc["config"]["sigma_explo_ratio"]
+    (tmp_path / "config.json").write_text(json.dumps(doc))
+    resumed = BimanualExperiment.resume(tmp_path, progress=False)
+    assert resumed.sigma_explo_ratio == 0.0 and resumed.bimanual.model.sigma_explo_ratio == 0.0
+
+
 def test_parameters_that_are_not_stored_or_not_json_are_named():
     class Forgetful(_Toy):
         def __init__(self, size=2, *, rate=0.5, forgotten=1, random_state=0, progress=None, checkpoint_dir=None,
