@@ -14,9 +14,9 @@ def assert_learned_object_motion(bbb, least=0.03):
 def trained_box_bbb():
     """Box, seed 1: delta maps from 1200 iterations, then 250 bimanual actions (about 15-70 s).
 
-    Seed 0 does not learn here: its first hand moves let go of the box, and the map's 1-NN inverse keeps
-    repeating them (after 150 and 400 actions its tuples move the box 0.009 on average, seed 1's 0.08-0.09);
-    the check keeps a map that learned to move it.
+    Without the map's exploration noise (``sigma_explo_ratio=0``) seed 0 does not learn here: its first hand
+    moves let go of the box, and the map's 1-NN inverse keeps repeating them (its tuples move the box 0.009 on
+    average); the check keeps a map that learned to move it.
     """
     bbb = BehaviorBasedBabbling("box", pretrain_iterations=1200, random_state=1, eval_every=0, progress=False)
     bbb.run(250)
