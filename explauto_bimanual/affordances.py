@@ -275,14 +275,19 @@ def bimanual_gradient(bimanual_map: SensoryMap, positions: ArrayLike, goal: Arra
                       normalized: bool = True) -> dict[str, np.ndarray]:
     """The bimanual map's inverse on a grid (Fig. 7a-b): hand movements for object motion ``goal`` at each position.
 
-    Returns a dict with ``positions`` (G, 2), ``left``/``right`` (G, 2) hand
-    displacements and ``certainty`` (G,).
+    The map is queried in ``'exploit'`` mode (what it learned, without its exploration noise; its mode is put
+    back after). Returns a dict with ``positions`` (G, 2), ``left``/``right`` (G, 2) hand displacements and
+    ``certainty`` (G,).
     """
     P = check_array(positions, "positions", shape=(None, 2), owner="bimanual_gradient")
     g = check_array(goal, "goal", shape=(2,), owner="bimanual_gradient")
     goals = np.broadcast_to(g, P.shape)
     alphas = np.full(len(P), float(alpha))
-    _, hands = bimanual_map.inverse(target_pos=P, target_vel=goals, alpha=alphas)
+    mode, bimanual_map.mode = bimanual_map.mode, "exploit"
+    try:
+        _, hands = bimanual_map.inverse(target_pos=P, target_vel=goals, alpha=alphas)
+    finally:
+        bimanual_map.mode = mode
     hands = np.asarray(hands).reshape(len(P), 2, 2)
     cert = bimanual_map.inverse_certainty(target_pos=P, target_vel=goals, alpha=alphas, normalized=normalized)
     return {"positions": P, "goal": g, "left": hands[:, 0], "right": hands[:, 1], "certainty": np.asarray(cert)}

@@ -127,8 +127,9 @@ def _metrics() -> dict[str, tuple[Callable[[Metrics], Any], Any, str]]:
                 _by_side(side, "peg_in_hole_authors", obj), None, "ours")
             out["peg_in_hole_d02.%s.guided.success_%s" % (obj, side)] = (
                 _by_side(side, "tasks", obj, "peg_in_hole"), None, "ours")
-        # and how its failed episodes end: within FAILED_NEAR of the target (the action budget ran out on the way) or
-        # stuck, less than FAILED_STUCK of the way from the start (the hands never moved the object far)
+        # and how its failed episodes end: stuck, less than FAILED_STUCK closer to the target than they started (the
+        # object moved little, or the wrong way), or else within FAILED_NEAR of it (the action budget ran out on the
+        # way there)
         for kind in ("near", "stuck"):
             out["peg_in_hole.%s.guided.failed_%s" % (obj, kind)] = (
                 _failures(kind, "peg_in_hole_authors", obj), None, "ours")
@@ -198,25 +199,27 @@ def _by_side(side: str, *keys: str) -> Callable[[Metrics], Any]:
     return read
 
 
-#: A failed peg-in-hole episode that ends within this distance of its target is "near" (:func:`_failures`).
+#: A failed peg-in-hole episode that is not stuck and ends within this distance of its target is "near"
+#: (:func:`_failures`).
 FAILED_NEAR = 0.3
-#: A failed episode that covers less than this fraction of its start-to-target distance is "stuck".
+#: A failed episode that ends less than this fraction of its start-to-target distance closer to the target
+#: than it started is "stuck".
 FAILED_STUCK = 0.2
 
 
 def _failures(kind: str, *keys: str) -> Callable[[Metrics], Any]:
     """Of the guided controller's failed episodes of a peg-in-hole summary (at ``keys``), the fraction that ended
-    within :data:`FAILED_NEAR` of the target (``kind='near'``) or that covered less than :data:`FAILED_STUCK` of
-    the distance from the start to the target (``'stuck'``); None when none failed."""
+    less than :data:`FAILED_STUCK` of the start-to-target distance closer to the target than they started
+    (``kind='stuck'``: the object moved little, or the wrong way), or, of the others, within :data:`FAILED_NEAR` of
+    it (``'near'``); the two are exclusive. None when none failed."""
     def read(m: Metrics) -> Any:
         failed = [r for r in _path(*keys)(m)["guided"]["results"] if not r["success"]]
         if not failed:
             return None
-        if kind == "near":
-            hits = [r["position_error"] <= FAILED_NEAR for r in failed]
-        else:
-            hits = [r["position_error"] > (1 - FAILED_STUCK) * math.dist(r["start"][:2], r["target"][:2])
-                    for r in failed]
+        stuck = [r["position_error"] > (1 - FAILED_STUCK) * math.dist(r["start"][:2], r["target"][:2])
+                 for r in failed]
+        hits = stuck if kind == "stuck" else [not s and r["position_error"] <= FAILED_NEAR
+                                              for s, r in zip(stuck, failed)]
         return sum(hits) / len(failed)
     return read
 
@@ -459,7 +462,7 @@ def controllers_table(summary: dict[str, Any]) -> str:
     lines = ["| object | placement | " + " | ".join(t for _, t in _CONTROLLER_COLUMNS)
              + " | guided: targets away from the body / toward it | of the oracle's targets: oracle only / neither "
              "/ guided only | guided's failed episodes: ended within %g of the target / stuck (under %d %% of the "
-             "way) |"
+             "way closer) |"
              % (FAILED_NEAR, round(100 * FAILED_STUCK)), "|---|---|" + "---|" * (len(_CONTROLLER_COLUMNS) + 3)]
     rows = 0
     for obj in ("box", "circle", "triangle"):

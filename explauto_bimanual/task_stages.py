@@ -46,9 +46,11 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
 
     d = study.path("stages", "bimanual")
     delta = {arm: os.path.join(d, "delta_%s_%s.npz" % (obj, arm)) for arm in ("left", "right")}
-    bbb = BehaviorBasedBabbling(obj, delta_maps=delta, random_state=study.seed, eval_every=0,
-                                reacher_samples=study.cfg["reacher_samples"], progress=False)
     trained = SensoryMap.load(os.path.join(d, "bimanual_%s.npz" % obj))
+    # built with the saved map's own exploration noise (its state holds it; the tasks query it without noise)
+    bbb = BehaviorBasedBabbling(obj, delta_maps=delta, random_state=study.seed, eval_every=0,
+                                reacher_samples=study.cfg["reacher_samples"],
+                                sigma_explo_ratio=trained.sigma_explo_ratio, progress=False)
     bbb.bimanual.set_state(*trained.get_state())
     return bbb
 

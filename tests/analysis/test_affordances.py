@@ -113,6 +113,28 @@ def test_bimanual_gradient_shapes_and_plots():
     plt.close(fig)
 
 
+def test_the_bimanual_gradient_is_what_the_map_learned_without_its_exploration_noise():
+    # a map learning with the authors' noise (explore mode, as Behaviour-Based Babbling saves it) answers the AG's
+    # queries as the same tuples without noise do, and keeps its mode
+    rng = np.random.default_rng(1)
+    rows = [(rng.uniform(-0.2, 0.2, 4), rng.uniform([-1, 0.5], [1, 2]), rng.uniform(-0.2, 0.2, 2)) for _ in range(50)]
+    noisy, plain = BimanualMap(sigma_explo_ratio=0.1, random_state=0), BimanualMap(random_state=0)
+    for m in (noisy, plain):
+        for hands, pos, vel in rows:
+            m.update(actuator_vel=hands, target_pos=pos, target_vel=vel, alpha=0.0)
+    positions = np.array([[0.0, 1.0], [0.5, 1.5], [-0.5, 0.8]])
+    assert noisy.mode == "explore"
+    got, want = A.bimanual_gradient(noisy, positions, (0.0, 0.1)), A.bimanual_gradient(plain, positions, (0.0, 0.1))
+    assert noisy.mode == "explore"
+    for key in ("left", "right", "certainty"):
+        np.testing.assert_array_equal(got[key], want[key])
+    _, hands = noisy.inverse(target_pos=positions[0], target_vel=(0.0, 0.1), alpha=0.0)  # explore: noisy
+    exact = np.stack([want["left"][0], want["right"][0]])
+    _, plain_hands = plain.inverse(target_pos=positions[0], target_vel=(0.0, 0.1), alpha=0.0)
+    np.testing.assert_array_equal(np.asarray(plain_hands).reshape(2, 2), exact)  # the layout compared below
+    assert not np.array_equal(np.asarray(hands).reshape(2, 2), exact)
+
+
 def test_plot_gradient(pusher_maps):
     robot, learner = pusher_maps
     ag = A.affordance_gradient(learner.pairs[(1, 0)], POSE, n_directions=8)

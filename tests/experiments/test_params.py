@@ -122,16 +122,20 @@ def test_a_folder_written_before_a_parameter_with_a_new_default_is_the_old_confi
 
 
 def test_bbb_runs_saved_before_its_exploration_noise_resume_without_it(tmp_path):
-    # a checkpoint directory whose config.json predates sigma_explo_ratio continues without noise
-    xp = BehaviorBasedBabbling(pretrain_iterations=5, reacher_samples=300, eval_every=0, random_state=1,
-                               progress=False, checkpoint_dir=tmp_path, checkpoint_every=3)
-    assert xp.bimanual.model.sigma_explo_ratio == 0.1  # the authors' (explauto's default)
-    xp.run(1)  # writes config.json
+    # a run checkpointed before sigma_explo_ratio existed (its config.json lacks it: no noise) resumes as that run
+    kw = dict(pretrain_iterations=5, reacher_samples=300, trials_per_episode=3, eval_every=0, random_state=1,
+              sigma_explo_ratio=0.0, progress=False)
+    assert BehaviorBasedBabbling(**{**kw, "sigma_explo_ratio": 0.1}).bimanual.model.sigma_explo_ratio == 0.1
+    whole = BehaviorBasedBabbling(**kw)
+    whole.run(8)
+    BehaviorBasedBabbling(checkpoint_dir=tmp_path, checkpoint_every=3, **kw).run(7)  # checkpoints at 3 and 6
     doc = json.loads((tmp_path / "config.json").read_text())
     del doc["config"]["sigma_explo_ratio"]
     (tmp_path / "config.json").write_text(json.dumps(doc))
     resumed = BimanualExperiment.resume(tmp_path, progress=False)
-    assert resumed.sigma_explo_ratio == 0.0 and resumed.bimanual.model.sigma_explo_ratio == 0.0
+    assert resumed.current_step == 6 and resumed.bimanual.model.sigma_explo_ratio == 0.0
+    resumed.run(8)  # on to step 8
+    np.testing.assert_array_equal(resumed.bimanual.tuples()["actuator_vel"], whole.bimanual.tuples()["actuator_vel"])
 
 
 def test_parameters_that_are_not_stored_or_not_json_are_named():

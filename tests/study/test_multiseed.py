@@ -234,14 +234,14 @@ def test_what_limits_the_guided_controller_is_counted_target_by_target(tmp_path)
     # guided, seed 0: away (T, F), toward (F, T); seed 1: away (F, T), toward (F, F)
     assert m["peg_in_hole.box.guided.success_away"]["per_seed"] == [0.5, 0.5]
     assert m["peg_in_hole.box.guided.success_toward"]["per_seed"] == [0.5, 0.0]
-    # guided's failures, seed 0: targets 1 (error 0.1 of 0.2: near, not stuck) and 2 (0.45 of 0.5: stuck); seed 1:
-    # 0 (0.35 of 0.5: neither), 1 (near) and 3 (0.3 of 0.2: near and stuck, it went the wrong way)
-    assert m["peg_in_hole.box.guided.failed_near"]["per_seed"] == pytest.approx([0.5, 2 / 3])
+    # guided's failures, seed 0: targets 1 (error 0.1 of 0.2: near) and 2 (0.45 of 0.5: stuck); seed 1: 0 (0.35 of
+    # 0.5: neither), 1 (near) and 3 (0.3 of 0.2: stuck, it went the wrong way; within 0.3, but not near)
+    assert m["peg_in_hole.box.guided.failed_near"]["per_seed"] == pytest.approx([0.5, 1 / 3])
     assert m["peg_in_hole.box.guided.failed_stuck"]["per_seed"] == pytest.approx([0.5, 1 / 3])
     table = multiseed.controllers_table(summary)
     assert table.count("\n") == 3
     row = table.splitlines()[2]
     assert row.startswith("| box | d = 0.4 (authors') | 0.1 [0.1, 0.1] | not measured | 0.375 [")
-    assert "| 0.5 [0.5, 0.5] / 0.25 [" in row and "/ 0.167 [-1.95, 2.28] | 0.583 [" in row
+    assert "| 0.5 [0.5, 0.5] / 0.25 [" in row and "/ 0.167 [-1.95, 2.28] | 0.417 [" in row
     assert "## Peg-in-hole by controller" in (tmp_path / "summary.md").read_text()
     assert multiseed.controllers_table({"metrics": {}}) == ""

@@ -71,3 +71,26 @@ def test_the_shown_episode_is_the_first_success_that_needed_an_action():
     assert _first_success([r(False, 40), r(True, 0), r(True, 7), r(True, 3)]) == 2
     assert _first_success([r(False, 40), r(True, 0)]) == 1  # only a success without action: that one
     assert _first_success([r(False, 40), r(False, 40)]) == 0
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.1])
+def test_the_tasks_load_a_bimanual_map_with_the_exploration_noise_it_learned_with(tmp_path, sigma):
+    # a study folder saved before the exploration noise (sigma 0) is read as well as one saved with it
+    import numpy as np
+
+    from explauto_bimanual.experiments import BehaviorBasedBabbling
+    from explauto_bimanual.task_stages import _trained_bbb
+
+    xp = BehaviorBasedBabbling("box", pretrain_iterations=5, reacher_samples=300, eval_every=0, random_state=2,
+                               sigma_explo_ratio=sigma, progress=False)
+    xp.run(3)
+    d = tmp_path / "stages" / "bimanual"
+    d.mkdir(parents=True)
+    xp.bimanual.save(d / "bimanual_box.npz")
+    for arm, model in xp.delta_models.items():
+        model.save(d / ("delta_box_%s.npz" % arm))
+    ctx = _ctx(tmp_path, objects=("box",))
+    ctx.cfg["reacher_samples"] = 300
+    bbb = _trained_bbb(ctx, "box")
+    assert bbb.sigma_explo_ratio == sigma and bbb.bimanual.size() == 3
+    np.testing.assert_array_equal(bbb.bimanual.tuples()["actuator_vel"], xp.bimanual.tuples()["actuator_vel"])
