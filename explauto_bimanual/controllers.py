@@ -103,8 +103,8 @@ def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLi
     for k, (ee, ds) in enumerate(((robot.arm_sip_slices[0].start, ds_left), (robot.arm_sip_slices[1].start, ds_right))):
         sl = robot.world.arm_slices[k]
         q[sl] = bbb.reachers[k].inverse(pos[ee] + gain * np.asarray(ds, dtype=float))
-    for _ in range(frames):
-        robot.track(q, bbb.reflex.control_period)
+    if frames:
+        robot.track(q, frames * bbb.reflex.control_period)  # the targets hold for the whole move: one command
 
 
 class BimanualForwardModel:

@@ -425,8 +425,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
             for k, (s, ds) in enumerate(((s_l, ds_l), (s_r, ds_r))):
                 sl = robot.world.arm_slices[k]
                 q[sl] = self.reachers[k].inverse(s + 3.0 * np.asarray(ds))
-            for _ in range(18):
-                robot.track(q, self.reflex.control_period)
+            robot.track(q, 18 * self.reflex.control_period)  # the targets hold for the whole move: one command
         e_l, e_r = self._hands()
         pose1 = self._object_pose()
         return e_l - s_l, e_r - s_r, pose1[:2] - pose0[:2], float(pose1[2] - pose0[2])

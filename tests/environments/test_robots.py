@@ -355,3 +355,24 @@ def test_the_glance_is_the_observation_and_leaves_sensing_lazy():
         np.testing.assert_array_equal(r.glance().object_pose, ref.observe().object_pose)
     r.reset_sensing()
     np.testing.assert_array_equal(r.glance().positions, r.observe().positions)
+
+
+def test_a_held_track_split_into_periods_is_the_same_trajectory():
+    """Tracking fixed targets for 40 periods of 2 steps moves the world exactly as one track of 80 steps (the
+    servos stay in the space between the calls); the hand reaches and pushes the box, so contacts matter."""
+    def pressed():
+        r = push_setup()
+        q = r.joint_angles()
+        q[3:] = ik(r, 1, (0.1, 1.3), q[3:])  # inside the box (its right face is at x = 0.35)
+        return r, q
+
+    split, q = pressed()
+    start = split.object_pose()
+    for _ in range(40):
+        split.track(q, 2)
+    whole, _ = pressed()
+    whole.track(q, 80)
+    np.testing.assert_array_equal(split.world.body_poses(), whole.world.body_poses())
+    np.testing.assert_array_equal(split.world.body_velocities(), whole.world.body_velocities())
+    np.testing.assert_array_equal(split.observe().haptics, whole.observe().haptics)
+    assert split.observe().haptics[3] > 0.5 and split.object_pose()[0] < start[0] - 0.05
