@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
+from explauto_bimanual.sensorimotor_models import exploiting
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -283,11 +284,8 @@ def bimanual_gradient(bimanual_map: SensoryMap, positions: ArrayLike, goal: Arra
     g = check_array(goal, "goal", shape=(2,), owner="bimanual_gradient")
     goals = np.broadcast_to(g, P.shape)
     alphas = np.full(len(P), float(alpha))
-    mode, bimanual_map.mode = bimanual_map.mode, "exploit"
-    try:
+    with exploiting(bimanual_map):
         _, hands = bimanual_map.inverse(target_pos=P, target_vel=goals, alpha=alphas)
-    finally:
-        bimanual_map.mode = mode
     hands = np.asarray(hands).reshape(len(P), 2, 2)
     cert = bimanual_map.inverse_certainty(target_pos=P, target_vel=goals, alpha=alphas, normalized=normalized)
     return {"positions": P, "goal": g, "left": hands[:, 0], "right": hands[:, 1], "certainty": np.asarray(cert)}

@@ -34,6 +34,7 @@ from explauto_bimanual._validation import (
     check_real,
 )
 from explauto_bimanual.controllers import make_controller, object_pose, wrap_angle
+from explauto_bimanual.sensorimotor_models import exploiting
 
 if TYPE_CHECKING:
     from explauto_bimanual.controllers import Controller
@@ -156,25 +157,20 @@ def peg_in_hole(bbb: BehaviorBasedBabbling, start: ArrayLike, target: ArrayLike,
     robot = bbb.robot
     saved = robot.snapshot()
     rotation_visible = _rotation_visible(robot, owner)
-    models = [bbb.bimanual] + list(bbb.delta_models.values())
-    modes = [m.mode for m in models]
-    for m in models:
-        m.mode = "exploit"
     parts: list[Trajectory] = []
     listening = False
     try:
-        _setup(robot, bbb.reflex, start)
-        ctrl.start(bbb)
-        if record:
-            robot.add_listener(parts.append)
-            listening = True
-        result = _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol,
-                          lambda: ctrl.act(bbb, target, rotation_visible))
+        with exploiting(bbb.bimanual, *bbb.delta_models.values()):
+            _setup(robot, bbb.reflex, start)
+            ctrl.start(bbb)
+            if record:
+                robot.add_listener(parts.append)
+                listening = True
+            result = _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol,
+                              lambda: ctrl.act(bbb, target, rotation_visible))
     finally:
         if listening:
             robot.remove_listener(parts.append)  # (it first hands the last command's sensing to the listener)
-        for m, mode in zip(models, modes):
-            m.mode = mode
         robot.restore(saved)
     if record:
         from explauto_bimanual.environments.sensing import Trajectory

@@ -56,7 +56,7 @@ from explauto_bimanual._validation import (
 )
 from explauto_bimanual.environments import BimanualTorso
 from explauto_bimanual.interest_models import ReachabilityMaps
-from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor
+from explauto_bimanual.sensorimotor_models import AbsoluteMap, BimanualMap, ContextNearestNeighbor, exploiting
 
 from ._build import build_interest_model, object_configuration
 from .base import (
@@ -485,11 +485,7 @@ class BehaviorBasedBabbling(BimanualExperiment):
         p_obj = self._object_pose()[:2].copy()
         goals = self.authors_evaluation_goals()
         goal = goals[int(self._authors_rng.integers(len(goals)))]
-        models = self._exploit_models()
-        modes = {k: m.mode for k, m in models.items()}
-        try:
-            for m in models.values():
-                m.mode = "exploit"
+        with exploiting(*self._exploit_models().values()):
             model = self.bimanual.model
             if self.bimanual.size() == 0 or (not model.bootstrapped_s and model.bootstrap_random):
                 # the map cannot answer yet (explauto then returns random motor values): random hand movements,
@@ -499,9 +495,6 @@ class BehaviorBasedBabbling(BimanualExperiment):
                 _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=goal, alpha=0.0)
                 hands = np.asarray(hands).reshape(2, 2)
             d_l, d_r, d_obj, _ = self._act(hands[0], hands[1])
-        finally:
-            for k, m in models.items():
-                m.mode = modes[k]
         haptics = self.robot.observe().haptics
         entry = authors_eval_entry(goal, d_obj, d_l, d_r, float(haptics[self.reflex.left_ee]),
                                    float(haptics[self.reflex.right_ee]))
@@ -522,18 +515,11 @@ class BehaviorBasedBabbling(BimanualExperiment):
                 if self.bimanual.size() == 0:
                     hands = eval_rng.uniform(-self.goal_limit, self.goal_limit, (2, 2))
                 else:
-                    mode, self.bimanual.mode = self.bimanual.mode, "exploit"
-                    _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=g, alpha=0.0)
-                    self.bimanual.mode = mode
+                    with exploiting(self.bimanual):
+                        _, hands = self.bimanual.inverse(target_pos=p_obj, target_vel=g, alpha=0.0)
                     hands = np.asarray(hands).reshape(2, 2)
-                modes = {k: m.mode for k, m in self.delta_models.items()}
-                for m in self.delta_models.values():
-                    m.mode = "exploit"
-                try:
+                with exploiting(*self.delta_models.values()):
                     _, _, d_obj, alpha = self._act(hands[0], hands[1])
-                finally:
-                    for k, m in self.delta_models.items():
-                        m.mode = modes[k]
                 errors.append(float(np.sum((d_obj - g) ** 2) + alpha**2))
                 norm = np.linalg.norm(d_obj)
                 angles.append(float(np.arccos(np.clip(d_obj @ g / (norm * np.linalg.norm(g)), -1, 1)))

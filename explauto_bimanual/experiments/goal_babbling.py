@@ -36,7 +36,7 @@ import numpy.typing as npt
 
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_random_state, check_real
 from explauto_bimanual.interest_models import ReachabilityMaps
-from explauto_bimanual.sensorimotor_models import AbsoluteMap
+from explauto_bimanual.sensorimotor_models import AbsoluteMap, exploiting
 
 from ._build import build_environment, build_interest_model, build_sensorimotor_model
 from .authors_protocol import check_test_goals, evaluate_absolute, evaluate_delta, occupancy_maps
@@ -350,40 +350,39 @@ class ContextGoalBabbling(BimanualExperiment):
             raise ExperimentConfigError("the sensorimotor model has no explore/exploit mode")
         saved = robot.snapshot()
         saved_current = (env.current_motor_position.copy(), env.current_sensori_position.copy())
-        mode, self.sm.mode = self.sm.mode, "exploit"
         context, absolute, forward = [], [], []
         arm = None if env.arm == "both" else env.arm
         m_dims, dm_dims = self._m_dims(), self._dm_dims()
         try:
-            if self.test_goals == "authors":
-                return evaluate_delta(self)
-            eval_rng = np.random.default_rng(12345)  # untrained model: random commands (explauto's bootstrap)
-            lo, hi = env.conf.m_mins[:n], env.conf.m_maxs[:n]
-            for t, state in zip(self.tests, self._test_states):
-                m, dm, s, ds = t[:n], t[n:2 * n], t[2 * n:2 * n + ns], t[2 * n + ns:]
-                if self.sm.size() == 0:
-                    forward.append(self._err(np.concatenate([s, ds])))
-                    dm_hat = eval_rng.uniform(-1, 1, n)
-                    m_abs, dm_abs = lo + (hi - lo) * eval_rng.random(n), eval_rng.uniform(-1, 1, n)
-                else:
-                    pred = np.asarray(self.sm.forward_prediction(np.concatenate([m, dm])), dtype=float)
-                    forward.append(self._err(pred - np.concatenate([s, ds])))
-                    dm_hat = np.asarray(self.sm.infer(self._inverse_in_dims(), dm_dims, np.concatenate([m, s, ds])),
-                                        dtype=float)
-                    mdm = np.asarray(self.sm.infer(list(env.conf.s_dims), m_dims + dm_dims, np.concatenate([s, ds])),
-                                     dtype=float)
-                    m_abs, dm_abs = mdm[:n], mdm[n:]
-                robot.restore(state)
-                s0 = env._positions()
-                robot.delta(np.clip(dm_hat, -1, 1), arm=arm)
-                context.append(self._err(env._positions() - s0 - ds))
-                env.reset()
-                robot.goto(m_abs, arm=arm)
-                s1 = env._positions()
-                robot.delta(np.clip(dm_abs, -1, 1), arm=arm)
-                absolute.append(self._err(np.concatenate([s1 - s, env._positions() - s1 - ds])))
+            with exploiting(self.sm):
+                if self.test_goals == "authors":
+                    return evaluate_delta(self)
+                eval_rng = np.random.default_rng(12345)  # untrained model: random commands (explauto's bootstrap)
+                lo, hi = env.conf.m_mins[:n], env.conf.m_maxs[:n]
+                for t, state in zip(self.tests, self._test_states):
+                    m, dm, s, ds = t[:n], t[n:2 * n], t[2 * n:2 * n + ns], t[2 * n + ns:]
+                    if self.sm.size() == 0:
+                        forward.append(self._err(np.concatenate([s, ds])))
+                        dm_hat = eval_rng.uniform(-1, 1, n)
+                        m_abs, dm_abs = lo + (hi - lo) * eval_rng.random(n), eval_rng.uniform(-1, 1, n)
+                    else:
+                        pred = np.asarray(self.sm.forward_prediction(np.concatenate([m, dm])), dtype=float)
+                        forward.append(self._err(pred - np.concatenate([s, ds])))
+                        dm_hat = np.asarray(self.sm.infer(self._inverse_in_dims(), dm_dims,
+                                                          np.concatenate([m, s, ds])), dtype=float)
+                        mdm = np.asarray(self.sm.infer(list(env.conf.s_dims), m_dims + dm_dims,
+                                                       np.concatenate([s, ds])), dtype=float)
+                        m_abs, dm_abs = mdm[:n], mdm[n:]
+                    robot.restore(state)
+                    s0 = env._positions()
+                    robot.delta(np.clip(dm_hat, -1, 1), arm=arm)
+                    context.append(self._err(env._positions() - s0 - ds))
+                    env.reset()
+                    robot.goto(m_abs, arm=arm)
+                    s1 = env._positions()
+                    robot.delta(np.clip(dm_abs, -1, 1), arm=arm)
+                    absolute.append(self._err(np.concatenate([s1 - s, env._positions() - s1 - ds])))
         finally:
-            self.sm.mode = mode
             robot.restore(saved)
             env.current_motor_position, env.current_sensori_position = saved_current
         return {"forward": forward, "context": context, "absolute": absolute}, None
@@ -513,23 +512,22 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         """Inverse errors on the test goals (``eval_errors``); the authors' goals are logged as ``eval_goals``."""
         env, robot = self.env, self.env.robot
         saved = robot.snapshot()
-        mode, self.sm.mode = self.sm.mode, "exploit"
         errors: list[float] = []
         try:
-            if self.test_goals == "authors":
-                errors, goals = evaluate_absolute(self)
-                self.log.add("eval_goals", goals)
-            # the reachable test set (empty with the authors' goals)
-            for g in self.tests:
-                if self.sm.size() == 0:
-                    errors.append(float(np.sum(g**2)))
-                    continue
-                m = env.compute_motor_command(np.asarray(self.sm.inverse_prediction(g), dtype=float))
-                s = env.update(m, reset=True, log=False)
-                sq = float(np.sum((s - g) ** 2))
-                errors.append(sq if self.error == "squared" else float(np.sqrt(sq)))
+            with exploiting(self.sm):
+                if self.test_goals == "authors":
+                    errors, goals = evaluate_absolute(self)
+                    self.log.add("eval_goals", goals)
+                # the reachable test set (empty with the authors' goals)
+                for g in self.tests:
+                    if self.sm.size() == 0:
+                        errors.append(float(np.sum(g**2)))
+                        continue
+                    m = env.compute_motor_command(np.asarray(self.sm.inverse_prediction(g), dtype=float))
+                    s = env.update(m, reset=True, log=False)
+                    sq = float(np.sum((s - g) ** 2))
+                    errors.append(sq if self.error == "squared" else float(np.sqrt(sq)))
         finally:
-            self.sm.mode = mode
             robot.restore(saved)
             env._sync_current()
         return errors
@@ -559,16 +557,15 @@ class AbsoluteGoalBabbling(BimanualExperiment):
         if self.sm.size() == 0:
             raise ValueError("AbsoluteGoalBabbling.reach: the map is empty; run the experiment first")
         saved = robot.snapshot()
-        mode, self.sm.mode = self.sm.mode, "exploit"
         reached, commands, poses = [], [], []
         try:
-            for g in goals:
-                m = env.compute_motor_command(np.asarray(self.sm.inverse_prediction(g), dtype=float))
-                reached.append(env.update(m, reset=True, log=False))
-                commands.append(m)
-                poses.append(robot.world.body_poses())
+            with exploiting(self.sm):
+                for g in goals:
+                    m = env.compute_motor_command(np.asarray(self.sm.inverse_prediction(g), dtype=float))
+                    reached.append(env.update(m, reset=True, log=False))
+                    commands.append(m)
+                    poses.append(robot.world.body_poses())
         finally:
-            self.sm.mode = mode
             robot.restore(saved)
             env._sync_current()
         return {"goals": goals.copy(), "reached": np.array(reached, dtype=float),

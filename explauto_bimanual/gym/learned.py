@@ -51,9 +51,7 @@ Controllers:
 
 from __future__ import annotations
 
-import contextlib
 import types
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -66,6 +64,7 @@ from explauto_bimanual._validation import (
     check_real,
 )
 from explauto_bimanual.controllers import GuidedController, wanted_motion
+from explauto_bimanual.sensorimotor_models import exploiting
 
 from .base import ObsType, TorsoTaskEnv
 from .policies import JointTracking, _unwrapped
@@ -254,7 +253,7 @@ class LearnedPolicy:
     def choose(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The controller's hand moves (4,): (Δs_left, Δs_right) at the observed object pose."""
         pose, target = obs["object_pose"], obs["target"]
-        with _exploit(self.bbb.bimanual):
+        with exploiting(self.bbb.bimanual):
             if self._guided is not None:
                 return self._guided.choose(self.bbb, pose, target, self._rotation_visible)
             goal, alpha = wanted_motion(pose, target, self.step, self.alpha_step, self._rotation_visible)
@@ -301,12 +300,12 @@ class LearnedPolicy:
                 sl = self._arm_slices[k]
                 n = sl.stop - sl.start
                 in_dims = list(range(n)) + list(range(2 * n, 2 * n + 4))
-                with _exploit(sm):
+                with exploiting(sm):
                     dm.append(sm.infer(in_dims, list(range(n, 2 * n)), np.concatenate([q[sl], s, ds])))
             return np.clip(np.concatenate(dm), -1.0, 1.0)
         sm = bbb.delta_models["both"]
         in_dims = list(range(6)) + list(range(12, 20))
-        with _exploit(sm):
+        with exploiting(sm):
             out = sm.infer(in_dims, list(range(6, 12)), np.concatenate([q, s_l, s_r, ds_left, ds_right]))
         return np.clip(out, -1.0, 1.0)
 
@@ -395,9 +394,7 @@ class SingleArmPolicy:
         pose, target = obs["object_pose"], obs["target"]
         err = target[:2] - pose[:2]
         wanted = self.push_speed * err / max(float(np.linalg.norm(err)), 1e-9)
-        with contextlib.ExitStack() as stack:
-            for f in self.maps.values():
-                stack.enter_context(_exploit(f))
+        with exploiting(*self.maps.values()):
             options = motor_equivalence(self.maps, pose, wanted)
         if not options:
             return None
@@ -432,14 +429,3 @@ class SingleArmPolicy:
             self._phase, self._done, self._wanted = "rest", 0, self._rest
         self._done += 1
         return self._tracking(self._wanted, q)
-
-
-@contextlib.contextmanager
-def _exploit(model: Any) -> Iterator[None]:
-    """A block with ``model.mode = 'exploit'`` (no exploration noise, no draw), its mode put back after."""
-    mode = model.mode
-    model.mode = "exploit"
-    try:
-        yield
-    finally:
-        model.mode = mode

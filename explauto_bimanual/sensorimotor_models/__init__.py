@@ -5,7 +5,8 @@
   registered as ``'context_nn'`` (configurations ``'default'``, ``'exact'``, ``'normalized'``);
 * :mod:`.mappings` -- ``AbsoluteMap``, ``DeltaMotorMap``, ``TwoSIPMap``,
   ``ThreeSIPMap``, ``TwoPointMap``, ``BimanualMap``;
-* :mod:`.checks` -- ``check_sensorimotor_model``.
+* :mod:`.checks` -- ``check_sensorimotor_model``;
+* :func:`~.modes.exploiting` -- a block of queries in exploit mode.
 """
 
 from .context_nn import CONFIGURATIONS, ContextNearestNeighbor
@@ -18,6 +19,7 @@ from .mappings import (
     TwoPointMap,
     TwoSIPMap,
 )
+from .modes import exploiting
 from .nn_store import NNStore, brute_force_knn
 
 __all__ = [
@@ -32,4 +34,5 @@ __all__ = [
     "TwoPointMap",
     "TwoSIPMap",
     "brute_force_knn",
+    "exploiting",
 ]

@@ -47,6 +47,7 @@ from explauto_bimanual._validation import (
     set_rng_state,
 )
 
+from .modes import exploiting
 from .nn_store import MAX_ABS, Handle, NNStore
 
 __all__ = ["CONFIGURATIONS", "ContextNearestNeighbor"]
@@ -391,11 +392,8 @@ class ContextNearestNeighbor(SensorimotorModel):
         check_bound(sv, self._max_abs[self.conf.s_dims], "s", "ContextNearestNeighbor.prediction_error")
         if self.t == 0:
             return np.inf
-        mode, self.mode = self.mode, "exploit"
-        try:
+        with exploiting(self):
             pred = self._infer(self.conf.m_dims, self.conf.s_dims, mv[None, :])[0]
-        finally:
-            self.mode = mode
         err = pred - sv
         if self.normalize:
             err = err / self._ranges[self.conf.s_dims]
