@@ -37,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 #: experiment workloads: the iterations per second a user of the experiment classes sees
 WORKLOADS = {
@@ -59,32 +60,46 @@ print(time.perf_counter() - t)
 """
 
 
+#: the directory every version's process runs in: ``python -m`` and ``-c`` put the working directory first on
+#: ``sys.path``, before ``PYTHONPATH``, so a process started in a source tree would import that tree's package
+_NEUTRAL = tempfile.gettempdir()
+
+
 def _env(tree: str) -> dict[str, str]:
     """This process's environment with ``tree``'s package first on ``PYTHONPATH``."""
     return dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+def _run(args: list[str], tree: str, **kwargs: Any) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, *args], env=_env(tree), cwd=_NEUTRAL, check=True, **kwargs)
+
+
+def check_imports_tree(tree: str) -> None:
+    """Raise if a version's process would import ``explauto_bimanual`` from anywhere but ``tree``."""
+    done = _run(["-c", "import os, explauto_bimanual as p; print(os.path.realpath(p.__file__))"], tree,
+                capture_output=True, text=True)
+    found = done.stdout.strip()
+    if os.path.commonpath([found, os.path.realpath(tree)]) != os.path.realpath(tree):
+        raise RuntimeError("a process meant to run the package of %s imports %s instead" % (tree, found))
+
+
 def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
-    env = _env(tree)
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed),
-                    "--out", out, "--no-progress"], env=env, check=True, stdout=subprocess.DEVNULL)
+    _run(["-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed), "--out", out, "--no-progress"],
+         tree, stdout=subprocess.DEVNULL)
     return time.perf_counter() - start
 
 
 def _run_workload(tree: str, workload: str) -> float:
-    env = _env(tree)
     code = ("import time\nfrom explauto_bimanual.experiments import *\nt = time.perf_counter()\n%s\n"
             "print(time.perf_counter() - t)" % WORKLOADS[workload])
-    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
+    out = _run(["-c", code], tree, capture_output=True, text=True)
     return float(out.stdout.split()[-1])
 
 
 def _run_report(tree: str, study: str, out: str) -> float:
     shutil.copytree(study, out, ignore=shutil.ignore_patterns("figures", "report.md"))
-    env = _env(tree)
-    done = subprocess.run([sys.executable, "-c", "import sys\n" + REPORT, out], env=env, check=True,
-                          capture_output=True, text=True)
+    done = _run(["-c", "import sys\n" + REPORT, out], tree, capture_output=True, text=True)
     return float(done.stdout.split()[-1])
 
 
@@ -113,6 +128,8 @@ def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, r
     """Median wall time of ``workload`` per ``(label, tree)``, alternating the trees round after round."""
     times: dict[str, list[float]] = {label: [] for label, _ in trees}
     metrics: dict[str, dict] = {}
+    for _, tree in trees:
+        check_imports_tree(tree)
     with tempfile.TemporaryDirectory(prefix="e2e-") as tmp:
         for r in range(rounds):
             for k, (label, tree) in enumerate(trees):
