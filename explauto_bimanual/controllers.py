@@ -93,8 +93,9 @@ def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLi
     ds_left = check_array(ds_left, "ds_left", shape=(2,), owner=owner)
     ds_right = check_array(ds_right, "ds_right", shape=(2,), owner=owner)
     gain = check_real(gain, "gain", low=0.0, owner=owner)
-    frames = check_int(frames, "frames", low=0, high=10**5, owner=owner)
     robot = bbb.robot
+    period = bbb.reflex.control_period
+    frames = check_int(frames, "frames", low=0, high=10**7 // period, owner=owner)  # one track of frames * period
     if execution == "delta":
         robot.delta(bbb._delta_command(ds_left, ds_right))
         return
@@ -104,7 +105,7 @@ def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLi
         sl = robot.world.arm_slices[k]
         q[sl] = bbb.reachers[k].inverse(pos[ee] + gain * np.asarray(ds, dtype=float))
     if frames:
-        robot.track(q, frames * bbb.reflex.control_period)  # the targets hold for the whole move: one command
+        robot.track(q, frames * period)  # the targets hold for the whole move: one command
 
 
 class BimanualForwardModel:

@@ -151,6 +151,10 @@ def test_bad_parameters_are_named(trained_bbb):
         C.move_hands(trained_bbb, [0.1, 0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ValueError, match="'gain'"):
         C.move_hands(trained_bbb, [0.1, 0.0], [0.0, 0.0], gain=-1.0)
+    steps = trained_bbb.robot.world.steps
+    with pytest.raises(ValueError, match="'frames'"):  # beyond one track command's 10**7 steps
+        C.move_hands(trained_bbb, [0.1, 0.0], [0.0, 0.0], frames=10**7)
+    assert trained_bbb.robot.world.steps == steps
     with pytest.raises(ValueError, match="'hands'"):
         C.BimanualForwardModel(trained_bbb.bimanual).predict(np.zeros((2, 3)), [0.0, 1.2])
     with pytest.raises(ValueError, match="'along' and 'n_random'"):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from explauto_bimanual.environments import BimanualTorso, ControlConfig, MobilePusher
+from explauto_bimanual.environments.sensing import Trajectory
 from tests.environments._helpers import ik, place_hand
 
 
@@ -358,21 +359,29 @@ def test_the_glance_is_the_observation_and_leaves_sensing_lazy():
 
 
 def test_a_held_track_split_into_periods_is_the_same_trajectory():
-    """Tracking fixed targets for 40 periods of 2 steps moves the world exactly as one track of 80 steps (the
-    servos stay in the space between the calls); the hand reaches and pushes the box, so contacts matter."""
+    """Tracking fixed targets for 40 periods of 2 steps moves the world exactly as one track of 80 steps, step
+    by step (the same servos, with their solver state, drive the joints throughout, and nothing steps between
+    the calls); the hand reaches and pushes the box, so contacts and haptics matter."""
     def pressed():
         r = push_setup()
         q = r.joint_angles()
         q[3:] = ik(r, 1, (0.1, 1.3), q[3:])  # inside the box (its right face is at x = 0.35)
-        return r, q
+        sensed = []
+        r.add_listener(sensed.append)
+        return r, q, sensed
 
-    split, q = pressed()
+    split, q, split_sensed = pressed()
     start = split.object_pose()
     for _ in range(40):
         split.track(q, 2)
-    whole, _ = pressed()
+    whole, _, whole_sensed = pressed()
     whole.track(q, 80)
-    np.testing.assert_array_equal(split.world.body_poses(), whole.world.body_poses())
+    a, b = Trajectory.concatenate(split_sensed), Trajectory.concatenate(whole_sensed)
+    for name in ("steps", "body_poses", "positions", "velocities", "haptics"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    def events(t):
+        return [(e.step, e.sip, e.kind, e.context) for e in t.events]
+
+    assert events(a) == events(b) and len(events(a)) > 0
     np.testing.assert_array_equal(split.world.body_velocities(), whole.world.body_velocities())
-    np.testing.assert_array_equal(split.observe().haptics, whole.observe().haptics)
-    assert split.observe().haptics[3] > 0.5 and split.object_pose()[0] < start[0] - 0.05
+    assert a.haptics[-1, 3] > 0.5 and split.object_pose()[0] < start[0] - 0.05
