@@ -20,6 +20,8 @@ to make (the command times the episode's :attr:`~explauto_bimanual.controllers.G
 ``lwlr``          explauto's locally weighted linear regression: per candidate, its 50 nearest tuples in
                   the scaled (hands, object position) space, Gaussian weights, a ridge fit evaluated at it
 ``when_lost``     ``knn`` with ``regrasp='when_lost'`` (the reflex only when a hand lost contact)
+``step=X``        ``knn`` with ``step=X`` (the along-goal candidates scaled from a wanted displacement of at
+                  most X per action instead of 0.1)
 ================ ========================================================================================
 
 The targets are drawn as the study's are (``tasks.random_targets``, d = 0.2 and 0.4), but from generators
@@ -176,6 +178,8 @@ def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
         return _Commanded(execution_model=False, random_state=rng)
     if variant == "when_lost":
         return C.GuidedController(regrasp="when_lost", random_state=rng)
+    if variant.startswith("step="):
+        return C.GuidedController(step=float(variant[len("step="):]), random_state=rng)
     return Variant(variant, random_state=rng)
 
 
@@ -201,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     ctx = study_context(args.study)
     variants = args.variants.split(",")
-    unknown = sorted(set(variants) - set(VARIANTS))
+    unknown = sorted(v for v in set(variants) - set(VARIANTS) if not v.startswith("step="))
     if unknown:
         ap.error("--variants: unknown %s (known: %s)" % (unknown, ", ".join(VARIANTS)))
     seed, study_budget = ctx.seed, ctx.cfg["task_actions"]
