@@ -47,7 +47,6 @@ from explauto_bimanual._validation import (
     set_rng_state,
 )
 
-from .modes import exploiting
 from .nn_store import MAX_ABS, Handle, NNStore
 
 __all__ = ["CONFIGURATIONS", "ContextNearestNeighbor"]
@@ -392,8 +391,12 @@ class ContextNearestNeighbor(SensorimotorModel):
         check_bound(sv, self._max_abs[self.conf.s_dims], "s", "ContextNearestNeighbor.prediction_error")
         if self.t == 0:
             return np.inf
-        with exploiting(self):
+        # inline rather than `exploiting`: this runs inside every thresholded update
+        mode, self.mode = self.mode, "exploit"
+        try:
             pred = self._infer(self.conf.m_dims, self.conf.s_dims, mv[None, :])[0]
+        finally:
+            self.mode = mode
         err = pred - sv
         if self.normalize:
             err = err / self._ranges[self.conf.s_dims]
