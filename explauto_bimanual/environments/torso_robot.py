@@ -30,7 +30,7 @@ import numpy.typing as npt
 from explauto_bimanual._validation import check_array, check_choice, check_int, check_real
 
 from .robot import GotoResult, Robot
-from .sensing import SensorConfig, SIPSensor, SIPSpec
+from .sensing import Glance, SensorConfig, SIPSensor, SIPSpec
 from .specs import BODIES, LINK_LENGTH_RANGE, OBJECTS, ArmSpec, human_arm
 from .torso_world import TorsoWorld
 
@@ -342,6 +342,62 @@ class BimanualTorso(Robot):
             self.world.stop()
             return 0
         return self._position_control(joints, tgt, n)
+
+    def servo_loop(self, policy: Callable[[Glance], npt.ArrayLike], period: int, max_frames: int,
+                   stop: Callable[[int, Glance], bool] | None = None) -> tuple[int, Glance]:
+        """Closed-loop position control of every joint: new targets from what the robot sees every ``period`` steps.
+
+        Each frame, ``policy(glance)`` gives the joint targets (one per joint,
+        clipped to the limits) for the next ``period`` steps of proportional
+        position control; then :meth:`glance` is read and ``stop(frames,
+        glance)``, when given, ends the loop by returning True. The world moves
+        exactly as under the loop ::
+
+            glance = robot.glance()
+            for frames in range(1, max_frames + 1):
+                robot.track(policy(glance), period)
+                glance = robot.glance()
+                if stop is not None and stop(frames, glance):
+                    break
+
+        step for step, but as one command (its :attr:`events` and
+        :attr:`last_trajectory` cover every frame) and without engaging the
+        servos anew at every frame. This is the grasp reflex's loop.
+
+        Returns ``(frames, glance)``: the frames run and the last glance. With
+        ``max_frames=0`` nothing runs.
+        """
+        owner = "BimanualTorso.servo_loop"
+        for name, fn in (("policy", policy), ("stop", stop)):
+            if fn is not None and not callable(fn):
+                raise TypeError("The %r parameter of %s must be callable. Got %r instead." % (name, owner, fn))
+        period = check_int(period, "period", low=1, high=10**7, owner=owner)
+        max_frames = check_int(max_frames, "max_frames", low=0, high=10**7 // period, owner=owner)
+        world = self.world
+        glance = self.glance()
+        if not max_frames:
+            return 0, glance
+
+        def targets(glance: Glance) -> np.ndarray:
+            tgt = check_array(policy(glance), "policy(glance)", shape=(self.n_joints,), owner=owner)
+            return np.clip(tgt, world.joint_mins, world.joint_maxs)
+
+        tgt = targets(glance)  # (bad targets raise before anything has changed)
+        self._begin_command()
+        world.engage_servos(np.arange(self.n_joints), tgt)
+        frames = 0
+        try:
+            while True:
+                self._run(period)
+                frames += 1
+                glance = self.glance()
+                if frames == max_frames or (stop is not None and stop(frames, glance)):
+                    break
+                world.retarget_servos(targets(glance))
+        finally:
+            world.release_servos()
+            world.stop()
+        return frames, glance
 
     def delta(self, dm: npt.ArrayLike, arm: str | int | None = None) -> None:
         """Delta motor command: joint speeds ``gain * dm`` for ``hold`` steps, then braked.

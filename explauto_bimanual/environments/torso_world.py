@@ -245,6 +245,17 @@ class TorsoWorld(PhysicsWorld):
             self._servos[j].phase = a
         self._set_engaged(frozenset(js))
 
+    def retarget_servos(self, targets: npt.ArrayLike) -> None:
+        """New targets for the engaged servos (one per engaged joint, in increasing joint order); nothing else
+        changes: the servos keep driving their joints, with their solver state."""
+        owner = "TorsoWorld.retarget_servos"
+        joints = self.servos_engaged
+        if not joints:
+            raise RuntimeError("%s needs engaged servos; call engage_servos first" % owner)
+        tgt = check_array(targets, "targets", shape=(len(joints),), owner=owner)
+        for j, a in zip(joints, tgt.tolist()):
+            self._servos[j].phase = a
+
     def release_servos(self) -> None:
         """Put the motors back in place of any engaged servos (no-op when none is engaged).
 

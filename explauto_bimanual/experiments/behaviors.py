@@ -192,14 +192,11 @@ class GraspReflex:
         ``until_grasp``, or after ``max_frames``.
         """
         ini = self.ini_far if ini_far is None else float(ini_far)
-        robot = self.robot
-        frames = 0
-        # a glance per frame: what the rule reads, with the robot's sensing left lazy
-        obs = robot.glance()
-        while frames < max_frames:
-            robot.track(self.targets(obs, ini), self.control_period)
-            frames += 1
-            obs = robot.glance()
-            if until_grasp and frames > self.min_frames and self.grasped(obs):
-                return frames, True
-        return frames, self.grasped(obs)
+
+        def grasped_early(frames: int, glance: Any) -> bool:
+            return until_grasp and frames > self.min_frames and self.grasped(glance)
+
+        # the rule reads a glance per frame: the robot's sensing stays lazy
+        frames, glance = self.robot.servo_loop(lambda glance: self.targets(glance, ini), self.control_period,
+                                               max_frames, grasped_early)
+        return frames, self.grasped(glance)

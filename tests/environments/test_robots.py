@@ -385,3 +385,92 @@ def test_a_held_track_split_into_periods_is_the_same_trajectory():
     assert events(a) == events(b) and len(events(a)) > 0
     np.testing.assert_array_equal(split.world.body_velocities(), whole.world.body_velocities())
     assert a.haptics[-1, 3] > 0.5 and split.object_pose()[0] < start[0] - 0.05
+
+
+def _reactive_push(r):
+    """A closed-loop policy for the right hand: press into the box until its haptic passes 0.5, then ease off."""
+    q = r.joint_angles()
+    q_in, q_out = q.copy(), q.copy()
+    q_in[3:] = ik(r, 1, (0.1, 1.3), q[3:])
+    q_out[3:] = ik(r, 1, (0.6, 1.3), q[3:])
+    return lambda g: q_out if g.haptics[3] > 0.5 else q_in
+
+
+def _sensed_run(loop):
+    r = push_setup()
+    policy = _reactive_push(r)
+    sensed = []
+    r.add_listener(sensed.append)
+    out = loop(r, policy)
+    return r, out, Trajectory.concatenate(sensed)
+
+
+def test_servo_loop_moves_the_world_as_a_track_command_per_frame():
+    """servo_loop is the loop of glances and one-period track commands that its docstring names, step by step
+    (sensing, haptics and events), with a policy that reacts to the haptics and a stop rule."""
+    def stop(frames, g):
+        return frames >= 8 and g.haptics[3] > 0.7
+
+    def per_frame(r, policy):
+        g = r.glance()
+        for frames in range(1, 61):
+            r.track(policy(g), 3)
+            g = r.glance()
+            if stop(frames, g):
+                break
+        return frames, g
+
+    def fused(r, policy):
+        return r.servo_loop(policy, 3, 60, stop)
+
+    a_robot, (a_frames, a_glance), a = _sensed_run(per_frame)
+    b_robot, (b_frames, b_glance), b = _sensed_run(fused)
+    assert a_frames == b_frames and 8 <= a_frames < 60
+    for name in ("steps", "body_poses", "positions", "velocities", "haptics"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert [(e.step, e.sip, e.kind) for e in a.events] == [(e.step, e.sip, e.kind) for e in b.events]
+    np.testing.assert_array_equal(a_glance.haptics, b_glance.haptics)
+    assert a_robot.snapshot().equals(b_robot.snapshot())
+    assert b_robot.world.servos_engaged == () and np.all(b_robot.world.motor_speeds() == 0)
+    # one command: its trajectory covers every frame
+    assert len(b_robot.last_trajectory.steps) == 3 * b_frames and len(a_robot.last_trajectory.steps) == 3
+
+
+def test_servo_loop_without_a_stop_runs_every_frame_and_zero_frames_runs_nothing():
+    r = push_setup()
+    policy = _reactive_push(r)
+    before = r.snapshot()
+    frames, g = r.servo_loop(policy, 2, 0)
+    assert frames == 0 and r.snapshot().equals(before)
+    frames, g = r.servo_loop(policy, 2, 25)
+    assert frames == 25 and r.world.steps == before.world.steps + 50
+    np.testing.assert_array_equal(g.positions, r.observe().positions)
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    ({"policy": "left"}, TypeError, "'policy' parameter"),
+    ({"stop": 3}, TypeError, "'stop' parameter"),
+    ({"period": 0}, ValueError, "'period' parameter"),
+    ({"max_frames": -1}, ValueError, "'max_frames' parameter"),
+    ({"period": 10**6, "max_frames": 11}, ValueError, "'max_frames' parameter"),
+    ({"policy": lambda g: [np.nan] * 6}, ValueError, r"'policy\(glance\)' parameter"),
+    ({"policy": lambda g: [0.0] * 5}, ValueError, r"'policy\(glance\)' parameter"),
+])
+def test_servo_loop_bad_input_leaves_the_robot_unchanged(kwargs, exc, match):
+    r = push_setup()
+    before = r.snapshot()
+    args = {"policy": _reactive_push(r), "period": 2, "max_frames": 5, "stop": None, **kwargs}
+    with pytest.raises(exc, match=match):
+        r.servo_loop(**args)
+    assert r.snapshot().equals(before) and r.world.servos_engaged == ()
+
+
+def test_retarget_servos_needs_engaged_servos_and_one_target_each():
+    r = BimanualTorso(obj="box")
+    with pytest.raises(RuntimeError, match="engaged servos"):
+        r.world.retarget_servos([0.0] * 6)
+    r.world.engage_servos([3, 4, 5], [0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match="'targets' parameter"):
+        r.world.retarget_servos([0.0] * 6)
+    r.world.retarget_servos([0.4, 0.5, 0.6])
+    assert r.world.servos_engaged == (3, 4, 5)
