@@ -48,6 +48,30 @@ def test_reflex_reaches_two_hand_contact_from_rest(obj, friction_mixing, reacher
                                                                                              len(REFLEX_STARTS))
 
 
+def test_reflex_run_is_its_rule_tracked_frame_by_frame(reachers):
+    """The reflex's servo loop moves the world as its rule's targets tracked one control period per command,
+    and stops at the same grasp."""
+    def per_frame(reflex, max_frames):
+        robot, obs, frames = reflex.robot, reflex.robot.glance(), 0
+        while frames < max_frames:
+            robot.track(reflex.targets(obs, reflex.ini_far), reflex.control_period)
+            frames += 1
+            obs = robot.glance()
+            if frames > reflex.min_frames and reflex.grasped(obs):
+                return frames, True
+        return frames, reflex.grasped(obs)
+
+    out = {}
+    for name in ("run", "per_frame"):
+        robot = BimanualTorso(obj="box", object_pose=(0.0, 1.25, 0.0))
+        reflex = GraspReflex(robot, reachers, ini_far=GRASP_DISTANCE["box"])
+        result = reflex.run(max_frames=240) if name == "run" else per_frame(reflex, 240)
+        out[name] = result, robot.snapshot()
+    (run, run_state), (ref, ref_state) = out["run"], out["per_frame"]
+    assert run == ref and run[1] and run[0] < 240
+    assert run_state.equals(ref_state)
+
+
 def test_reacher_inverse_is_accurate(reachers):
     robot = BimanualTorso()
     q = robot.rest_angles()
