@@ -20,6 +20,9 @@ to make (the command times the episode's :attr:`~explauto_bimanual.controllers.G
 ``lwlr``          explauto's locally weighted linear regression: per candidate, its 50 nearest tuples in
                   the scaled (hands, object position) space, Gaussian weights, a ridge fit evaluated at it
 ``when_lost``     ``knn`` with ``regrasp='when_lost'`` (the reflex only when a hand lost contact)
+``closed_loop``   ``knn`` with ``execution='closed_loop'`` (the hands aimed past their goals by their remaining
+                  error at every control period, :func:`~explauto_bimanual.controllers.move_hands`)
+``closed_loop=X`` the same with ``correction=X`` (1 above)
 ``step=X``        ``knn`` with ``step=X`` (the along-goal candidates scaled from a wanted displacement of at
                   most X per action instead of 0.1)
 ================ ========================================================================================
@@ -48,7 +51,7 @@ from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
 from explauto_bimanual.study import OBJECTS
 
-VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost")
+VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost", "closed_loop")
 
 
 class _Remembering(C.GuidedController):
@@ -159,6 +162,17 @@ class _Commanded(_Remembering):
         self.log.append(np.concatenate([hands, made, after[:2] - before[:2], from_command, from_made]))
 
 
+class _ClosedLoop(C.GuidedController):
+    """``execution='closed_loop'`` with another ``correction`` of :func:`~explauto_bimanual.controllers.move_hands`."""
+
+    def __init__(self, correction: float, **kwargs: Any) -> None:
+        super().__init__(execution="closed_loop", **kwargs)
+        self.correction = correction
+
+    def execute(self, bbb: Any, hands: np.ndarray) -> None:
+        C.move_hands(bbb, hands[:2], hands[2:], execution="closed_loop", correction=self.correction)
+
+
 def prediction_summary(log: list[np.ndarray]) -> dict[str, Any]:
     """What :class:`_Commanded` logged: the made / commanded slope per hand coordinate and the map's prediction
     error of the object's motion fed the command or the made move."""
@@ -180,6 +194,10 @@ def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
         return C.GuidedController(regrasp="when_lost", random_state=rng)
     if variant.startswith("step="):
         return C.GuidedController(step=float(variant[len("step="):]), random_state=rng)
+    if variant == "closed_loop":
+        return C.GuidedController(execution="closed_loop", random_state=rng)
+    if variant.startswith("closed_loop="):
+        return _ClosedLoop(float(variant[len("closed_loop="):]), random_state=rng)
     return Variant(variant, random_state=rng)
 
 
@@ -205,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     ctx = study_context(args.study)
     variants = args.variants.split(",")
-    unknown = sorted(v for v in set(variants) - set(VARIANTS) if not v.startswith("step="))
+    unknown = sorted(v for v in set(variants) - set(VARIANTS) if not v.startswith(("step=", "closed_loop=")))
     if unknown:
         ap.error("--variants: unknown %s (known: %s)" % (unknown, ", ".join(VARIANTS)))
     seed, study_budget = ctx.seed, ctx.cfg["task_actions"]

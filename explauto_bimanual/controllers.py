@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from explauto_bimanual.environments.robots import BimanualTorso
     from explauto_bimanual.experiments import BehaviorBasedBabbling
 
-__all__ = ["CONTROLLERS", "BimanualForwardModel", "Controller", "GuidedController", "OracleController",
+__all__ = ["CONTROLLERS", "EXECUTIONS", "BimanualForwardModel", "Controller", "GuidedController", "OracleController",
            "PaperController", "ScriptedController", "make_controller", "move_hands"]
 
 #: The controllers :func:`make_controller` builds, by name.
@@ -79,20 +79,31 @@ def wanted_motion(pose: np.ndarray, target: np.ndarray, step: float, alpha_step:
     return goal, alpha
 
 
+#: How :func:`move_hands` executes hand displacements.
+EXECUTIONS = ("position", "delta", "closed_loop")
+
+
 def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLike, *, execution: str = "position",
-               gain: float = 1.0, frames: int = 18) -> None:
-    """Move the hands by ``ds_left`` / ``ds_right``: by position control, or open loop through g^Δm ('delta').
+               gain: float = 1.0, frames: int = 18, correction: float = 1.0,
+               max_correction: float = 0.3) -> None:
+    """Move the hands by ``ds_left`` / ``ds_right``: by position control, closed loop, or open loop through g^Δm.
 
     'position': each arm tracks ``reacher.inverse(hand + gain * Δs)`` for
-    ``frames`` periods of the reflex's ``control_period`` steps. 'delta': the
-    experiment's delta motor maps turn the displacements into one Δm command
-    (the paper's execution).
+    ``frames`` periods of the reflex's ``control_period`` steps. 'closed_loop':
+    the same goals ``g = hand + gain * Δs`` for as long, but every period each
+    arm aims at ``g + correction * (g - hand)`` as the hand is seen then (the
+    correction at most ``max_correction`` long): a hand that the object it
+    presses on holds back is aimed past its goal, and pressed on toward it.
+    'delta': the experiment's delta motor maps turn the displacements into one
+    Δm command (the paper's execution).
     """
     owner = "move_hands"
-    execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
+    execution = check_choice(execution, "execution", EXECUTIONS, owner=owner)
     ds_left = check_array(ds_left, "ds_left", shape=(2,), owner=owner)
     ds_right = check_array(ds_right, "ds_right", shape=(2,), owner=owner)
     gain = check_real(gain, "gain", low=0.0, owner=owner)
+    correction = check_real(correction, "correction", low=0.0, owner=owner)
+    max_correction = check_real(max_correction, "max_correction", low=0.0, owner=owner)
     robot = bbb.robot
     period = bbb.reflex.control_period
     frames = check_int(frames, "frames", low=0, high=10**7 // period, owner=owner)  # one track of frames * period
@@ -100,12 +111,27 @@ def move_hands(bbb: BehaviorBasedBabbling, ds_left: ArrayLike, ds_right: ArrayLi
         robot.delta(bbb._delta_command(ds_left, ds_right))
         return
     pos = robot.sip_positions()
+    ees = (robot.arm_sip_slices[0].start, robot.arm_sip_slices[1].start)
+    goals = [pos[ee] + gain * ds for ee, ds in zip(ees, (ds_left, ds_right))]
     q = robot.joint_angles().copy()
-    for k, (ee, ds) in enumerate(((robot.arm_sip_slices[0].start, ds_left), (robot.arm_sip_slices[1].start, ds_right))):
-        sl = robot.world.arm_slices[k]
-        q[sl] = bbb.reachers[k].inverse(pos[ee] + gain * np.asarray(ds, dtype=float))
-    if frames:
+    for k, goal in enumerate(goals):
+        q[robot.world.arm_slices[k]] = bbb.reachers[k].inverse(goal)
+    if not frames:
+        return
+    if execution == "position":
         robot.track(q, frames * period)  # the targets hold for the whole move: one command
+        return
+
+    def aim(glance: Any) -> np.ndarray:
+        for k, (ee, goal) in enumerate(zip(ees, goals)):
+            c = correction * (goal - glance.positions[ee])
+            norm = float(np.linalg.norm(c))
+            if norm > max_correction:
+                c = c * (max_correction / norm)
+            q[robot.world.arm_slices[k]] = bbb.reachers[k].inverse(goal + c)
+        return q
+
+    robot.servo_loop(aim, period, frames)
 
 
 class BimanualForwardModel:
@@ -302,7 +328,7 @@ class GuidedController(Controller):
         self.n_random = check_int(n_random, "n_random", low=0, high=10**6, owner=owner)
         self.angle_weight = check_real(angle_weight, "angle_weight", low=0.0, owner=owner)
         self.uncertainty_weight = check_real(uncertainty_weight, "uncertainty_weight", low=0.0, owner=owner)
-        self.execution = check_choice(execution, "execution", ("position", "delta"), owner=owner)
+        self.execution = check_choice(execution, "execution", EXECUTIONS, owner=owner)
         self.regrasp = check_choice(regrasp, "regrasp", ("always", "when_lost"), owner=owner)
         self.contact_haptic = check_real(contact_haptic, "contact_haptic", low=0.0, high=1.0, owner=owner)
         if not isinstance(execution_model, (bool, np.bool_)):
@@ -393,13 +419,17 @@ class GuidedController(Controller):
         self.hand_moves.append(np.concatenate([check_array(commanded, "commanded", shape=(4,), owner=owner),
                                                check_array(made, "made", shape=(4,), owner=owner)]))
 
+    def execute(self, bbb: BehaviorBasedBabbling, hands: np.ndarray) -> None:
+        """Execute the hand moves ``hands`` (4,) by this controller's ``execution`` (see :func:`move_hands`)."""
+        move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+
     def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
         if self._model is None:
             self.start(bbb)
         self._regrasp(bbb)
         before = _hand_positions(bbb.robot)
         hands = self.choose(bbb, object_pose(bbb.robot), target, rotation_visible)
-        move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        self.execute(bbb, hands)
         self.record_hand_move(hands, _hand_positions(bbb.robot) - before)
         return True
 
@@ -453,7 +483,7 @@ class OracleController(GuidedController):
         with robot.listeners_paused():
             try:
                 for hands in cand:
-                    move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+                    self.execute(bbb, hands)
                     outcomes.append(object_pose(robot) - pose)
                     robot.restore(saved)
             finally:
@@ -465,7 +495,7 @@ class OracleController(GuidedController):
     def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
         self._regrasp(bbb)
         hands = self.choose(bbb, object_pose(bbb.robot), target, rotation_visible)
-        move_hands(bbb, hands[:2], hands[2:], execution=self.execution)
+        self.execute(bbb, hands)
         return True
 
 

@@ -187,3 +187,45 @@ def test_delta_execution_runs_through_the_delta_maps(trained_bbb):
     res = tasks.peg_in_hole(trained_bbb, start, target, controller=ctrl, max_actions=3)
     pos = tasks.peg_in_hole(trained_bbb, start, target, controller="guided", max_actions=3, random_state=0)
     assert res.actions >= 1 and not np.array_equal(res.path, pos.path)
+
+
+def _grasped(bbb, start=(0.1, 1.15, 0.0)):
+    tasks._setup(bbb.robot, bbb.reflex, np.array(start))
+    return bbb.robot.snapshot()
+
+
+def test_closed_loop_hands_without_correction_are_position_control(trained_bbb):
+    """With ``correction=0`` every period aims at the goals themselves: the same world as one held track."""
+    saved = _grasped(trained_bbb)
+    ends = {}
+    for execution, kw in (("position", {}), ("closed_loop", {"correction": 0.0})):
+        trained_bbb.robot.restore(saved)
+        C.move_hands(trained_bbb, [0.08, 0.05], [0.08, 0.05], execution=execution, **kw)
+        ends[execution] = trained_bbb.robot.snapshot()
+    trained_bbb.robot.restore(saved)
+    assert ends["position"].equals(ends["closed_loop"]) and not ends["position"].equals(saved)
+
+
+def test_closed_loop_hands_make_more_of_their_move_against_the_object(trained_bbb):
+    """Pressing on the box, a position-controlled hand falls short of its goal; aimed past it by its remaining
+    error each period it gets closer (over 6 moves from a grasp: mean errors 0.069 and 0.134 when written)."""
+    saved = _grasped(trained_bbb)
+    rng = np.random.default_rng(3)
+    errors = {"position": [], "closed_loop": []}
+    for ds in rng.uniform(-0.1, 0.1, (6, 2)):
+        for execution in errors:
+            trained_bbb.robot.restore(saved)
+            before = C._hand_positions(trained_bbb.robot)
+            C.move_hands(trained_bbb, ds, ds, execution=execution)
+            made = C._hand_positions(trained_bbb.robot) - before
+            errors[execution].append(np.linalg.norm(made - np.tile(ds, 2)))
+    trained_bbb.robot.restore(saved)
+    assert np.mean(errors["closed_loop"]) < 0.8 * np.mean(errors["position"]), errors
+
+
+def test_closed_loop_bad_parameters_are_named(trained_bbb):
+    steps = trained_bbb.robot.world.steps
+    for name in ("correction", "max_correction"):
+        with pytest.raises(ValueError, match="'%s'" % name):
+            C.move_hands(trained_bbb, [0.1, 0.0], [0.0, 0.0], execution="closed_loop", **{name: -0.1})
+    assert trained_bbb.robot.world.steps == steps
