@@ -1,7 +1,7 @@
 """Random-command fuzzing of the robots: no NaN, no escape, joints within their limits.
 
 :func:`fuzz_robot` drives a robot with random commands of every kind (delta,
-absolute and tracking moves with targets inside and far outside the limits,
+absolute, tracking and closed-loop (servo-loop) moves with targets inside and far outside the limits,
 teleports of the object and of the arms, rests), interleaved with snapshots,
 restores and pickling, and checks after every command that
 
@@ -101,8 +101,8 @@ TELEPORTS = frozenset(("teleport_object", "teleport_pusher", "rest"))
 
 
 def _torso_command(robot: BimanualTorso, rng: np.random.Generator) -> str:
-    kind = str(rng.choice(["delta", "delta", "delta", "extreme_delta", "goto", "track", "teleport_object", "rest",
-                           "arm_delta"]))
+    kind = str(rng.choice(["delta", "delta", "delta", "extreme_delta", "goto", "track", "servo_loop",
+                           "teleport_object", "rest", "arm_delta"]))
     n = robot.n_joints
     if kind == "delta":
         robot.delta(rng.uniform(-1, 1, n))
@@ -114,6 +114,8 @@ def _torso_command(robot: BimanualTorso, rng: np.random.Generator) -> str:
         robot.goto(_targets(robot, rng))
     elif kind == "track":
         robot.track(_targets(robot, rng), int(rng.integers(1, 40)))
+    elif kind == "servo_loop":  # new random targets every few steps
+        robot.servo_loop(lambda glance: _targets(robot, rng), int(rng.integers(1, 6)), int(rng.integers(1, 20)))
     elif kind == "teleport_object" and robot.world.has_object:
         robot.set_object_pose(_arena_pose(rng))
     elif kind == "rest":
