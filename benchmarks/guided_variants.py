@@ -167,6 +167,8 @@ class _ClosedLoop(C.GuidedController):
 
     def __init__(self, correction: float, **kwargs: Any) -> None:
         super().__init__(execution="closed_loop", **kwargs)
+        if not np.isfinite(correction) or correction < 0:
+            raise ValueError("closed_loop=X needs a finite correction X >= 0; got %r" % correction)
         self.correction = correction
 
     def execute(self, bbb: Any, hands: np.ndarray) -> None:

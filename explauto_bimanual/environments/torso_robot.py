@@ -363,17 +363,26 @@ class BimanualTorso(Robot):
         step for step, but as one command (its :attr:`events` and
         :attr:`last_trajectory` cover every frame) and without engaging the
         servos anew at every frame. This is the grasp reflex's loop.
+        ``policy`` and ``stop`` read the glance; they must not command or
+        restore the robot (that releases the servos: the next frame raises
+        ``RuntimeError``).
 
         Returns ``(frames, glance)``: the frames run and the last glance. With
-        ``max_frames=0`` nothing runs.
+        ``max_frames=0`` nothing runs. Bad targets from the first frame raise
+        before anything has changed; from a later frame, after the frames
+        before it ran (the servos are then released and the joints braked).
         """
         owner = "BimanualTorso.servo_loop"
-        for name, fn in (("policy", policy), ("stop", stop)):
-            if fn is not None and not callable(fn):
-                raise TypeError("The %r parameter of %s must be callable. Got %r instead." % (name, owner, fn))
+        if not callable(policy):
+            raise TypeError("The 'policy' parameter of %s must be callable (glance -> joint targets). Got %r "
+                            "instead." % (owner, policy))
+        if stop is not None and not callable(stop):
+            raise TypeError("The 'stop' parameter of %s must be callable (frames, glance -> bool) or None. Got %r "
+                            "instead." % (owner, stop))
         period = check_int(period, "period", low=1, high=10**7, owner=owner)
         max_frames = check_int(max_frames, "max_frames", low=0, high=10**7 // period, owner=owner)
         world = self.world
+        joints = np.arange(self.n_joints)
         glance = self.glance()
         if not max_frames:
             return 0, glance
@@ -382,18 +391,18 @@ class BimanualTorso(Robot):
             tgt = check_array(policy(glance), "policy(glance)", shape=(self.n_joints,), owner=owner)
             return np.clip(tgt, world.joint_mins, world.joint_maxs)
 
-        tgt = targets(glance)  # (bad targets raise before anything has changed)
+        tgt = targets(glance)
         self._begin_command()
-        world.engage_servos(np.arange(self.n_joints), tgt)
+        world.engage_servos(joints, tgt)
         frames = 0
         try:
             while True:
                 self._run(period)
                 frames += 1
                 glance = self.glance()
-                if frames == max_frames or (stop is not None and stop(frames, glance)):
+                if (stop is not None and stop(frames, glance)) or frames == max_frames:
                     break
-                world.retarget_servos(targets(glance))
+                world.retarget_servos(joints, targets(glance))
         finally:
             world.release_servos()
             world.stop()

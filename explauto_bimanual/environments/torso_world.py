@@ -245,15 +245,21 @@ class TorsoWorld(PhysicsWorld):
             self._servos[j].phase = a
         self._set_engaged(frozenset(js))
 
-    def retarget_servos(self, targets: npt.ArrayLike) -> None:
-        """New targets for the engaged servos (one per engaged joint, in increasing joint order); nothing else
-        changes: the servos keep driving their joints, with their solver state."""
+    def retarget_servos(self, joints: npt.ArrayLike, targets: npt.ArrayLike) -> None:
+        """New ``targets`` for the engaged servos of ``joints`` (the joints :meth:`engage_servos` engaged, in any
+        order, with their targets in that order); nothing else changes: the servos keep driving their joints,
+        with their solver state."""
         owner = "TorsoWorld.retarget_servos"
-        joints = self.servos_engaged
-        if not joints:
-            raise RuntimeError("%s needs engaged servos; call engage_servos first" % owner)
-        tgt = check_array(targets, "targets", shape=(len(joints),), owner=owner)
-        for j, a in zip(joints, tgt.tolist()):
+        engaged = self.servos_engaged
+        if not engaged:
+            raise RuntimeError("%s needs engaged servos; call engage_servos first (a command or a restore since "
+                               "releases them)" % owner)
+        js = [int(j) for j in np.asarray(joints).ravel()]
+        if len(js) != len(engaged) or sorted(js) != list(engaged):
+            raise ValueError("The 'joints' parameter of %s must be the engaged joints %s (in any order). Got %r "
+                             "instead." % (owner, engaged, joints))
+        tgt = check_array(targets, "targets", shape=(len(js),), owner=owner)
+        for j, a in zip(js, tgt.tolist()):
             self._servos[j].phase = a
 
     def release_servos(self) -> None:

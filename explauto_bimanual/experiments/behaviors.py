@@ -191,7 +191,9 @@ class GraspReflex:
         Stops at a grasp (both hands touching after ``min_frames``) when
         ``until_grasp``, or after ``max_frames``.
         """
-        ini = self.ini_far if ini_far is None else float(ini_far)
+        owner = "GraspReflex.run"
+        max_frames = check_int(max_frames, "max_frames", low=0, high=10**7 // self.control_period, owner=owner)
+        ini = self.ini_far if ini_far is None else check_real(ini_far, "ini_far", low=0.0, owner=owner)
 
         def grasped_early(frames: int, glance: Any) -> bool:
             return until_grasp and frames > self.min_frames and self.grasped(glance)

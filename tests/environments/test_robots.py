@@ -387,33 +387,42 @@ def test_a_held_track_split_into_periods_is_the_same_trajectory():
     assert a.haptics[-1, 3] > 0.5 and split.object_pose()[0] < start[0] - 0.05
 
 
-def _reactive_push(r):
-    """A closed-loop policy for the right hand: press into the box until its haptic passes 0.5, then ease off."""
+def _reactive_push(r, calls=None):
+    """A closed-loop policy for the right hand: press into the box until its haptic passes 0.3, then back off
+    (``calls`` collects which it chose at each frame)."""
     q = r.joint_angles()
     q_in, q_out = q.copy(), q.copy()
     q_in[3:] = ik(r, 1, (0.1, 1.3), q[3:])
     q_out[3:] = ik(r, 1, (0.6, 1.3), q[3:])
-    return lambda g: q_out if g.haptics[3] > 0.5 else q_in
+
+    def policy(g):
+        out = g.haptics[3] > 0.3
+        if calls is not None:
+            calls.append(out)
+        return q_out if out else q_in
+
+    return policy
 
 
 def _sensed_run(loop):
     r = push_setup()
-    policy = _reactive_push(r)
+    calls = []
+    policy = _reactive_push(r, calls)
     sensed = []
     r.add_listener(sensed.append)
     out = loop(r, policy)
-    return r, out, Trajectory.concatenate(sensed)
+    return r, out, Trajectory.concatenate(sensed), calls
 
 
 def test_servo_loop_moves_the_world_as_a_track_command_per_frame():
     """servo_loop is the loop of glances and one-period track commands that its docstring names, step by step
-    (sensing, haptics and events), with a policy that reacts to the haptics and a stop rule."""
+    (sensing, haptics and events), with a policy whose targets switch with the haptics and a stop rule."""
     def stop(frames, g):
-        return frames >= 8 and g.haptics[3] > 0.7
+        return frames >= 40 and g.haptics[3] > 0.3
 
     def per_frame(r, policy):
         g = r.glance()
-        for frames in range(1, 61):
+        for frames in range(1, 81):
             r.track(policy(g), 3)
             g = r.glance()
             if stop(frames, g):
@@ -421,11 +430,13 @@ def test_servo_loop_moves_the_world_as_a_track_command_per_frame():
         return frames, g
 
     def fused(r, policy):
-        return r.servo_loop(policy, 3, 60, stop)
+        return r.servo_loop(policy, 3, 80, stop)
 
-    a_robot, (a_frames, a_glance), a = _sensed_run(per_frame)
-    b_robot, (b_frames, b_glance), b = _sensed_run(fused)
-    assert a_frames == b_frames and 8 <= a_frames < 60
+    a_robot, (a_frames, a_glance), a, a_calls = _sensed_run(per_frame)
+    b_robot, (b_frames, b_glance), b, b_calls = _sensed_run(fused)
+    assert a_frames == b_frames and 40 <= a_frames < 80 and a_calls == b_calls
+    switches = sum(x != y for x, y in zip(b_calls, b_calls[1:]))
+    assert switches >= 2, "the policy's targets never changed: %s" % b_calls
     for name in ("steps", "body_poses", "positions", "velocities", "haptics"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert [(e.step, e.sip, e.kind) for e in a.events] == [(e.step, e.sip, e.kind) for e in b.events]
@@ -445,10 +456,14 @@ def test_servo_loop_without_a_stop_runs_every_frame_and_zero_frames_runs_nothing
     frames, g = r.servo_loop(policy, 2, 25)
     assert frames == 25 and r.world.steps == before.world.steps + 50
     np.testing.assert_array_equal(g.positions, r.observe().positions)
+    seen = []
+    r.servo_loop(policy, 2, 4, lambda frames, g: seen.append(frames))
+    assert seen == [1, 2, 3, 4]  # stop sees every frame, the last one too
 
 
 @pytest.mark.parametrize("kwargs, exc, match", [
     ({"policy": "left"}, TypeError, "'policy' parameter"),
+    ({"policy": None}, TypeError, "'policy' parameter"),
     ({"stop": 3}, TypeError, "'stop' parameter"),
     ({"period": 0}, ValueError, "'period' parameter"),
     ({"max_frames": -1}, ValueError, "'max_frames' parameter"),
@@ -465,12 +480,44 @@ def test_servo_loop_bad_input_leaves_the_robot_unchanged(kwargs, exc, match):
     assert r.snapshot().equals(before) and r.world.servos_engaged == ()
 
 
-def test_retarget_servos_needs_engaged_servos_and_one_target_each():
+def test_servo_loop_bad_targets_later_stop_it_with_the_servos_released():
+    r = push_setup()
+    policy = _reactive_push(r)
+    frames = []
+
+    def going_bad(g):
+        frames.append(len(frames))
+        return policy(g) if len(frames) < 3 else [np.nan] * 6
+
+    steps = r.world.steps
+    with pytest.raises(ValueError, match=r"'policy\(glance\)' parameter"):
+        r.servo_loop(going_bad, 2, 10)
+    assert r.world.steps == steps + 4 and r.world.servos_engaged == () and np.all(r.world.motor_speeds() == 0)
+
+
+def test_servo_loop_refuses_a_policy_that_commands_the_robot():
+    r = push_setup()
+    policy = _reactive_push(r)
+
+    def commanding(g):
+        r.track(policy(g), 1)
+        return policy(g)
+
+    with pytest.raises(RuntimeError, match="engaged servos"):
+        r.servo_loop(commanding, 2, 5)
+    assert r.world.servos_engaged == ()
+
+
+def test_retarget_servos_sets_the_engaged_servos_targets_in_the_callers_order():
     r = BimanualTorso(obj="box")
     with pytest.raises(RuntimeError, match="engaged servos"):
-        r.world.retarget_servos([0.0] * 6)
-    r.world.engage_servos([3, 4, 5], [0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match="'targets' parameter"):
-        r.world.retarget_servos([0.0] * 6)
-    r.world.retarget_servos([0.4, 0.5, 0.6])
+        r.world.retarget_servos([3, 4, 5], [0.0] * 3)
+    r.world.engage_servos([5, 3, 4], [0.5, 0.3, 0.4])
+    for joints, targets, match in (([3, 4, 5, 0], [0.0] * 4, "'joints'"), ([0, 1, 2], [0.0] * 3, "'joints'"),
+                                   ([3, 4, 5], [0.0] * 2, "'targets'"), ([3, 4, 5], [np.nan] * 3, "'targets'")):
+        with pytest.raises(ValueError, match=match):
+            r.world.retarget_servos(joints, targets)
+    assert [r.world._servos[j].phase for j in (3, 4, 5)] == [0.3, 0.4, 0.5]  # refused: unchanged
+    r.world.retarget_servos([4, 5, 3], [0.6, 0.7, 0.8])
+    assert [r.world._servos[j].phase for j in (3, 4, 5)] == [0.8, 0.6, 0.7]
     assert r.world.servos_engaged == (3, 4, 5)

@@ -300,3 +300,14 @@ def test_behind_placement_survives_checkpoint_and_resume(tmp_path):
     resumed.run(15)
     for name, values in plain.bimanual.tuples().items():
         np.testing.assert_array_equal(values, resumed.bimanual.tuples()[name], err_msg=name)
+
+
+def test_reflex_run_bad_input_names_its_parameters(reachers):
+    robot = BimanualTorso(obj="box")
+    reflex = GraspReflex(robot, reachers)
+    before = robot.snapshot()
+    with pytest.raises(ValueError, match="'max_frames' parameter of GraspReflex.run"):
+        reflex.run(max_frames=-1)
+    with pytest.raises(ValueError, match="'ini_far' parameter of GraspReflex.run"):
+        reflex.run(ini_far=float("nan"))
+    assert robot.snapshot().equals(before)
