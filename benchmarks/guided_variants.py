@@ -23,6 +23,8 @@ to make (the command times the episode's :attr:`~explauto_bimanual.controllers.G
 ``closed_loop``   ``knn`` with ``execution='closed_loop'`` (the hands aimed past their goals by their remaining
                   error at every control period, :func:`~explauto_bimanual.controllers.move_hands`)
 ``closed_loop=X`` the same with ``correction=X`` (1 above)
+``scripted``      not a variant: the study's scripted baseline (no map), for comparison
+``scripted_closed_loop`` the scripted baseline with ``execution='closed_loop'``
 ``step=X``        ``knn`` with ``step=X`` (the along-goal candidates scaled from a wanted displacement of at
                   most X per action instead of 0.1)
 ================ ========================================================================================
@@ -51,7 +53,8 @@ from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
 from explauto_bimanual.study import OBJECTS
 
-VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost", "closed_loop")
+VARIANTS = ("knn", "commanded", "memory", "local_linear", "lwlr", "when_lost", "closed_loop", "scripted",
+            "scripted_closed_loop")
 
 
 class _Remembering(C.GuidedController):
@@ -187,7 +190,7 @@ def prediction_summary(log: list[np.ndarray]) -> dict[str, Any]:
             "error_from_made": float(np.linalg.norm(from_made - motion, axis=1).mean())}
 
 
-def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
+def make(variant: str, rng: np.random.Generator) -> C.Controller:
     if variant == "knn":
         return C.GuidedController(random_state=rng)
     if variant == "commanded":
@@ -198,6 +201,10 @@ def make(variant: str, rng: np.random.Generator) -> C.GuidedController:
         return C.GuidedController(step=float(variant[len("step="):]), random_state=rng)
     if variant == "closed_loop":
         return C.GuidedController(execution="closed_loop", random_state=rng)
+    if variant == "scripted":
+        return C.ScriptedController()
+    if variant == "scripted_closed_loop":
+        return C.ScriptedController(execution="closed_loop")
     if variant.startswith("closed_loop="):
         return _ClosedLoop(float(variant[len("closed_loop="):]), random_state=rng)
     return Variant(variant, random_state=rng)

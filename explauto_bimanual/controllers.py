@@ -241,21 +241,26 @@ class ScriptedController(Controller):
     gain : float, default=1.0
         Hand displacement = ``gain`` × wanted object displacement.
     regrasp_frames : int, default=60
+    execution : {'position', 'closed_loop', 'delta'}, default='position'
+        How the hands' moves are executed (see :func:`move_hands`).
     """
 
     name = "scripted"
 
-    def __init__(self, step: float = 0.1, gain: float = 1.0, regrasp_frames: int = 60) -> None:
+    def __init__(self, step: float = 0.1, gain: float = 1.0, regrasp_frames: int = 60,
+                 execution: str = "position") -> None:
         self.step, _, self.regrasp_frames = _check_common("ScriptedController", step, 0.0, regrasp_frames)
         self.gain = check_real(gain, "gain", low=0.0, low_inclusive=False, owner="ScriptedController")
+        self.execution = check_choice(execution, "execution", EXECUTIONS, owner="ScriptedController")
 
     def get_params(self) -> dict[str, Any]:
-        return {"step": self.step, "gain": self.gain, "regrasp_frames": self.regrasp_frames}
+        return {"step": self.step, "gain": self.gain, "regrasp_frames": self.regrasp_frames,
+                "execution": self.execution}
 
     def act(self, bbb: BehaviorBasedBabbling, target: np.ndarray, rotation_visible: bool) -> bool:
         bbb.reflex.run(max_frames=self.regrasp_frames)
         goal, _ = wanted_motion(object_pose(bbb.robot), target, self.step, 0.0, False)
-        move_hands(bbb, self.gain * goal, self.gain * goal)
+        move_hands(bbb, self.gain * goal, self.gain * goal, execution=self.execution)
         return True
 
 

@@ -169,6 +169,8 @@ def test_bad_parameters_are_named(trained_bbb):
         C.GuidedController(regrasp="never")
     with pytest.raises(ValueError, match="'step'"):
         C.ScriptedController(step=0.0)
+    with pytest.raises(ValueError, match="'execution'"):
+        C.ScriptedController(execution="torque")
     with pytest.raises(ValueError, match="'n_candidates'"):
         C.OracleController(n_candidates=0)
     with pytest.raises(ValueError, match="parameters"):
@@ -229,3 +231,10 @@ def test_closed_loop_bad_parameters_are_named(trained_bbb):
         with pytest.raises(ValueError, match="'%s'" % name):
             C.move_hands(trained_bbb, [0.1, 0.0], [0.0, 0.0], execution="closed_loop", **{name: -0.1})
     assert trained_bbb.robot.world.steps == steps
+
+
+def test_the_scripted_controller_with_closed_loop_hands_reaches_near_targets(trained_bbb):
+    ctrl = C.ScriptedController(execution="closed_loop")
+    assert ctrl.get_params()["execution"] == "closed_loop"
+    results = [tasks.peg_in_hole(trained_bbb, s, t, controller=ctrl, max_actions=20) for s, t in NEAR]
+    assert sum(r.success for r in results) >= 2, [r.to_dict() for r in results]
