@@ -39,29 +39,36 @@ def _episodes(xp: Any, chunk: int) -> list[Any]:
             for c in ("paper", "guided", "scripted")]
 
 
+def alternate(xps: dict[str, Any], experiment: str, chunks: int) -> tuple[dict[str, list[float]], bool]:
+    """Advance the two experiments of ``xps`` (the faster version first) in alternating chunks of ``experiment``
+    ('bbb': 10 iterations; 'tasks': the episodes of :func:`_episodes`, after 150 iterations of each); returns
+    each one's chunk times and whether they gave the same results (episodes, map and robot state)."""
+    a, b = xps
+    if experiment == "tasks":
+        for xp in xps.values():
+            xp.run(150)
+    times: dict[str, list[float]] = {k: [] for k in xps}
+    results: dict[str, list[Any]] = {k: [] for k in xps}
+    for c in range(chunks):
+        for k in ((a, b) if c % 2 == 0 else (b, a)):
+            t = time.perf_counter()
+            if experiment == "bbb":
+                xps[k].run(10 * (c + 1))  # run(n): n iterations in total
+            else:
+                results[k].append(_episodes(xps[k], c))
+            times[k].append(time.perf_counter() - t)
+    same = (results[a] == results[b] and
+            np.array_equal(xps[a].bimanual.get_state()[0]["rows"], xps[b].bimanual.get_state()[0]["rows"]) and
+            xps[a].robot.snapshot().equals(xps[b].robot.snapshot()))
+    return times, same
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.ab_glance")
     parser.add_argument("--experiment", choices=["bbb", "tasks"], default="bbb")
     parser.add_argument("--chunks", type=int, default=16)
     args = parser.parse_args(argv)
-    xps = {"glance": _bbb(False), "observe": _bbb(True)}
-    if args.experiment == "tasks":
-        for xp in xps.values():
-            xp.run(150)
-    times: dict[str, list[float]] = {k: [] for k in xps}
-    results: dict[str, list[Any]] = {k: [] for k in xps}
-    for c in range(args.chunks):
-        for k in (("glance", "observe") if c % 2 == 0 else ("observe", "glance")):
-            t = time.perf_counter()
-            if args.experiment == "bbb":
-                xps[k].run(10 * (c + 1))  # run(n): n iterations in total
-            else:
-                results[k].append(_episodes(xps[k], c))
-            times[k].append(time.perf_counter() - t)
-    same = (results["glance"] == results["observe"] and
-            np.array_equal(xps["glance"].bimanual.get_state()[0]["rows"],
-                           xps["observe"].bimanual.get_state()[0]["rows"]) and
-            xps["glance"].robot.snapshot().equals(xps["observe"].robot.snapshot()))
+    times, same = alternate({"glance": _bbb(False), "observe": _bbb(True)}, args.experiment, args.chunks)
     ratio = statistics.median([a / b for a, b in zip(times["observe"], times["glance"])])
     print("%s: observe / glance median chunk-time ratio %.3f (chunk seconds: glance %.2f, observe %.2f); "
           "same results: %s" % (args.experiment, ratio, statistics.median(times["glance"]),

@@ -14,13 +14,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 import types
 from typing import Any
 
-import numpy as np
-
-from benchmarks.ab_glance import _episodes
+from benchmarks.ab_glance import alternate
 
 
 def _per_frame_run(self: Any, max_frames: int = 90, ini_far: float | None = None,
@@ -52,24 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--experiment", choices=["bbb", "tasks"], default="bbb")
     parser.add_argument("--chunks", type=int, default=16)
     args = parser.parse_args(argv)
-    xps = {"servo_loop": _bbb(False), "per_frame": _bbb(True)}
-    if args.experiment == "tasks":
-        for xp in xps.values():
-            xp.run(150)
-    times: dict[str, list[float]] = {k: [] for k in xps}
-    results: dict[str, list[Any]] = {k: [] for k in xps}
-    for c in range(args.chunks):
-        for k in (("servo_loop", "per_frame") if c % 2 == 0 else ("per_frame", "servo_loop")):
-            t = time.perf_counter()
-            if args.experiment == "bbb":
-                xps[k].run(10 * (c + 1))  # run(n): n iterations in total
-            else:
-                results[k].append(_episodes(xps[k], c))
-            times[k].append(time.perf_counter() - t)
-    a, b = xps["servo_loop"], xps["per_frame"]
-    same = (results["servo_loop"] == results["per_frame"] and
-            np.array_equal(a.bimanual.get_state()[0]["rows"], b.bimanual.get_state()[0]["rows"]) and
-            a.robot.snapshot().equals(b.robot.snapshot()))
+    times, same = alternate({"servo_loop": _bbb(False), "per_frame": _bbb(True)}, args.experiment, args.chunks)
     ratio = statistics.median([p / s for p, s in zip(times["per_frame"], times["servo_loop"])])
     print("%s: per-frame / servo-loop median chunk-time ratio %.3f (chunk seconds: servo loop %.2f, per frame %.2f);"
           " same results: %s" % (args.experiment, ratio, statistics.median(times["servo_loop"]),

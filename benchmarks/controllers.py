@@ -35,6 +35,13 @@ def _pairs(ctx: StageContext, obj: str, d: float) -> list[Any]:
     return [T.random_targets(n, rng, d=d) for _ in ctx.objects][ctx.objects.index(obj)]
 
 
+def save_json(path: str, data: Any) -> None:
+    """Write a benchmark's results to ``path`` (its folder made if need be)."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(data, f, indent=2)
+
+
 def study_context(study: str) -> StageContext:
     """The stages' context of the finished study folder ``study`` (from its ``study.json``), without progress bars."""
     info = json.load(open(os.path.join(study, "study.json")))
@@ -80,9 +87,7 @@ def main(argv: list[str] | None = None) -> int:
             print("| %s | %s | %s |" % (obj, name, " | ".join(
                 "-" if rates.get(k) is None else "%.2f" % rates[k] for k in ["bimanual", "single_arm"] + controllers)),
                 flush=True)
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(results, f, indent=2)
+    save_json(args.out, results)
     return 0
 
 

@@ -40,14 +40,13 @@ the success within the study's budget: whether the failures are out of actions o
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from typing import Any
 
 import numpy as np
 
-from benchmarks.controllers import study_context
+from benchmarks.controllers import save_json, study_context
 from explauto_bimanual import controllers as C
 from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
@@ -267,9 +266,7 @@ def main(argv: list[str] | None = None) -> int:
               "motion (mean %.3f) fed the command %.3f, fed the made move %.3f"
               % (key, p["actions"], " ".join("%.2f" % g for g in p["made_over_commanded"]), p["motion"],
                  p["error_from_command"], p["error_from_made"]))
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(results, f, indent=2)
+    save_json(args.out, results)
     return 0
 
 

@@ -16,13 +16,12 @@ command, the mean absolute rotation, and the share of moves after which both end
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from typing import Any
 
 import numpy as np
 
-from benchmarks.controllers import study_context
+from benchmarks.controllers import save_json, study_context
 from explauto_bimanual import controllers as C
 from explauto_bimanual import task_stages
 from explauto_bimanual import tasks as T
@@ -87,9 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                   % (obj, e, r["moves"], " ".join("%.2f" % g for g in r["hand_made_over_commanded"]),
                      " ".join("%.2f" % g for g in r["object_made_over_commanded"]), r["hand_error"],
                      r["object_error"], r["rotation"], r["both_in_contact_after"]), flush=True)
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(results, f, indent=2)
+    save_json(args.out, results)
     return 0
 
 

@@ -15,7 +15,6 @@ to ``benchmarks/results/map_execution_<object>_<learn>.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 import types
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.controllers import save_json
 from explauto_bimanual import controllers as C
 from explauto_bimanual import tasks as T
 from explauto_bimanual.experiments import BehaviorBasedBabbling
@@ -71,9 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             print("  d = %.1f, guided executing by %s: %.2f" % (d, execution, rate), flush=True)
     out = args.out or os.path.join(os.path.dirname(__file__), "results",
                                    "map_execution_%s_%s.json" % (args.object, args.learn))
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    with open(out, "w") as f:
-        json.dump(results, f, indent=2)
+    save_json(out, results)
     return 0
 
 
