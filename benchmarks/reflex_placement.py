@@ -16,6 +16,16 @@ reflex_placement=P)`` run of 250 iterations, then
   and far from it (y > 1.3).
 
 Prints a table and writes ``benchmarks/results/reflex_placement.json`` (``--out``).
+
+    python -m benchmarks.reflex_placement --study DIR [--objects triangle] [--placements sides,behind]
+
+measures instead at the scale of the study ``DIR`` (only its ``study.json`` is read: the scale, seed and
+objects): Behaviour-Based Babbling built as its ``bimanual`` stage builds it (pretraining, iterations,
+reacher samples, the object's seed, the evaluations: the authors' run inside the episodes), so that
+``--placements sides`` learns the study's own map, then the guided controller on the study's targets and seeds
+of both placements (d = 0.4, the authors'; d = 0.2, ours), with the success rates over the targets above
+their start (pushed away from the torso) and below it. No drift. Writes
+``benchmarks/results/reflex_placement_study.json`` unless ``--out`` says otherwise.
 """
 
 from __future__ import annotations
@@ -100,6 +110,63 @@ def measure(obj: str, placement: str, n_targets: int = 20, pretrain: int = 1200,
             "drift": d, "seconds": {"learn": t_learn, "tasks": t_tasks, "drift": time.perf_counter() - t2}}
 
 
+def measure_study(study: str, obj: str, placement: str) -> dict[str, Any]:
+    """:func:`measure`'s learning at the scale of the study ``study`` (its ``study.json``), on its targets of both
+    placements."""
+    from benchmarks.controllers import PLACEMENTS as STUDY_PLACEMENTS
+    from benchmarks.controllers import _pairs, study_context
+    from explauto_bimanual import task_stages
+    from explauto_bimanual.stages import AUTHORS_EVAL_EVERY, AUTHORS_EVAL_MAGNITUDE
+
+    ctx = study_context(study)
+    c = ctx.cfg
+    t0 = time.perf_counter()
+    bbb = BehaviorBasedBabbling(obj, pretrain_iterations=c["cgb_arm"], random_state=ctx.seed + ctx.objects.index(obj),
+                                eval_every=max(1, c["bbb"][obj] // 8), authors_eval_every=AUTHORS_EVAL_EVERY,
+                                authors_eval_magnitude=AUTHORS_EVAL_MAGNITUDE, reacher_samples=c["reacher_samples"],
+                                progress=False, reflex_placement=placement)
+    bbb.run(c["bbb"][obj])
+    dv = np.asarray(bbb.bimanual.tuples()["target_vel"], dtype=float).reshape(-1, 2)
+    out: dict[str, Any] = {"object": obj, "placement": placement, "tuples": bbb.bimanual.size(),
+                           "tuples_away": float(np.mean(dv[:, 1] > 0.05)),
+                           "tuples_toward": float(np.mean(dv[:, 1] < -0.05)),
+                           "seconds": {"learn": time.perf_counter() - t0}}
+    for name, d, tag in STUDY_PLACEMENTS:
+        t1 = time.perf_counter()
+        pairs = _pairs(ctx, obj, d)
+        results = task_stages.seeded_episodes(bbb, "guided", c["task_actions"], [ctx.seed, tag], pairs)
+        ok = np.array([r.success for r in results], dtype=float)
+        away = np.array([g[1] > s[1] for s, g in pairs])
+        out[name] = {"d": d, "success": float(ok.mean()), "n": len(pairs),
+                     "success_away": float(ok[away].mean()) if away.any() else None, "n_away": int(away.sum()),
+                     "success_toward": float(ok[~away].mean()) if (~away).any() else None,
+                     "n_toward": int((~away).sum()),
+                     "position_error_mean": float(np.mean([r.position_error for r in results])),
+                     "angle_error_mean": float(np.mean([r.angle_error for r in results]))}
+        out["seconds"][name] = time.perf_counter() - t1
+    return out
+
+
+def _study_main(args: argparse.Namespace) -> int:
+    rows = []
+    print("| object | placement | tuples Δy > 0.05 / < -0.05 | placement of targets | success | targets above "
+          "their start (n) | below (n) |")
+    print("|---|---|---|---|---|---|---|")
+    for obj in args.objects.split(","):
+        for placement in args.placements.split(","):
+            r = measure_study(args.study, obj, placement)
+            rows.append(r)
+            for name in ("d04", "d02"):
+                m = r[name]
+                print("| %s | %s | %.3f / %.3f | d = %.1f | %.2f | %s (%d) | %s (%d) |" % (
+                    obj, placement, r["tuples_away"], r["tuples_toward"], m["d"], m["success"],
+                    _fmt(m["success_away"]), m["n_away"], _fmt(m["success_toward"]), m["n_toward"]), flush=True)
+    from benchmarks.controllers import save_json
+    save_json(args.out or os.path.join(os.path.dirname(__file__), "results", "reflex_placement_study.json"),
+              {"config": {"study": os.path.abspath(args.study), "controller": "guided"}, "rows": rows})
+    return 0
+
+
 def _fmt(v: float | None) -> str:
     return "-" if v is None else "%.2f" % v
 
@@ -111,8 +178,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--targets", type=int, default=20)
     ap.add_argument("--pretrain", type=int, default=1200)
     ap.add_argument("--iterations", type=int, default=250)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "reflex_placement.json"))
+    ap.add_argument("--study", default=None, help="a study folder: its study.json's scale, seed and objects")
+    ap.add_argument("--out", default=None, help="the results file (default: benchmarks/results/"
+                    "reflex_placement.json, with --study reflex_placement_study.json)")
     args = ap.parse_args(argv)
+    if args.study:
+        return _study_main(args)
+    args.out = args.out or os.path.join(os.path.dirname(__file__), "results", "reflex_placement.json")
     rows = []
     print("| object | placement | success | dy > 0.1 (n) | dy < -0.1 (n) | tuples Δy > 0.05 / < -0.05 | "
           "first grasp dy | y change over 5 regrasps: mean / mean abs / starts y < 1.1 / y > 1.3 | "

@@ -114,9 +114,24 @@ def _episode(robot: BimanualTorso, start: np.ndarray, target: np.ndarray, rotati
     return TaskResult(success, len(path) - 1, pos_err, ang_err, start, target, np.array(path))
 
 
-def _setup(robot: BimanualTorso, reflex: GraspReflex, start: np.ndarray) -> None:
+def _place(robot: BimanualTorso, start: np.ndarray) -> None:
+    """The episode's start: the arms at rest, the object at ``start``, and the world rebuilt from that state.
+
+    A teleport moves the bodies in the space that was there: its contact caches and
+    the order in which its broad phase finds contacts still depend on where the
+    bodies were before, and the episode would depend (in its last digits, and then
+    in its outcome) on what the robot did before it. The rebuild
+    (:meth:`~explauto_bimanual.environments.PhysicsWorld.snapshot` canonicalises
+    the live world) makes it a function of the start, the target, the maps and the
+    seed alone.
+    """
     robot.rest()
     robot.set_object_pose(start)
+    robot.snapshot()
+
+
+def _setup(robot: BimanualTorso, reflex: GraspReflex, start: np.ndarray) -> None:
+    _place(robot, start)
     reflex.run(max_frames=240)
 
 
@@ -221,8 +236,7 @@ def single_arm_push(bbb: BehaviorBasedBabbling, maps: Mapping[int, SensoryMap], 
         return True
 
     try:
-        robot.rest()
-        robot.set_object_pose(start)
+        _place(robot, start)
         return _episode(robot, start, target, rotation_visible, max_actions, pos_tol, angle_tol, act)
     finally:
         robot.restore(saved)

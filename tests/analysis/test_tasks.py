@@ -63,6 +63,33 @@ def test_episode_record_and_path(trained):
     assert set(d) == {"success", "actions", "position_error", "angle_error", "start", "target"}
 
 
+def _elsewhere(bbb):
+    """Leave the robot's world as a user's earlier calls could: a grasp of the object elsewhere, then the arms
+    driven to another posture."""
+    robot = bbb.robot
+    robot.rest()
+    robot.set_object_pose(np.array([0.3, 1.5, 0.0]))
+    bbb.reflex.run(max_frames=50)
+    robot.goto(robot.joint_angles() + 0.3)
+
+
+def test_an_episode_does_not_depend_on_what_the_robot_did_before(trained):
+    """The same start, target and seed give the same episode to the last digit whatever the world went through
+    before. A teleport keeps the space the bodies were in, whose broad phase and contact caches remember where
+    they were: without the rebuild after the start's teleports (``tasks._place``) this guided episode ended
+    0.08 from the target instead of 0.02."""
+    bbb, _ = trained
+    start, target = np.array([-0.244, 0.954, 0.0]), np.array([0.122, 1.323, 0.0])
+    saved = bbb.robot.snapshot()
+    try:
+        first = tasks.peg_in_hole(bbb, start, target, controller="guided", max_actions=10, random_state=4)
+        _elsewhere(bbb)
+        again = tasks.peg_in_hole(bbb, start, target, controller="guided", max_actions=10, random_state=4)
+        assert again.path.shape == first.path.shape and np.array_equal(again.path, first.path)
+    finally:
+        bbb.robot.restore(saved)
+
+
 def test_single_arm_baseline_and_pull(trained):
     bbb, maps = trained
     moved = []
