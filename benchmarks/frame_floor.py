@@ -30,11 +30,12 @@ def _bbb(obj: str) -> Any:
 
 
 def _setup(robot: Any, state: Any) -> None:
-    """The world rebuilt from ``state`` (a teleport alone keeps the solver's contact state, so runs would
-    differ in the last digits), then the tasks' start: rest, the object placed."""
+    """The world rebuilt from ``state``, then the task episodes' start (:func:`explauto_bimanual.tasks._place`:
+    rest, the object placed, the world rebuilt again), so that every round starts from the same world."""
+    from explauto_bimanual import tasks
+
     robot.restore(state)
-    robot.rest()
-    robot.set_object_pose(np.array([0.0, 1.3, 0.0]))
+    tasks._place(robot, np.array([0.0, 1.3, 0.0]))
 
 
 def full_frames(bbb: Any, state: Any, frames: int) -> tuple[float, list[np.ndarray], np.ndarray]:
@@ -67,6 +68,8 @@ def world_frames(bbb: Any, state: Any, targets: list[np.ndarray], period: int) -
     joints = np.arange(robot.n_joints)
     targets = [np.clip(q, world.joint_mins, world.joint_maxs) for q in targets]  # as the servo loop clips them
     _setup(robot, state)
+    # servo_loop's own loop (a command, the servos engaged once, retargeted per frame) without the glance and the
+    # rule; main checks that the arms end where the reflex left them
     robot._begin_command()
     world.engage_servos(joints, targets[0])
     try:
@@ -100,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         same &= bool(np.array_equal(q_full, q_world))
     f, w = statistics.median(full), statistics.median(world)
     print("the replay moved the arms exactly as the reflex did: %s" % same)
+    if not same:
+        print("the replay is not the reflex's frames: its times do not measure their per-robot part")
+        return 1
     print("reflex frame %.1f us; its stepping, recording and retargeting alone %.1f us (%.0f %%); "
           "ratio %.2f" % (1e6 * f, 1e6 * w, 100 * w / f, f / w))
     return 0

@@ -17,14 +17,14 @@ reflex_placement=P)`` run of 250 iterations, then
 
 Prints a table and writes ``benchmarks/results/reflex_placement.json`` (``--out``).
 
-    python -m benchmarks.reflex_placement --study DIR [--objects triangle] [--placements sides,behind]
+    python -m benchmarks.reflex_placement --study DIR[,DIR...] [--objects triangle] [--placements sides,behind]
 
-measures instead at the scale of the study ``DIR`` (only its ``study.json`` is read: the scale, seed and
+measures instead at the scale of each study ``DIR`` (only its ``study.json`` is read: the scale, seed and
 objects): Behaviour-Based Babbling built as its ``bimanual`` stage builds it (pretraining, iterations,
-reacher samples, the object's seed, the evaluations: the authors' run inside the episodes), so that
-``--placements sides`` learns the study's own map, then the guided controller on the study's targets and seeds
-of both placements (d = 0.4, the authors'; d = 0.2, ours), with the success rates over the targets above
-their start (pushed away from the torso) and below it. No drift. Writes
+reacher samples, the object's seed, the evaluations: the authors' run inside the episodes), then the guided
+controller as the task stages run it (see :func:`measure_study`; with ``sides`` the study's own episodes)
+on the study's targets of both placements (d = 0.4, the authors'; d = 0.2, ours), with the success rates
+over the targets above their start (pushed away from the torso) and below it. No drift. Writes
 ``benchmarks/results/reflex_placement_study.json`` unless ``--out`` says otherwise.
 """
 
@@ -56,8 +56,7 @@ def drift(bbb: BehaviorBasedBabbling, starts: list[np.ndarray], cycles: int = 5)
     first, regrasp, grasped, regrasped = [], [], 0, 0
     try:
         for start in starts:
-            robot.rest()
-            robot.set_object_pose(start)
+            T._place(robot, start)  # the task episodes' start
             _, ok = reflex.run(max_frames=240)
             p0 = robot.object_pose()
             assert p0 is not None
@@ -111,8 +110,16 @@ def measure(obj: str, placement: str, n_targets: int = 20, pretrain: int = 1200,
 
 
 def measure_study(study: str, obj: str, placement: str) -> dict[str, Any]:
-    """:func:`measure`'s learning at the scale of the study ``study`` (its ``study.json``), on its targets of both
-    placements."""
+    """:func:`measure`'s learning at the scale of the study ``study`` (its ``study.json``), then its task episodes.
+
+    The map and the delta maps are learned as stage ``bimanual`` learns them; the episodes run on a
+    BehaviorBasedBabbling rebuilt from them as the task stages rebuild theirs
+    (``task_stages._trained_bbb``: its reachers drawn from the study's seed), with ``placement``'s reflex. For
+    ``'sides'`` the episodes are then the study's own (the same success rates as its ``metrics.json``).
+    """
+    import dataclasses
+    import tempfile
+
     from benchmarks.controllers import PLACEMENTS as STUDY_PLACEMENTS
     from benchmarks.controllers import _pairs, study_context
     from explauto_bimanual import task_stages
@@ -121,16 +128,23 @@ def measure_study(study: str, obj: str, placement: str) -> dict[str, Any]:
     ctx = study_context(study)
     c = ctx.cfg
     t0 = time.perf_counter()
-    bbb = BehaviorBasedBabbling(obj, pretrain_iterations=c["cgb_arm"], random_state=ctx.seed + ctx.objects.index(obj),
-                                eval_every=max(1, c["bbb"][obj] // 8), authors_eval_every=AUTHORS_EVAL_EVERY,
-                                authors_eval_magnitude=AUTHORS_EVAL_MAGNITUDE, reacher_samples=c["reacher_samples"],
-                                progress=False, reflex_placement=placement)
-    bbb.run(c["bbb"][obj])
-    dv = np.asarray(bbb.bimanual.tuples()["target_vel"], dtype=float).reshape(-1, 2)
-    out: dict[str, Any] = {"object": obj, "placement": placement, "tuples": bbb.bimanual.size(),
-                           "tuples_away": float(np.mean(dv[:, 1] > 0.05)),
+    xp = BehaviorBasedBabbling(obj, pretrain_iterations=c["cgb_arm"], random_state=ctx.seed + ctx.objects.index(obj),
+                               eval_every=max(1, c["bbb"][obj] // 8), authors_eval_every=AUTHORS_EVAL_EVERY,
+                               authors_eval_magnitude=AUTHORS_EVAL_MAGNITUDE, reacher_samples=c["reacher_samples"],
+                               progress=False, reflex_placement=placement)
+    xp.run(c["bbb"][obj])
+    dv = np.asarray(xp.bimanual.tuples()["target_vel"], dtype=float).reshape(-1, 2)
+    out: dict[str, Any] = {"object": obj, "placement": placement, "seed": ctx.seed, "scale": ctx.scale,
+                           "tuples": xp.bimanual.size(), "tuples_away": float(np.mean(dv[:, 1] > 0.05)),
                            "tuples_toward": float(np.mean(dv[:, 1] < -0.05)),
                            "seconds": {"learn": time.perf_counter() - t0}}
+    with tempfile.TemporaryDirectory() as tmp:
+        maps = os.path.join(tmp, "stages", "bimanual")
+        os.makedirs(maps)
+        xp.bimanual.save(os.path.join(maps, "bimanual_%s.npz" % obj))
+        for arm, model in xp.delta_models.items():
+            model.save(os.path.join(maps, "delta_%s_%s.npz" % (obj, arm)))
+        bbb = task_stages._trained_bbb(dataclasses.replace(ctx, out=tmp), obj, reflex_placement=placement)
     for name, d, tag in STUDY_PLACEMENTS:
         t1 = time.perf_counter()
         pairs = _pairs(ctx, obj, d)
@@ -147,23 +161,51 @@ def measure_study(study: str, obj: str, placement: str) -> dict[str, Any]:
     return out
 
 
+def _study_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per object, placement and target placement: the success rate's mean and 95 % interval over the seeds, and
+    the counts of solved targets above and below their start."""
+    from explauto_bimanual.multiseed import ci95
+
+    out: dict[str, Any] = {}
+    for key in sorted({(r["object"], r["placement"]) for r in rows}):
+        group = [r for r in rows if (r["object"], r["placement"]) == key]
+        for name in ("d04", "d02"):
+            mean, ci = ci95([r[name]["success"] for r in group])
+            out["%s.%s.%s" % (key[0], key[1], name)] = {
+                "seeds": [r["seed"] for r in group], "per_seed": [r[name]["success"] for r in group],
+                "mean": mean, "ci95": ci,
+                "solved_away": int(sum(round(r[name]["success_away"] * r[name]["n_away"]) for r in group
+                                       if r[name]["success_away"] is not None)),
+                "n_away": int(sum(r[name]["n_away"] for r in group)),
+                "solved_toward": int(sum(round(r[name]["success_toward"] * r[name]["n_toward"]) for r in group
+                                         if r[name]["success_toward"] is not None)),
+                "n_toward": int(sum(r[name]["n_toward"] for r in group))}
+    return out
+
+
 def _study_main(args: argparse.Namespace) -> int:
     rows = []
-    print("| object | placement | tuples Δy > 0.05 / < -0.05 | placement of targets | success | targets above "
-          "their start (n) | below (n) |")
-    print("|---|---|---|---|---|---|---|")
-    for obj in args.objects.split(","):
-        for placement in args.placements.split(","):
-            r = measure_study(args.study, obj, placement)
-            rows.append(r)
-            for name in ("d04", "d02"):
-                m = r[name]
-                print("| %s | %s | %.3f / %.3f | d = %.1f | %.2f | %s (%d) | %s (%d) |" % (
-                    obj, placement, r["tuples_away"], r["tuples_toward"], m["d"], m["success"],
-                    _fmt(m["success_away"]), m["n_away"], _fmt(m["success_toward"]), m["n_toward"]), flush=True)
+    print("| seed | object | placement | tuples Δy > 0.05 / < -0.05 | placement of targets | success | targets "
+          "above their start (n) | below (n) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for study in args.study.split(","):
+        for obj in args.objects.split(","):
+            for placement in args.placements.split(","):
+                r = measure_study(study, obj, placement)
+                rows.append(r)
+                for name in ("d04", "d02"):
+                    m = r[name]
+                    print("| %d | %s | %s | %.3f / %.3f | d = %.1f | %.2f | %s (%d) | %s (%d) |" % (
+                        r["seed"], obj, placement, r["tuples_away"], r["tuples_toward"], m["d"], m["success"],
+                        _fmt(m["success_away"]), m["n_away"], _fmt(m["success_toward"]), m["n_toward"]), flush=True)
+    summary = _study_summary(rows)
+    for key, v in summary.items():
+        print("%s: %.3f %s over seeds %s; above their start %d / %d, below %d / %d" % (
+            key, v["mean"], v["ci95"], v["seeds"], v["solved_away"], v["n_away"], v["solved_toward"], v["n_toward"]))
     from benchmarks.controllers import save_json
     save_json(args.out or os.path.join(os.path.dirname(__file__), "results", "reflex_placement_study.json"),
-              {"config": {"study": os.path.abspath(args.study), "controller": "guided"}, "rows": rows})
+              {"config": {"studies": [os.path.abspath(s) for s in args.study.split(",")], "controller": "guided"},
+               "summary": summary, "rows": rows})
     return 0
 
 
@@ -178,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--targets", type=int, default=20)
     ap.add_argument("--pretrain", type=int, default=1200)
     ap.add_argument("--iterations", type=int, default=250)
-    ap.add_argument("--study", default=None, help="a study folder: its study.json's scale, seed and objects")
+    ap.add_argument("--study", default=None, help="study folders, comma-separated: their study.json's scale, seed "
+                    "and objects (--targets, --pretrain and --iterations are then the study's)")
     ap.add_argument("--out", default=None, help="the results file (default: benchmarks/results/"
                     "reflex_placement.json, with --study reflex_placement_study.json)")
     args = ap.parse_args(argv)

@@ -39,8 +39,9 @@ def _summaries(peg: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return {k: v if k in ("guided", "oracle") else _summary(v) for k, v in peg.items()}
 
 
-def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
-    """A BehaviorBasedBabbling holding the bimanual and delta maps stage ``bimanual`` saved for ``obj``."""
+def _trained_bbb(study: StageContext, obj: str, **params: Any) -> BehaviorBasedBabbling:
+    """A BehaviorBasedBabbling holding the bimanual and delta maps stage ``bimanual`` saved for ``obj`` (``params``:
+    further constructor parameters, e.g. ``reflex_placement`` for a map learned with the other reflex)."""
     from explauto_bimanual.experiments import BehaviorBasedBabbling
     from explauto_bimanual.sensorimotor_models import SensoryMap
 
@@ -50,7 +51,7 @@ def _trained_bbb(study: StageContext, obj: str) -> BehaviorBasedBabbling:
     # built with the saved map's own exploration noise (its state holds it; the tasks query it without noise)
     bbb = BehaviorBasedBabbling(obj, delta_maps=delta, random_state=study.seed, eval_every=0,
                                 reacher_samples=study.cfg["reacher_samples"],
-                                sigma_explo_ratio=trained.sigma_explo_ratio, progress=False)
+                                sigma_explo_ratio=trained.sigma_explo_ratio, progress=False, **params)
     bbb.bimanual.set_state(*trained.get_state())
     return bbb
 

@@ -121,7 +121,7 @@ def _place(robot: BimanualTorso, start: np.ndarray) -> None:
     the order in which its broad phase finds contacts still depend on where the
     bodies were before, and the episode would depend (in its last digits, and then
     in its outcome) on what the robot did before it. The rebuild
-    (:meth:`~explauto_bimanual.environments.PhysicsWorld.snapshot` canonicalises
+    (:meth:`~explauto_bimanual.environments.world.PhysicsWorld.snapshot` canonicalises
     the live world) makes it a function of the start, the target, the maps and the
     seed alone.
     """

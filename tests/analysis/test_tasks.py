@@ -76,8 +76,8 @@ def _elsewhere(bbb):
 def test_an_episode_does_not_depend_on_what_the_robot_did_before(trained):
     """The same start, target and seed give the same episode to the last digit whatever the world went through
     before. A teleport keeps the space the bodies were in, whose broad phase and contact caches remember where
-    they were: without the rebuild after the start's teleports (``tasks._place``) this guided episode ended
-    0.08 from the target instead of 0.02."""
+    they were: without the rebuild after the start's teleports (``tasks._place``) this guided episode, run
+    first, ended 0.08 from the target after 8 actions, and after the grasp and the go-to 0.16 after 10."""
     bbb, _ = trained
     start, target = np.array([-0.244, 0.954, 0.0]), np.array([0.122, 1.323, 0.0])
     saved = bbb.robot.snapshot()
