@@ -1,13 +1,16 @@
 """The task controllers on a finished study's learned maps, on the study's own targets and seeds.
 
     python -m benchmarks.controllers --study DIR [--objects box,circle] [--controllers guided,scripted,oracle]
+                                     [--oracle-targets N]
 
 Runs the peg-in-hole code of the study's task stages (:mod:`explauto_bimanual.task_stages`: the same
 targets, per-target seeds, budget and oracle subset) with the chosen controllers on the maps the
 study ``DIR`` saved (stages ``bimanual`` and ``events``), on both placements (d = 0.4, the authors';
 d = 0.2, ours), and prints the success rates beside the paper's controller and the single arm from the
 study's ``metrics.json`` where it has them. It re-measures a study made before a controller existed
-without re-running its learning. Results go to ``benchmarks/results/controllers.json`` (``--out``).
+without re-running its learning. ``--oracle-targets`` runs the oracle on the first N targets instead of the
+study's subset (its first targets are the study's own episodes: target ``i`` draws from its own generator).
+Results go to ``benchmarks/results/controllers.json`` (``--out``).
 """
 
 from __future__ import annotations
@@ -55,9 +58,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--study", required=True, help="a finished study folder")
     ap.add_argument("--objects", default=None, help="comma-separated (default: the study's)")
     ap.add_argument("--controllers", default=",".join(task_stages.TASK_CONTROLLERS))
+    ap.add_argument("--oracle-targets", type=int, default=None,
+                    help="the oracle's targets (default: the study's scale's oracle_targets)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "controllers.json"))
     args = ap.parse_args(argv)
     ctx = study_context(args.study)
+    n_oracle = ctx.cfg["oracle_targets"] if args.oracle_targets is None else args.oracle_targets
+    if not 1 <= n_oracle <= ctx.cfg["task_targets"]:
+        ap.error("--oracle-targets: must lie in 1..%d (the study's targets per placement), got %d"
+                 % (ctx.cfg["task_targets"], n_oracle))
     objects = args.objects.split(",") if args.objects else list(ctx.objects)
     controllers = args.controllers.split(",")
     unknown = sorted(set(controllers) - set(task_stages.TASK_CONTROLLERS))
@@ -65,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--controllers: unknown %s (known: %s)" % (unknown, ", ".join(task_stages.TASK_CONTROLLERS)))
     metrics = json.load(open(os.path.join(args.study, "metrics.json")))
     results: dict[str, Any] = {"study": os.path.abspath(args.study), "scale": ctx.scale, "seed": ctx.seed,
-                               "oracle_targets": ctx.cfg["oracle_targets"], "rates": {}}
+                               "oracle_targets": n_oracle, "rates": {}}
     print("| object | placement | paper's greedy | single arm | " + " | ".join(controllers) + " |")
     print("|---|---|---|---|" + "---|" * len(controllers))
     for obj in objects:
@@ -76,12 +85,16 @@ def main(argv: list[str] | None = None) -> int:
                       (metrics.get("tasks", {}).get(obj) or {}).get("peg_in_hole")) or {}
             rates: dict[str, Any] = {k: (stored.get(k) or {}).get("success_rate") for k in ("bimanual", "single_arm")}
             for c in controllers:
-                subset = pairs[: ctx.cfg["oracle_targets"]] if c == "oracle" else pairs
+                subset = pairs[:n_oracle] if c == "oracle" else pairs
                 t0 = time.perf_counter()
                 summary = T.summarize_results(task_stages.seeded_episodes(bbb, c, ctx.cfg["task_actions"],
                                                                           [ctx.seed, tag], subset))
                 rates[c] = summary["success_rate"]
                 rates[c + "_n"] = summary["n"]
+                ok = np.array([r["success"] for r in summary["results"]], dtype=bool)
+                away = np.array([g[1] > s[1] for s, g in subset])  # targets above their start: push away
+                rates[c + "_away"] = [int(ok[away].sum()), int(away.sum())]  # [solved, of]
+                rates[c + "_toward"] = [int(ok[~away].sum()), int((~away).sum())]
                 rates[c + "_seconds"] = time.perf_counter() - t0
             results["rates"]["%s.%s" % (obj, name)] = rates
             print("| %s | %s | %s |" % (obj, name, " | ".join(
