@@ -3,6 +3,7 @@
     python -m benchmarks.end_to_end --commit HEAD~3 --commit HEAD [--scale quick] [--rounds 2]
     python -m benchmarks.end_to_end --tree /path/to/checkout --tree .
     python -m benchmarks.end_to_end --commit HEAD~1 --tree . --workload cgb --rounds 3
+    python -m benchmarks.end_to_end --tree . --kernels 1 --kernels 0 --scale paper
 
 Each version (a git commit, checked out into a temporary worktree, or a source
 tree) runs ``explauto-bimanual study --scale SCALE`` (``quick`` is what
@@ -15,6 +16,9 @@ and says whether the versions wrote the same ``metrics.json``.
 ``--workload cgb`` / ``bbb`` / ``ebl`` time an experiment's iterations instead
 of the study (see ``WORKLOADS``; each run is a fresh process, so the times
 include imports and set-up); their versions' results are not compared.
+``--kernels SPEC`` (repeatable) runs each version once per SPEC, with ``EXPLAUTO_BIMANUAL_KERNELS=SPEC``: the
+compiled kernels it names (``1`` all, ``0`` none: the numpy reference, or ``glance`` / ``reflex``; see
+:mod:`explauto_bimanual._kernels`).
 ``--workload report --study DIR`` times the study's last phase alone: the
 figures and ``report.md`` of a copy of the finished study folder DIR, drawn as
 each version's study draws them (on every core where its ``make_figures`` takes
@@ -65,13 +69,18 @@ print(time.perf_counter() - t)
 _NEUTRAL = tempfile.gettempdir()
 
 
-def _env(tree: str) -> dict[str, str]:
-    """This process's environment with ``tree``'s package first on ``PYTHONPATH``."""
-    return dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+#: a version is (label, source tree, environment variables set for its processes)
+Version = tuple[str, str, dict[str, str]]
 
 
-def _run(args: list[str], tree: str, **kwargs: Any) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], env=_env(tree), cwd=_NEUTRAL, check=True, **kwargs)
+def _env(tree: str, extra: dict[str, str] | None = None) -> dict[str, str]:
+    """This process's environment with ``tree``'s package first on ``PYTHONPATH`` (and ``extra``)."""
+    return dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""), **(extra or {}))
+
+
+def _run(args: list[str], tree: str, extra: dict[str, str] | None = None, **kwargs: Any
+         ) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, *args], env=_env(tree, extra), cwd=_NEUTRAL, check=True, **kwargs)
 
 
 def check_imports_tree(tree: str) -> None:
@@ -83,23 +92,23 @@ def check_imports_tree(tree: str) -> None:
         raise RuntimeError("a process meant to run the package of %s imports %s instead" % (tree, found))
 
 
-def _run_study(tree: str, scale: str, seed: int, out: str) -> float:
+def _run_study(tree: str, extra: dict[str, str], scale: str, seed: int, out: str) -> float:
     start = time.perf_counter()
     _run(["-m", "explauto_bimanual", "study", "--scale", scale, "--seed", str(seed), "--out", out, "--no-progress"],
-         tree, stdout=subprocess.DEVNULL)
+         tree, extra, stdout=subprocess.DEVNULL)
     return time.perf_counter() - start
 
 
-def _run_workload(tree: str, workload: str) -> float:
+def _run_workload(tree: str, extra: dict[str, str], workload: str) -> float:
     code = ("import time\nfrom explauto_bimanual.experiments import *\nt = time.perf_counter()\n%s\n"
             "print(time.perf_counter() - t)" % WORKLOADS[workload])
-    out = _run(["-c", code], tree, capture_output=True, text=True)
+    out = _run(["-c", code], tree, extra, capture_output=True, text=True)
     return float(out.stdout.split()[-1])
 
 
-def _run_report(tree: str, study: str, out: str) -> float:
+def _run_report(tree: str, extra: dict[str, str], study: str, out: str) -> float:
     shutil.copytree(study, out, ignore=shutil.ignore_patterns("figures", "report.md"))
-    done = _run(["-c", "import sys\n" + REPORT, out], tree, capture_output=True, text=True)
+    done = _run(["-c", "import sys\n" + REPORT, out], tree, extra, capture_output=True, text=True)
     return float(done.stdout.split()[-1])
 
 
@@ -123,27 +132,27 @@ def _metrics(out: str) -> dict:
         return _results(json.load(f))
 
 
-def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, rounds: int = 2,
+def measure(trees: list[Version], scale: str = "quick", seed: int = 0, rounds: int = 2,
             workload: str = "study", study: str | None = None) -> dict:
-    """Median wall time of ``workload`` per ``(label, tree)``, alternating the trees round after round."""
-    times: dict[str, list[float]] = {label: [] for label, _ in trees}
+    """Median wall time of ``workload`` per ``(label, tree, env)``, alternating the versions round after round."""
+    times: dict[str, list[float]] = {label: [] for label, _, _ in trees}
     metrics: dict[str, dict] = {}
-    for _, tree in trees:
+    for _, tree, _ in trees:
         check_imports_tree(tree)
     with tempfile.TemporaryDirectory(prefix="e2e-") as tmp:
         for r in range(rounds):
-            for k, (label, tree) in enumerate(trees):
+            for k, (label, tree, extra) in enumerate(trees):
                 if workload == "study":
                     out = os.path.join(tmp, "r%d-v%d" % (r, k))
-                    times[label].append(_run_study(tree, scale, seed, out))
+                    times[label].append(_run_study(tree, extra, scale, seed, out))
                     metrics.setdefault(label, _metrics(out))
                 elif workload == "report":
                     assert study is not None  # main() checked it
                     out = os.path.join(tmp, "r%d-v%d" % (r, k))
-                    times[label].append(_run_report(tree, study, out))
+                    times[label].append(_run_report(tree, extra, study, out))
                     metrics.setdefault(label, _drawn(out))
                 else:
-                    times[label].append(_run_workload(tree, workload))
+                    times[label].append(_run_workload(tree, extra, workload))
                     metrics.setdefault(label, {})
                 print("round %d, %s: %.1f s" % (r + 1, label, times[label][-1]), flush=True)
     first = trees[0][0]
@@ -152,7 +161,7 @@ def measure(trees: list[tuple[str, str]], scale: str = "quick", seed: int = 0, r
             "versions": [{"label": label, "times_s": [round(t, 1) for t in times[label]],
                           "median_s": round(medians[label], 1),
                           "ratio_to_first": round(medians[label] / medians[first], 3),
-                          "same_metrics_as_first": metrics[label] == metrics[first]} for label, _ in trees]}
+                          "same_metrics_as_first": metrics[label] == metrics[first]} for label, _, _ in trees]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -164,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--workload", default="study", choices=["study", "report", *WORKLOADS])
     parser.add_argument("--study", default=None, help="--workload report: a finished study folder")
+    parser.add_argument("--kernels", action="append", default=[],
+                        help="run each version with EXPLAUTO_BIMANUAL_KERNELS set to this (repeatable: 1, 0, glance, "
+                             "reflex)")
     args = parser.parse_args(argv)
     if len(args.commit) + len(args.tree) < 1 or args.rounds < 1:
         parser.error("give at least one --commit or --tree, and --rounds >= 1")
@@ -177,8 +189,11 @@ def main(argv: list[str] | None = None) -> int:
             os.rmdir(path)
             subprocess.run(["git", "-C", repo, "worktree", "add", "--detach", "-q", path, rev], check=True)
             worktrees.append(path)
-            trees.append((rev, path))
-        trees += [(os.path.abspath(t), os.path.abspath(t)) for t in args.tree]
+            trees.append((rev, path, {}))
+        trees += [(os.path.abspath(t), os.path.abspath(t), {}) for t in args.tree]
+        if args.kernels:
+            trees = [("%s, kernels %s" % (label, spec), tree, dict(extra, EXPLAUTO_BIMANUAL_KERNELS=spec))
+                     for label, tree, extra in trees for spec in args.kernels]
         result = measure(trees, args.scale, args.seed, args.rounds, args.workload, args.study)
     finally:
         for path in worktrees:

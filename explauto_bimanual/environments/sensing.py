@@ -34,6 +34,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from explauto_bimanual import _kernels
 from explauto_bimanual._validation import check_choice, check_int, check_real
 
 from .contacts import ContactBlock, StepContacts
@@ -173,6 +174,7 @@ class SIPSensor:
         self._bodies = np.array([s.body for s in self.sips])
         self._offsets = np.array([s.offset for s in self.sips], dtype=float)
         self._rotates = np.array([s.rotates for s in self.sips])
+        self._n_body_rows = int(self._bodies.max()) + 1  # poses need at least these rows
         if self.config.context_sips is None:
             self._context_mask = np.ones(n, dtype=bool)
         else:
@@ -368,16 +370,29 @@ class SIPSensor:
         Its values are those :meth:`process` computes at the block's last step, by the same operations (a test
         checks bit-for-bit equality), at a fraction of the cost: no velocities, no events, no trajectory.
         """
-        pos = self.sip_positions(poses)
         block = ContactBlock.from_arrays(contacts)
         if len(block) != len(poses) or not len(poses):
             raise ValueError("SIPSensor.glance_after needs one contact array per pose, at least one; got %d poses "
                              "and %d contact arrays" % (len(poses), len(block)))
-        value, age = _haptic_rows(glance.hap_value, glance.hap_age, pos, block, self.config.haptic_radius)
-        value, age = value[-1], age[-1]
+        radius = self.config.haptic_radius
+        if "glance" in _kernels.ENABLED and self._kernel_inputs(glance, poses):
+            pos, value, age = _kernels.glance_state(poses, self._bodies, self._rotates, self._offsets, block.points,
+                                                    block.step_index, glance.hap_value, glance.hap_age, radius)
+        else:  # the reference
+            all_pos = self.sip_positions(poses)
+            values, ages = _haptic_rows(glance.hap_value, glance.hap_age, all_pos, block, radius)
+            pos, value, age = all_pos[-1].copy(), values[-1].copy(), ages[-1].copy()
         hap = value * _decay_factors(self.config.haptic_decay, age)
         op = None if self.object_body is None else _frozen(poses[-1, self.object_body, :].copy())
-        return Glance(_frozen(pos[-1].copy()), _frozen(hap), op, _frozen(value.copy()), _frozen(age.copy()))
+        return Glance(_frozen(pos), _frozen(hap), op, _frozen(value), _frozen(age))
+
+    def _kernel_inputs(self, glance: Glance, poses: np.ndarray) -> bool:
+        """Whether :func:`~explauto_bimanual._kernels.glance_state` may read these (it checks no shape or type)."""
+        n = self.n_sips
+        return (type(poses) is np.ndarray and poses.dtype == np.float64 and poses.ndim == 3
+                and poses.shape[1] >= self._n_body_rows and poses.shape[2] == 3
+                and all(type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (n,)
+                        for a in (glance.hap_value, glance.hap_age)))
 
     def _events(self, steps: npt.ArrayLike, pos: np.ndarray, vel: np.ndarray, speed: np.ndarray, hap: np.ndarray,
                 object_poses: np.ndarray | None, moving: np.ndarray, touching: np.ndarray) -> Sequence[Event]:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from explauto_bimanual import _kernels
 from explauto_bimanual._validation import check_choice, check_int, check_real
 from explauto_bimanual.sensorimotor_models import AbsoluteMap
 
@@ -153,13 +154,35 @@ class GraspReflex:
                                                                          owner=owner)
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
+        self._ees = np.array([self.left_ee, self.right_ee])
 
     def targets(self, obs: Any, ini_far: float, joints: Any = None) -> np.ndarray:
         """Joint targets (6,) of both arms for an observation or a glance (its ``object_pose``, ``positions`` and
         ``haptics``); joints the rule does not set keep ``joints`` (default: the robot's current angles)."""
-        c = obs.object_pose[:2]
+        return self._targets(obs, ini_far, joints, self._lookups())
+
+    def _lookups(self) -> tuple[Any, ...] | None:
+        """What the compiled rule reads of the reachers (:meth:`.AbsoluteMap.inverse_lookup`), or None where the
+        numpy code runs (no kernels, or a reacher that is not a plain nearest-neighbour lookup of an arm's joints)."""
+        if "reflex" not in _kernels.ENABLED:
+            return None
+        # (a reacher may be any object with an inverse: then the numpy code asks it)
+        left, right = (r.inverse_lookup() if isinstance(r, AbsoluteMap) else None for r in self.reachers)
+        slices = self.robot.world.arm_slices[:2]
+        if (left is None or right is None or not np.array_equal(left[1], right[1])
+                or not np.array_equal(left[2], right[2]) or len(left[1]) != 2
+                or any(sl.stop - sl.start != len(left[2]) for sl in slices)):
+            return None
+        starts = np.array([sl.start for sl in slices])
+        return left[0], right[0], left[1], left[2], starts, min(left[3], right[3])
+
+    def _targets(self, obs: Any, ini_far: float, joints: Any, lookups: tuple[Any, ...] | None) -> np.ndarray:
         q = (self.robot.joint_angles() if joints is None else np.asarray(joints, dtype=float)).copy()
         behind = self.placement == "behind"
+        if lookups is not None and self._compiled(obs, ini_far, q, lookups):
+            return q
+        # the reference (the kernel computes the same, bit for bit)
+        c = obs.object_pose[:2]
         for k, (ee, sign) in enumerate(((self.left_ee, -1.0), (self.right_ee, 1.0))):
             p = obs.positions[ee]
             h = obs.haptics[ee]
@@ -181,6 +204,20 @@ class GraspReflex:
             q[sl] = self.reachers[k].inverse(target)
         return q
 
+    def _compiled(self, obs: Any, ini_far: float, q: np.ndarray, lookups: tuple[Any, ...]) -> bool:
+        """:meth:`targets` by the compiled rule into ``q``; False where the numpy code must answer (inputs of
+        other shapes or types, which the kernel does not check, or a target it leaves to the reference)."""
+        pos, hap, pose = obs.positions, obs.haptics, obs.object_pose
+        n = self.robot.sensor.n_sips
+        if not (type(pos) is np.ndarray and pos.dtype == np.float64 and pos.shape == (n, 2)
+                and type(hap) is np.ndarray and hap.dtype == np.float64 and hap.shape == (n,)
+                and pose is not None and q.shape == (self.robot.n_joints,)):
+            return False
+        rows_left, rows_right, s_cols, m_cols, starts, bound = lookups
+        return _kernels.reflex_targets(float(pose[0]), float(pose[1]), pos, hap, self._ees, float(ini_far),
+                                       self.backoff_haptic, self.placement == "behind", self.spread, self.clearance,
+                                       self.UNDER_TOLERANCE, rows_left, rows_right, s_cols, m_cols, starts, bound, q)
+
     def grasped(self, obs: Any) -> bool:
         """Whether both end-effectors touch (haptic at least ``grasp_haptic``)."""
         return bool(obs.haptics[self.left_ee] >= self.grasp_haptic and obs.haptics[self.right_ee] >= self.grasp_haptic)
@@ -198,7 +235,8 @@ class GraspReflex:
         def grasped_early(frames: int, glance: Any) -> bool:
             return until_grasp and frames > self.min_frames and self.grasped(glance)
 
+        lookups = self._lookups()  # the reachers do not change during the run
         # the rule reads a glance per frame: the robot's sensing stays lazy
-        frames, glance = self.robot.servo_loop(lambda glance: self.targets(glance, ini), self.control_period,
-                                               max_frames, grasped_early)
+        frames, glance = self.robot.servo_loop(lambda glance: self._targets(glance, ini, None, lookups),
+                                               self.control_period, max_frames, grasped_early)
         return frames, self.grasped(glance)

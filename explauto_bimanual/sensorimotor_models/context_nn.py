@@ -319,6 +319,23 @@ class ContextNearestNeighbor(SensorimotorModel):
         out = self._store._data[idx][:, :, out_dims].mean(axis=1)
         return self._finish(plan, out)
 
+    def nearest_lookup(self, in_dims: Sequence[int]) -> tuple[np.ndarray, float] | None:
+        """``(rows, bound)`` when :meth:`infer` from ``in_dims`` answers exactly the outputs of the stored row nearest
+        to the query (the least Euclidean distance over ``in_dims``, the lowest index among equal distances) for
+        every finite query within ``bound`` in each dim: one neighbour, raw distances, no exploration noise or
+        random bootstrap outputs, at least one tuple; None otherwise.
+
+        ``rows`` is a read-only view of the stored rows, valid until the next update. It serves lookups outside the
+        model (the grasp reflex's compiled rule, :mod:`explauto_bimanual._kernels`).
+        """
+        if self.k != 1 or self._normalize or self.t == 0:
+            return None
+        if (self.bootstrap_random and not self.bootstrapped_s) or (self.mode == "explore"
+                                                                    and self._sigma_explo_ratio > 0):
+            return None
+        dims = self._check_dim_list(in_dims, "in_dims", "ContextNearestNeighbor.nearest_lookup")
+        return self._store.data, float(np.min(self._max_abs[dims]))
+
     def certainty(self, in_dims: Sequence[int], x: npt.ArrayLike, normalized: bool = True) -> np.ndarray:
         """Distance from ``x`` (on ``in_dims``) to the nearest stored input: small = certain.
 

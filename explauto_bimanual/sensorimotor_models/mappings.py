@@ -258,6 +258,18 @@ class AbsoluteMap(_Map):
         """Joint angles whose stored outcome is nearest to ``s_goal``."""
         return self._query(["s"], [s_goal], ["m"])
 
+    def inverse_lookup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
+        """``(rows, s_columns, m_columns, bound)`` when :meth:`inverse` is exactly ``rows[i, m_columns]`` of the
+        stored tuple ``i`` whose ``rows[i, s_columns]`` is nearest to the goal (ties to the lowest index) for every
+        finite goal within ``bound``; None when it is not a plain nearest-neighbour lookup (see
+        :meth:`.ContextNearestNeighbor.nearest_lookup`). ``rows`` is a read-only view of the stored tuples, valid
+        until the next update."""
+        s_dims = self.layout.of("s")
+        found = self.model.nearest_lookup(s_dims)
+        if found is None:
+            return None
+        return found[0], np.array(s_dims), np.array(self.layout.of("m")), found[1]
+
     def certainty(self, m: npt.ArrayLike | None = None, s: npt.ArrayLike | None = None,
                   normalized: bool = True) -> np.ndarray:
         """Distance of ``m`` (forward) or ``s`` (inverse query) to the nearest stored one."""
