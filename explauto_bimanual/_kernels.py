@@ -30,7 +30,7 @@ import numpy as np
 numba: Any
 try:
     import numba
-except ImportError:  # numba is a dependency where it has wheels; the numpy code is the fallback
+except (ImportError, OSError):  # numba missing or unusable here (e.g. beside an older numpy): the numpy code runs
     numba = None
 
 #: Whether numba could be imported.
