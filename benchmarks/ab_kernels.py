@@ -10,12 +10,14 @@ Behavior-Based Babbling runs of the box in 10-iteration chunks; ``tasks`` plays,
 peg-in-hole episodes as ``benchmarks.ab_glance`` (paper's, guided and scripted controllers, 10 actions each) on
 each copy of one trained run. A first chunk per copy, untimed, compiles the kernels. All copies give the same
 results (checked: exit 1 if not); the result is, per setting, the median over chunks of its chunk time over the
-numpy code's.
+numpy code's; it is also written to ``benchmarks/results/ab_kernels_<experiment>.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import time
 from typing import Any
@@ -70,11 +72,18 @@ def main(argv: list[str] | None = None) -> int:
     if not _kernels.AVAILABLE:
         parser.error("numba is not installed: there are no kernels to time")
     times, same = alternate(args.experiment, args.chunks)
+    result: dict[str, Any] = {"experiment": args.experiment, "chunks": args.chunks, "same_results": same,
+                              "settings": {}}
     for k in SETTINGS:
         ratio = statistics.median([a / b for a, b in zip(times[k], times["none"])])
+        result["settings"][k] = {"kernels": list(SETTINGS[k]), "median_chunk_s": statistics.median(times[k]),
+                                 "median_ratio_to_none": ratio, "chunk_s": times[k]}
         print("%s, kernels %-6s: median chunk %.3f s, time / the numpy code's %.3f" % (
             args.experiment, k, statistics.median(times[k]), ratio))
     print("same results: %s" % same)
+    out = os.path.join(os.path.dirname(__file__), "results", "ab_kernels_%s.json" % args.experiment)
+    with open(out, "w") as f:
+        json.dump(result, f, indent=1)
     return 0 if same else 1
 
 

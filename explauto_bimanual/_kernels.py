@@ -9,8 +9,10 @@ half of a study's time:
   :meth:`.GraspReflex.targets` computes them through :meth:`.AbsoluteMap.inverse`.
 
 The numpy code stays the reference: every kernel performs the same floating-point operations in the same order
-(no fused multiply-adds, libm's ``cos``/``sin``), so the results are equal bit for bit, which
-``tests/test_kernels.py`` checks against the reference on random inputs and on whole reflex runs. The kernels pay
+(no fused multiply-adds, libm's ``cos``/``sin``), so the results are equal bit for bit where numpy computes
+them so too (``einsum`` and ``norm`` of 2-vectors as ``a * a + b * b``, its ``cos``/``sin`` as libm's: so on the
+machines this was measured on); ``tests/test_kernels.py`` checks it on random inputs and on whole reflex runs,
+and fails where it does not hold. The kernels pay
 for themselves end to end (``docs/benchmarks.md``).
 
 They are used when numba is importable, each unless switched off: the environment variable
@@ -42,7 +44,9 @@ KERNELS = ("glance", "reflex")
 def _from_environment(value: str | None) -> frozenset[str]:
     if value is None or value.strip() in ("", "1"):
         return frozenset(KERNELS)
-    names = frozenset(v.strip() for v in value.split(",") if v.strip() not in ("", "0"))
+    if value.strip() == "0":
+        return frozenset()
+    names = frozenset(v.strip() for v in value.split(",") if v.strip())
     unknown = sorted(names - set(KERNELS))
     if unknown:
         raise ValueError("The environment variable EXPLAUTO_BIMANUAL_KERNELS names kernels from %s, or is 0 or 1. "
@@ -55,11 +59,11 @@ ENABLED: frozenset[str] = _from_environment(os.environ.get("EXPLAUTO_BIMANUAL_KE
     else frozenset()
 
 
-def set_enabled(kernels: bool | str | tuple[str, ...] | frozenset[str]) -> frozenset[str]:
+def set_enabled(kernels: bool | np.bool_ | str | tuple[str, ...] | frozenset[str]) -> frozenset[str]:
     """Use these kernels (True: all, False: none, or their names) where numba is available, the numpy code for
     the others; returns the previous setting (which this function accepts back)."""
     global ENABLED
-    if kernels is True or kernels is False:
+    if isinstance(kernels, (bool, np.bool_)):
         names = frozenset(KERNELS) if kernels else frozenset()
     else:
         names = frozenset([kernels] if isinstance(kernels, str) else kernels)
@@ -108,7 +112,7 @@ def _glance_state(poses: np.ndarray, bodies: np.ndarray, rotates: np.ndarray, of
                 dx = x - points[j, 0]
                 dy = y - points[j, 1]
                 d2 = dx * dx + dy * dy
-                if d2 < best:
+                if d2 < best or math.isnan(d2):  # NaN, once met, stays the least (as np.minimum's)
                     best = d2
             dmin = math.sqrt(best)
             if dmin < radius:
@@ -164,7 +168,7 @@ _nearest_c = _jit(_nearest, inline="always")
 def _reflex_targets(cx: float, cy: float, positions: np.ndarray, haptics: np.ndarray, ees: np.ndarray,
                     ini_far: float, backoff: float, behind: bool, spread: float, clearance: float, tolerance: float,
                     rows_left: np.ndarray, rows_right: np.ndarray, s_cols: np.ndarray, m_cols: np.ndarray,
-                    starts: np.ndarray, bound: float, q: np.ndarray) -> bool:
+                    starts: np.ndarray, bound: float, q: np.ndarray, targets: np.ndarray) -> bool:
     for k in range(2):
         sign = -1.0 if k == 0 else 1.0
         px = positions[ees[k], 0]
@@ -194,6 +198,8 @@ def _reflex_targets(cx: float, cy: float, positions: np.ndarray, haptics: np.nda
         else:
             tx = gx
             ty = cy - (ini + d)
+        targets[2 * k] = tx
+        targets[2 * k + 1] = ty
         if not (abs(tx) <= bound and abs(ty) <= bound):  # NaN or out of the map's bound: the reference decides
             return False
         rows = rows_left if k == 0 else rows_right
@@ -211,9 +217,10 @@ _reflex_targets_c = _jit(_reflex_targets)
 def reflex_targets(cx: float, cy: float, positions: np.ndarray, haptics: np.ndarray, ees: np.ndarray,
                    ini_far: float, backoff: float, behind: bool, spread: float, clearance: float, tolerance: float,
                    rows_left: np.ndarray, rows_right: np.ndarray, s_cols: np.ndarray, m_cols: np.ndarray,
-                   starts: np.ndarray, bound: float, q: np.ndarray) -> bool:
-    """The grasp reflex's joint targets of both arms written into ``q`` (at ``starts[k]`` for arm ``k``); False
-    (``q`` partly written) where the numpy code must answer instead (a target not finite or beyond ``bound``).
+                   starts: np.ndarray, bound: float, q: np.ndarray, targets: np.ndarray) -> bool:
+    """The grasp reflex's joint targets of both arms written into ``q`` (at ``starts[k]`` for arm ``k``), and the
+    end-effector targets the rule chose into ``targets`` (4,); False (``q`` partly written) where the numpy code
+    must answer instead (a target not finite or beyond ``bound``).
 
     The object centre ``(cx, cy)``, the glance's ``positions`` and ``haptics``, the end-effector SIPs ``ees`` and
     the rule's parameters are :meth:`.GraspReflex.targets`'; ``rows_left`` / ``rows_right`` are the reachers'
@@ -221,4 +228,4 @@ def reflex_targets(cx: float, cy: float, positions: np.ndarray, haptics: np.ndar
     (:meth:`.AbsoluteMap.inverse_lookup`). Equal bit for bit to :meth:`.GraspReflex.targets` where it returns True.
     """
     return bool(_reflex_targets_c(cx, cy, positions, haptics, ees, ini_far, backoff, behind, spread, clearance,
-                                  tolerance, rows_left, rows_right, s_cols, m_cols, starts, bound, q))
+                                  tolerance, rows_left, rows_right, s_cols, m_cols, starts, bound, q, targets))

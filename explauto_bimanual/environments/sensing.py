@@ -175,6 +175,9 @@ class SIPSensor:
         self._offsets = np.array([s.offset for s in self.sips], dtype=float)
         self._rotates = np.array([s.rotates for s in self.sips])
         self._n_body_rows = int(self._bodies.max()) + 1  # poses need at least these rows
+        # what glance_state reads unchecked: integer bodies >= 0, (n, 2) float offsets, bool rotates
+        self._kernel_specs = (self._bodies.dtype.kind in "iu" and int(self._bodies.min()) >= 0
+                              and self._offsets.shape == (n, 2) and self._rotates.dtype == bool)
         if self.config.context_sips is None:
             self._context_mask = np.ones(n, dtype=bool)
         else:
@@ -375,7 +378,7 @@ class SIPSensor:
             raise ValueError("SIPSensor.glance_after needs one contact array per pose, at least one; got %d poses "
                              "and %d contact arrays" % (len(poses), len(block)))
         radius = self.config.haptic_radius
-        if "glance" in _kernels.ENABLED and self._kernel_inputs(glance, poses):
+        if "glance" in _kernels.ENABLED and self._kernel_inputs(glance, poses, block):
             pos, value, age = _kernels.glance_state(poses, self._bodies, self._rotates, self._offsets, block.points,
                                                     block.step_index, glance.hap_value, glance.hap_age, radius)
         else:  # the reference
@@ -386,13 +389,18 @@ class SIPSensor:
         op = None if self.object_body is None else _frozen(poses[-1, self.object_body, :].copy())
         return Glance(_frozen(pos), _frozen(hap), op, _frozen(value), _frozen(age))
 
-    def _kernel_inputs(self, glance: Glance, poses: np.ndarray) -> bool:
-        """Whether :func:`~explauto_bimanual._kernels.glance_state` may read these (it checks no shape or type)."""
+    def _kernel_inputs(self, glance: Glance, poses: np.ndarray, block: ContactBlock) -> bool:
+        """Whether :func:`~explauto_bimanual._kernels.glance_state` may read these (it checks no shape, type or
+        index)."""
         n = self.n_sips
-        return (type(poses) is np.ndarray and poses.dtype == np.float64 and poses.ndim == 3
+        pts, steps = block.points, block.step_index
+        return (self._kernel_specs and type(poses) is np.ndarray and poses.dtype == np.float64 and poses.ndim == 3
                 and poses.shape[1] >= self._n_body_rows and poses.shape[2] == 3
                 and all(type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (n,)
-                        for a in (glance.hap_value, glance.hap_age)))
+                        for a in (glance.hap_value, glance.hap_age))
+                and type(pts) is np.ndarray and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2
+                and type(steps) is np.ndarray and steps.dtype == np.int64 and steps.shape == (len(pts),)
+                and (not len(steps) or (int(steps.min()) >= 0 and int(steps.max()) < len(poses))))
 
     def _events(self, steps: npt.ArrayLike, pos: np.ndarray, vel: np.ndarray, speed: np.ndarray, hap: np.ndarray,
                 object_poses: np.ndarray | None, moving: np.ndarray, touching: np.ndarray) -> Sequence[Event]:

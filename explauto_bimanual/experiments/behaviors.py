@@ -155,6 +155,7 @@ class GraspReflex:
         self.left_ee = robot.arm_sip_slices[0].start
         self.right_ee = robot.arm_sip_slices[1].start
         self._ees = np.array([self.left_ee, self.right_ee])
+        self._kernel_targets = np.zeros(4)  # the end-effector targets of the compiled rule's last call
 
     def targets(self, obs: Any, ini_far: float, joints: Any = None) -> np.ndarray:
         """Joint targets (6,) of both arms for an observation or a glance (its ``object_pose``, ``positions`` and
@@ -166,8 +167,8 @@ class GraspReflex:
         numpy code runs (no kernels, or a reacher that is not a plain nearest-neighbour lookup of an arm's joints)."""
         if "reflex" not in _kernels.ENABLED:
             return None
-        # (a reacher may be any object with an inverse: then the numpy code asks it)
-        left, right = (r.inverse_lookup() if isinstance(r, AbsoluteMap) else None for r in self.reachers)
+        # (a reacher may be any object with an inverse, or a subclass's: then the numpy code asks it)
+        left, right = (r.inverse_lookup() if type(r) is AbsoluteMap else None for r in self.reachers[:2])
         slices = self.robot.world.arm_slices[:2]
         if (left is None or right is None or not np.array_equal(left[1], right[1])
                 or not np.array_equal(left[2], right[2]) or len(left[1]) != 2
@@ -209,14 +210,17 @@ class GraspReflex:
         other shapes or types, which the kernel does not check, or a target it leaves to the reference)."""
         pos, hap, pose = obs.positions, obs.haptics, obs.object_pose
         n = self.robot.sensor.n_sips
+        # float64 throughout, as the robot's glances and observations are (other dtypes round otherwise in numpy)
         if not (type(pos) is np.ndarray and pos.dtype == np.float64 and pos.shape == (n, 2)
                 and type(hap) is np.ndarray and hap.dtype == np.float64 and hap.shape == (n,)
-                and pose is not None and q.shape == (self.robot.n_joints,)):
+                and type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == (3,)
+                and isinstance(ini_far, float) and q.shape == (self.robot.n_joints,)):
             return False
         rows_left, rows_right, s_cols, m_cols, starts, bound = lookups
         return _kernels.reflex_targets(float(pose[0]), float(pose[1]), pos, hap, self._ees, float(ini_far),
                                        self.backoff_haptic, self.placement == "behind", self.spread, self.clearance,
-                                       self.UNDER_TOLERANCE, rows_left, rows_right, s_cols, m_cols, starts, bound, q)
+                                       self.UNDER_TOLERANCE, rows_left, rows_right, s_cols, m_cols, starts, bound, q,
+                                       self._kernel_targets)
 
     def grasped(self, obs: Any) -> bool:
         """Whether both end-effectors touch (haptic at least ``grasp_haptic``)."""
@@ -226,7 +230,8 @@ class GraspReflex:
         """Run the reflex; returns ``(frames, grasped)`` (a frame = ``control_period`` steps).
 
         Stops at a grasp (both hands touching after ``min_frames``) when
-        ``until_grasp``, or after ``max_frames``.
+        ``until_grasp``, or after ``max_frames``. The reachers must not change
+        during a run (the compiled rule reads them as the run starts).
         """
         owner = "GraspReflex.run"
         max_frames = check_int(max_frames, "max_frames", low=0, high=10**7 // self.control_period, owner=owner)

@@ -328,8 +328,8 @@ class ContextNearestNeighbor(SensorimotorModel):
         ``rows`` is a read-only view of the stored rows, valid until the next update. It serves lookups outside the
         model (the grasp reflex's compiled rule, :mod:`explauto_bimanual._kernels`).
         """
-        if self.k != 1 or self._normalize or self.t == 0:
-            return None
+        if type(self) is not ContextNearestNeighbor or self.k != 1 or self._normalize or self.t == 0:
+            return None  # (a subclass may infer otherwise)
         if (self.bootstrap_random and not self.bootstrapped_s) or (self.mode == "explore"
                                                                     and self._sigma_explo_ratio > 0):
             return None
